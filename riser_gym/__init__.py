@@ -1,0 +1,24 @@
+"""riser-gym: a Gymnasium benchmark of boundary control of a 3-D nonlinear riser-vessel system.
+
+``import riser_gym`` registers ``RiserVessel-v0`` (and its vector entry point)::
+
+    import gymnasium as gym
+    import riser_gym
+
+    env = gym.make("RiserVessel-v0", scenario="paper")
+    venv = gym.make_vec("RiserVessel-v0", num_envs=256)
+"""
+
+from riser_gym.params import (ActuatorParams, FaultSchedule, LoadParams, NumericsParams,
+                              RiserParams)
+from riser_gym.registration import ENV_ID, register_envs
+from riser_gym.scenarios import SCENARIOS, build_config
+from riser_gym.simulator import SimulationDiverged, Simulator, TaskSettings
+
+__version__ = "0.1.0"
+
+__all__ = ["ENV_ID", "SCENARIOS", "ActuatorParams", "FaultSchedule", "LoadParams", "NumericsParams",
+           "RiserParams", "SimulationDiverged", "Simulator", "TaskSettings", "build_config",
+           "register_envs"]
+
+register_envs()

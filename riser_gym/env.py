@@ -1,0 +1,258 @@
+"""``RiserVessel-v0``: boundary vibration control of a 3-D nonlinear riser-vessel system."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from riser_gym.initial import initial_state
+from riser_gym import layout as Y
+from riser_gym._jit import njit
+from riser_gym.scenarios import EnvConfig, build_config, sample_episode
+from riser_gym.simulator import Simulator
+
+OBS_NAMES = tuple(f"{q}_{d}" for d in "fgh" for q in ("x_top", "slope_top", "vel_top", "slope_rate_top"))
+
+
+@njit
+def _clip_scale(a, scale, out):
+    """out = clip(a, -1, 1) * scale; False (out untouched) if any value is not finite."""
+    for i in range(a.shape[0]):
+        for d in range(3):
+            if not np.isfinite(a[i, d]):
+                return False
+    for i in range(a.shape[0]):
+        for d in range(3):
+            out[i, d] = min(1.0, max(-1.0, a[i, d])) * scale[d]
+    return True
+
+
+def scale_actions(action, shape, scale, out) -> None:
+    """Write the command [N] for ``action`` into ``out`` (n, 3): clip to [-1, 1], times ``scale``.
+
+    ValueError for a wrong shape, a non-numeric or a non-finite value; ``out`` is then unchanged.
+    """
+    a = action
+    if type(a) is not np.ndarray or a.dtype not in (np.float32, np.float64):
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action={action!r} is not numeric; allowed: an array of shape {shape} "
+                             "in [-1, 1]") from None
+    if a.shape != shape:
+        raise ValueError(f"action has shape {a.shape}; allowed: shape {shape} with values in [-1, 1]")
+    if not _clip_scale(a.reshape(-1, 3), scale, out):
+        raise ValueError(f"action={a.tolist()} contains NaN or inf; allowed: finite values in [-1, 1]")
+
+
+def termination_cost(task) -> float:
+    """Per-step cost charged for every step left when an episode terminates early."""
+    ratio = task.max_displacement / task.x_scale
+    return float((task.w_riser + task.w_top) * ratio * ratio)
+
+
+def info_arrays(sim: Simulator) -> dict[str, np.ndarray]:
+    """The info of all envs of a simulator as arrays with a leading env axis (fresh copies)."""
+    c = sim.info.copy()
+    return {
+        "t": c[:, Y.I_T],
+        "energy": c[:, Y.I_ENERGY],
+        "top": c[:, Y.I_TOP:Y.I_TOP + 3],
+        "max_deflection": c[:, Y.I_MAXD],
+        "u_command": c[:, Y.I_LAST:Y.I_LAST + 3],
+        "u_saturated": c[:, Y.I_LAST + 3:Y.I_LAST + 6],
+        "u_quantized": c[:, Y.I_LAST + 6:Y.I_LAST + 9],
+        "u_applied": c[:, Y.I_LAST + 9:Y.I_LAST + 12],
+        "quantizer_events": c[:, Y.I_EVENTS:Y.I_EVENTS + 3].astype(np.int64),
+        "saturated_samples": c[:, Y.I_SATN:Y.I_SATN + 3].astype(np.int64),
+        "fault_u_h_active": c[:, Y.I_FAULT:Y.I_FAULT + 3] > 0,
+        "fault_u_f_active": c[:, Y.I_FAULT + 3:Y.I_FAULT + 6] > 0,
+        "omega": c[:, Y.I_FAULT + 6:Y.I_FAULT + 9],
+        "reward_riser": c[:, Y.I_REW + 1],
+        "reward_top": c[:, Y.I_REW + 2],
+        "reward_effort": c[:, Y.I_REW + 3],
+        "substeps": c[:, Y.I_NSUB].astype(np.int64),
+        "diverged": c[:, Y.I_STATUS] == Y.DIVERGED,
+        "unsafe": c[:, Y.I_STATUS] == Y.UNSAFE,
+    }
+
+
+def make_info(sim: Simulator, b: int) -> dict[str, Any]:
+    """The info dict of env b (see the env docstring): scalars as Python numbers."""
+    c = sim.info[b].copy()
+    s = c.tolist()
+    n = c[Y.I_EVENTS:Y.I_SATN + 3].astype(np.int64)
+    on = c[Y.I_FAULT:Y.I_FAULT + 6] > 0
+    st = s[Y.I_STATUS]
+    return {
+        "t": s[Y.I_T],
+        "energy": s[Y.I_ENERGY],
+        "top": c[Y.I_TOP:Y.I_TOP + 3],
+        "max_deflection": s[Y.I_MAXD],
+        "u_command": c[Y.I_LAST:Y.I_LAST + 3],
+        "u_saturated": c[Y.I_LAST + 3:Y.I_LAST + 6],
+        "u_quantized": c[Y.I_LAST + 6:Y.I_LAST + 9],
+        "u_applied": c[Y.I_LAST + 9:Y.I_LAST + 12],
+        "quantizer_events": n[:3],
+        "saturated_samples": n[3:],
+        "fault_u_h_active": on[:3],
+        "fault_u_f_active": on[3:],
+        "omega": c[Y.I_FAULT + 6:Y.I_FAULT + 9],
+        "reward_riser": s[Y.I_REW + 1],
+        "reward_top": s[Y.I_REW + 2],
+        "reward_effort": s[Y.I_REW + 3],
+        "substeps": int(s[Y.I_NSUB]),
+        "diverged": st == Y.DIVERGED,
+        "unsafe": st == Y.UNSAFE,
+    }
+
+
+def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator) -> dict:
+    """Draw env b's episode from ``rng`` and set its parameters and initial state."""
+    riser, loads, act, omega = sample_episode(cfg, rng)
+    sim.configure(b, riser, loads, act, omega=omega, action_scale=cfg.action_scale)
+    x0, v0 = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, riser.l)
+    sim.set_state(b, x0, v0)
+    return {"riser": riser, "loads": loads, "actuators": act, "omega": omega}
+
+
+class RiserVesselEnv(gym.Env):
+    """Boundary control of a flexible 1000 m marine riser hanging from a 9.6e6 kg vessel.
+
+    The riser deflects in two transverse directions (f, g) and stretches axially (h) under ocean
+    current, vortex shedding and vessel disturbances. The agent commands one force per direction
+    at the vessel; the command passes through saturation, a hysteresis quantizer, actuator faults
+    and an unknown control gain (whose sign may be negative or flip) before it reaches the vessel.
+    The model is the finite-difference discretisation of the paper's 3-D nonlinear PDE
+    (``shared/design/MODEL.md``), integrated by velocity Verlet substeps under a zero-order hold.
+
+    ## Action Space
+
+    ``Box(-1, 1, (3,), float32)``: the commanded force per direction (f, g, h) divided by
+    ``action_scale`` (default u_M = 2e6 N). Values outside [-1, 1] are clipped; NaN, inf or a
+    wrong shape raise ``ValueError`` and leave the env unchanged.
+
+    ## Observation Space
+
+    ``"boundary"`` (default): ``Box(-100, 100, (12,), float32)``, the top measurements of the
+    paper's Remark 3 for d in (f, g, h), in this order:
+
+    | index | observation | scale |
+    |---|---|---|
+    | 4k+0 | top displacement d_l | x_scale (5 m) |
+    | 4k+1 | top slope d'_l | x_scale / l |
+    | 4k+2 | top velocity d-dot_l | v_scale (1 m/s) |
+    | 4k+3 | top slope rate d-dot'_l | v_scale / l |
+
+    ``"full"``: the 12 values followed by all nodal displacements (nodes 1..N of f, g, h) over
+    x_scale and all nodal velocities over v_scale: 12 + 6 N values. Everything is clipped to
+    [-100, 100].
+
+    ## Rewards
+
+    ``r = -(w_riser * R + w_top * P + w_effort * E)`` with R = (1/l) int (f^2 + g^2 + h^2) dz / x_scale^2
+    (deflection along the riser), P = (f_l^2 + g_l^2 + h_l^2) / x_scale^2 (top), E = mean(a^2) over
+    the 3 clipped action components; defaults w = (1, 1, 0.01). The components are in ``info``
+    (``reward_riser``, ``reward_top``, ``reward_effort``). On early termination the reward also
+    subtracts ``(w_riser + w_top) (max_displacement / x_scale)^2`` for each step left in the
+    episode, so failing is never cheaper than staying within the bound.
+
+    ## Starting State
+
+    The paper's shape f = g = h = A z / l with A = ``initial_amplitude`` (4 m), at rest
+    (``initial_shape="paper"``); or ``"rest"``, or ``"smooth"`` (A (1 - cos(pi z / 2 l))).
+    In the ``paper`` scenario the sign of omega is drawn at reset from the env's seed.
+
+    ## Episode End
+
+    * ``truncated``: the time limit, ``episode_seconds / control_period`` steps (200 s = 3333
+      steps), applied by the registered ``TimeLimit``.
+    * ``terminated``: any |displacement| beyond ``max_displacement`` (50 m; ``info["unsafe"]``) or a
+      numerical divergence (``info["diverged"]``; the state is then the last finite one).
+
+    ## Arguments
+
+    ``gym.make("RiserVessel-v0", scenario="paper", n_cells=20, control_period=0.06,
+    episode_seconds=200, observation="boundary", render_mode=None, randomize=False, ...)``
+    plus any model, load, actuator, numerics or task parameter by name (``T=8.11e7``, ``c=0.0``,
+    ``u_M=1e6``, ``rho=0.8``, ``omega=(-1, 1, 1)``, ``x_scale=...``). ``randomize=True`` (or a
+    dict name -> relative range) draws parameters and fault timing at each reset from ``np_random``.
+
+    ## Info
+
+    ``t`` [s], ``energy`` [J], ``top`` (f_l, g_l, h_l) [m], ``max_deflection`` [m], ``u_command``,
+    ``u_saturated``, ``u_quantized``, ``u_applied`` (actuator force reaching the vessel, without
+    disturbances) [N], ``quantizer_events`` and ``saturated_samples`` (counts per direction),
+    ``fault_u_h_active``, ``fault_u_f_active``, ``omega`` (the true gain, for logging only), the
+    reward components, ``substeps``, ``diverged``, ``unsafe``.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(self, scenario: str = "paper", n_cells: int = 20, control_period: float = 0.06,
+                 episode_seconds: float = 200.0, observation: str = "boundary",
+                 render_mode: str | None = None, **kwargs):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is unknown; allowed: {self.metadata['render_modes']}")
+        self.config: EnvConfig = build_config(scenario, observation=observation,
+                                              episode_seconds=episode_seconds, n_cells=n_cells,
+                                              control_period=control_period, **kwargs)
+        self.render_mode = render_mode
+        cfg = self.config
+        self.sim = Simulator(1, cfg.numerics, cfg.task)
+        self._scale = np.asarray(cfg.action_scale, dtype=np.float64)
+        self._cmd = np.zeros((1, 3))
+        self._term_cost = termination_cost(cfg.task)
+        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        b = cfg.task.obs_bound
+        self.observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
+        self.episode_params = None
+        self._steps = 0
+        self._renderer = None
+
+    # ---- Gymnasium API ----------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.episode_params = reset_slot(self.sim, 0, self.config, self.np_random)
+        self._steps = 0
+        return self.sim.obs[0].copy(), make_info(self.sim, 0)
+
+    def step(self, action):
+        scale_actions(action, (3,), self._scale, self._cmd)
+        self.sim.step(self._cmd)
+        self._steps += 1
+        info = self.sim.info[0]
+        reward = float(info[Y.I_REW])
+        terminated = info[Y.I_STATUS] != Y.OK
+        if terminated:
+            reward -= self._term_cost * max(0, self.config.max_episode_steps - self._steps)
+        if self.render_mode == "human":
+            self.render()
+        return self.sim.obs[0].copy(), reward, bool(terminated), False, make_info(self.sim, 0)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from riser_gym.render import RiserRenderer
+
+        if self._renderer is None:
+            self._renderer = RiserRenderer(human=self.render_mode == "human")
+        return self._renderer.draw(self.sim, 0, self.config.task.x_scale)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        return state

@@ -1,0 +1,1 @@
+"""numba kernels of the riser-vessel model (no gymnasium in here)."""

@@ -1,0 +1,394 @@
+"""numba kernels of the 3-D riser-vessel model: forces from a discrete energy, Verlet substeps.
+
+State of one env: ``x[d, j]`` and ``v[d, j]`` with d in (f, g, h) and nodes j = 0..N
+(z_j = j dz, node 0 is the clamp and stays 0, node N carries the vessel).
+
+Discrete potential (MODEL.md section 5)::
+
+    V_h = sum_k dz [ T/2 (sf_k^2 + sg_k^2) + EA/2 e_k^2 ] + sum_{i=0}^{N-1} w_i EI/2 (kf_i^2 + kg_i^2)
+
+with cell slopes s_k = (x_{k+1} - x_k)/dz, cell strain e_k = sh_k + (sf_k^2 + sg_k^2)/2,
+nodal curvatures k_i = (x_{i+1} - 2 x_i + x_{i-1})/dz^2 with the clamp ghost x_{-1} = x_1,
+weights w_0 = dz/2, w_i = dz, and no curvature term at the free top (moment free).
+Lumped masses m dz (interior) and m dz/2 + M (top). The nodal forces are -dV_h/dx, so every
+boundary condition, including the nonlinear vessel equations, follows from V_h.
+
+Time integration: velocity Verlet (kick-drift-kick, one force evaluation per substep),
+damping taken implicitly in the first half kick, the top force held over a control period
+(zero-order hold), distributed loads interpolated linearly in time over the period.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from riser_gym._jit import njit
+from riser_gym.actuators import actuate
+
+from riser_gym.layout import (A_BASE, A_SCALE, DIVERGED, I_ENERGY, I_MAXD, I_NSUB, I_REW, I_STATUS,
+                              I_T, I_TOP, K_MAXD, K_OBSB, K_OBSFULL, K_VS, K_WE, K_WR, K_WT, K_XS,
+                              L_AD, L_ALPHA, L_BETA, L_CD, L_CL, L_D, L_DIST, L_OMC, L_RHO, L_ST,
+                              L_THFG0, L_THFG1, L_THFGW, L_THH0, L_THH1, L_THHW, L_UAMP, L_UBAR,
+                              L_VES, N_ACT, N_INFO, OK, P_C, P_CFL, P_DIV, P_DT_CTRL, P_DZ, P_EA,
+                              P_EI, P_L, P_M_LIN, P_M_VES, P_T, UNSAFE)
+
+
+@njit
+def internal_forces(x, N, dz, T, EA, EI, F):
+    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp)."""
+    for d in range(3):
+        F[d, 0] = 0.0
+        for j in range(1, N + 1):
+            F[d, j] = 0.0
+    inv = 1.0 / dz
+    for k in range(N):
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        n = EA * (sh + 0.5 * (sf * sf + sg * sg))
+        qf = (T + n) * sf
+        qg = (T + n) * sg
+        F[0, k] += qf
+        F[0, k + 1] -= qf
+        F[1, k] += qg
+        F[1, k + 1] -= qg
+        F[2, k] += n
+        F[2, k + 1] -= n
+    # bending: b_i = w_i EI k_i / dz^2 ; node 0 has the ghost x_{-1} = x_1
+    c = EI / (dz * dz * dz)
+    for d in range(2):
+        b0 = 0.5 * c * 2.0 * (x[d, 1] - x[d, 0])  # w_0 = dz/2, k_0 = 2 (x_1 - x_0)/dz^2
+        F[d, 1] -= 2.0 * b0
+        for i in range(1, N):
+            b = c * (x[d, i + 1] - 2.0 * x[d, i] + x[d, i - 1])
+            F[d, i - 1] -= b
+            F[d, i] += 2.0 * b
+            F[d, i + 1] -= b
+    F[0, 0] = 0.0
+    F[1, 0] = 0.0
+    F[2, 0] = 0.0
+
+
+@njit
+def potential_energy(x, N, dz, T, EA, EI):
+    """V_h [J]."""
+    inv = 1.0 / dz
+    V = 0.0
+    for k in range(N):
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        e = sh + 0.5 * (sf * sf + sg * sg)
+        V += dz * (0.5 * T * (sf * sf + sg * sg) + 0.5 * EA * e * e)
+    for d in range(2):
+        k0 = 2.0 * (x[d, 1] - x[d, 0]) * inv * inv
+        V += 0.5 * dz * 0.5 * EI * k0 * k0
+        for i in range(1, N):
+            ki = (x[d, i + 1] - 2.0 * x[d, i] + x[d, i - 1]) * inv * inv
+            V += dz * 0.5 * EI * ki * ki
+    return V
+
+
+@njit
+def kinetic_energy(v, N, dz, m, M):
+    K = 0.0
+    for d in range(3):
+        for j in range(1, N):
+            K += 0.5 * m * dz * v[d, j] * v[d, j]
+        K += 0.5 * (0.5 * m * dz + M) * v[d, N] * v[d, N]
+    return K
+
+
+@njit
+def max_frequency(x, N, dz, m, M, T, EA, EI):
+    """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
+
+    Row sums of |Hessian of V_h| divided by the lumped mass; recomputed from the current
+    state at every control step so the substep count follows a stiffening state.
+    """
+    inv = 1.0 / dz
+    bend = 16.0 * EI * inv * inv * inv
+    w2 = 0.0
+    r_prev = 0.0
+    for k in range(N + 1):
+        if k < N:
+            sf = (x[0, k + 1] - x[0, k]) * inv
+            sg = (x[1, k + 1] - x[1, k]) * inv
+            sh = (x[2, k + 1] - x[2, k]) * inv
+            e = sh + 0.5 * (sf * sf + sg * sg)
+            # rows of the 3x3 Hessian of the cell energy density w.r.t. (sf, sg, sh)
+            rf = abs(T + EA * e + EA * sf * sf) + abs(EA * sf * sg) + abs(EA * sf)
+            rg = abs(EA * sf * sg) + abs(T + EA * e + EA * sg * sg) + abs(EA * sg)
+            rh = abs(EA * sf) + abs(EA * sg) + EA
+            r = max(rf, rg, rh)
+        else:
+            r = 0.0
+        if k >= 1:
+            mass = m * dz if k < N else 0.5 * m * dz + M
+            row = 2.0 * (r_prev + r) * inv + bend
+            if row / mass > w2:
+                w2 = row / mass
+        r_prev = r
+    return math.sqrt(w2)
+
+
+@njit
+def n_substeps(x, N, phys):
+    """Substeps per control period from the stability bound dt < cfl * 2 / omega_max."""
+    w = max_frequency(x, N, phys[P_DZ], phys[P_M_LIN], phys[P_M_VES], phys[P_T], phys[P_EA], phys[P_EI])
+    dt_max = phys[P_CFL] * 2.0 / w
+    return max(1, int(math.ceil(phys[P_DT_CTRL] / dt_max)))
+
+
+@njit
+def vessel_disturbance(t, load):
+    """(Theta_fg, Theta_h) [N] at time t."""
+    if load[L_VES] == 0.0:
+        return 0.0, 0.0
+    th_fg = load[L_THFG0] + load[L_THFG1] * math.sin(load[L_THFGW] * t)
+    th_h = load[L_THH0] + load[L_THH1] * math.sin(load[L_THHW] * t)
+    return th_fg, th_h
+
+
+@njit
+def distributed_loads(t, load, N, dz, l, g_fg, g_h):
+    """Lumped nodal loads [N] (Gamma(z_j, t) times the node's length) for nodes 0..N.
+
+    U(z, t) = U0(t) z / l, so the vortex-shedding phase 4 pi f_q t is linear in the node
+    index and cos(j theta) is generated by a rotation recurrence (no cos per node).
+    """
+    if load[L_DIST] == 0.0:
+        for j in range(N + 1):
+            g_fg[j] = 0.0
+            g_h[j] = 0.0
+        return
+    u0 = load[L_UBAR] + load[L_UAMP] * math.sin(load[L_OMC] * t)
+    half = 0.5 * load[L_RHO] * load[L_D] * u0 * u0
+    # half-angle step: 2 pi f_q(z_j) t = j * psi
+    psi = 2.0 * math.pi * load[L_ST] * u0 * dz * t / (l * load[L_D])
+    cp, sp = math.cos(psi), math.sin(psi)
+    ca, sa = math.cos(load[L_ALPHA]), math.sin(load[L_ALPHA])
+    cb, sb = math.cos(load[L_BETA]), math.sin(load[L_BETA])
+    c, s = 1.0, 0.0  # cos(j psi), sin(j psi)
+    for j in range(N + 1):
+        zl = j * dz / l
+        w = dz if j < N else 0.5 * dz
+        q = half * zl * zl * w
+        c2 = c * c - s * s  # cos(2 j psi)
+        s2 = 2.0 * c * s
+        g_fg[j] = load[L_CD] * q * (1.0 + load[L_AD] * (c2 * ca - s2 * sa))
+        g_h[j] = load[L_CL] * q * (c * cb - s * sb)
+        c, s = c * cp - s * sp, s * cp + c * sp
+    g_fg[0] = 0.0
+    g_h[0] = 0.0
+
+
+@njit
+def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
+    """Advance one env over one control period with the actuator force ``top_force[3]`` held.
+
+    ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output). ``g0/g1`` (``gh0/gh1``) are
+    scratch rows for the transverse (axial) loads at the start and the end of the period.
+    """
+    N = x.shape[1] - 1
+    dz = phys[P_DZ]
+    m = phys[P_M_LIN]
+    M = phys[P_M_VES]
+    T = phys[P_T]
+    EA = phys[P_EA]
+    EI = phys[P_EI]
+    c = phys[P_C]
+    l = phys[P_L]
+    period = phys[P_DT_CTRL]
+    h = period / nsub
+    gam_in = c / m  # damping rate of interior nodes [1/s]
+    mu_top = 0.5 * m * dz + M
+    gam_top = 0.5 * c * dz / mu_top
+    inv_mu = 1.0 / (m * dz)
+    inv_top = 1.0 / mu_top
+    distributed_loads(t, phys, N, dz, l, g0, gh0)
+    distributed_loads(t + period, phys, N, dz, l, g1, gh1)
+    th_fg, th_h = vessel_disturbance(t, phys)
+    for s in range(nsub):
+        w0 = s / nsub
+        # --- first half kick (damping implicit) ---
+        fi = 0.5 * h * inv_mu
+        di = 1.0 / (1.0 + 0.5 * h * gam_in)
+        for j in range(1, N):
+            gf = g0[j] + w0 * (g1[j] - g0[j])
+            gh = gh0[j] + w0 * (gh1[j] - gh0[j])
+            v[0, j] = (v[0, j] + fi * (F[0, j] + gf)) * di
+            v[1, j] = (v[1, j] + fi * (F[1, j] + gf)) * di
+            v[2, j] = (v[2, j] + fi * (F[2, j] + gh)) * di
+        ft = 0.5 * h * inv_top
+        dt_ = 1.0 / (1.0 + 0.5 * h * gam_top)
+        gf = g0[N] + w0 * (g1[N] - g0[N])
+        gh = gh0[N] + w0 * (gh1[N] - gh0[N])
+        v[0, N] = (v[0, N] + ft * (F[0, N] + gf + th_fg + top_force[0])) * dt_
+        v[1, N] = (v[1, N] + ft * (F[1, N] + gf + th_fg + top_force[1])) * dt_
+        v[2, N] = (v[2, N] + ft * (F[2, N] + gh + th_h + top_force[2])) * dt_
+        # --- drift ---
+        for d in range(3):
+            for j in range(1, N + 1):
+                x[d, j] += h * v[d, j]
+        # --- new force, second half kick (damping explicit at the half step) ---
+        internal_forces(x, N, dz, T, EA, EI, F)
+        w1 = (s + 1.0) / nsub
+        th_fg, th_h = vessel_disturbance(t + (s + 1.0) * h, phys)
+        for j in range(1, N):
+            gf = g0[j] + w1 * (g1[j] - g0[j])
+            gh = gh0[j] + w1 * (gh1[j] - gh0[j])
+            v[0, j] += fi * (F[0, j] + gf) - 0.5 * h * gam_in * v[0, j]
+            v[1, j] += fi * (F[1, j] + gf) - 0.5 * h * gam_in * v[1, j]
+            v[2, j] += fi * (F[2, j] + gh) - 0.5 * h * gam_in * v[2, j]
+        gf = g0[N] + w1 * (g1[N] - g0[N])
+        gh = gh0[N] + w1 * (gh1[N] - gh0[N])
+        v[0, N] += ft * (F[0, N] + gf + th_fg + top_force[0]) - 0.5 * h * gam_top * v[0, N]
+        v[1, N] += ft * (F[1, N] + gf + th_fg + top_force[1]) - 0.5 * h * gam_top * v[1, N]
+        v[2, N] += ft * (F[2, N] + gh + th_h + top_force[2]) - 0.5 * h * gam_top * v[2, N]
+
+
+@njit
+def check_state(x, v, bound):
+    """OK, or DIVERGED when a value is non-finite or |x| exceeds ``bound``; also max |x|."""
+    N = x.shape[1] - 1
+    amax = 0.0
+    for d in range(3):
+        for j in range(N + 1):
+            a = abs(x[d, j])
+            if not (a <= bound) or not np.isfinite(v[d, j]):  # NaN fails the comparison
+                return DIVERGED, a
+            if a > amax:
+                amax = a
+    return OK, amax
+
+
+@njit
+def observe(x, v, p, obs):
+    """Scaled observation: the 12 top measurements, then (full mode) the whole state."""
+    N = x.shape[1] - 1
+    dz = p[P_DZ]
+    l = p[P_L]
+    xs = p[K_XS]
+    vs = p[K_VS]
+    b = p[K_OBSB]
+    for d in range(3):
+        obs[4 * d] = min(b, max(-b, x[d, N] / xs))
+        obs[4 * d + 1] = min(b, max(-b, (x[d, N] - x[d, N - 1]) / dz * l / xs))
+        obs[4 * d + 2] = min(b, max(-b, v[d, N] / vs))
+        obs[4 * d + 3] = min(b, max(-b, (v[d, N] - v[d, N - 1]) / dz * l / vs))
+    if p[K_OBSFULL] != 0.0:
+        o = 12
+        for d in range(3):
+            for j in range(1, N + 1):
+                obs[o] = min(b, max(-b, x[d, j] / xs))
+                obs[o + 3 * N] = min(b, max(-b, v[d, j] / vs))
+                o += 1
+
+
+@njit
+def reward_terms(x, u_cmd, p, info):
+    """info[I_REW:I_REW + 4] = (reward, riser, top, effort): dimensionless, see the env docstring."""
+    N = x.shape[1] - 1
+    dz = p[P_DZ]
+    xs2 = p[K_XS] * p[K_XS]
+    riser = 0.0
+    for d in range(3):
+        for j in range(1, N + 1):
+            w = dz if j < N else 0.5 * dz
+            riser += w * x[d, j] * x[d, j]
+    riser /= p[P_L] * xs2
+    top = (x[0, N] ** 2 + x[1, N] ** 2 + x[2, N] ** 2) / xs2
+    eff = 0.0
+    for d in range(3):
+        a = u_cmd[d] / p[A_BASE + N_ACT * d + A_SCALE]
+        eff += a * a
+    eff /= 3.0
+    info[I_REW + 1] = riser
+    info[I_REW + 2] = top
+    info[I_REW + 3] = eff
+    info[I_REW] = -(p[K_WR] * riser + p[K_WT] * top + p[K_WE] * eff)
+
+
+@njit
+def views(S, b):
+    """x, v, F (3, N+1) and the info block of env b, as views into its S row."""
+    n1 = (S.shape[1] - N_INFO) // 9
+    L = 3 * n1
+    x = S[b, 0:L].reshape((3, n1))
+    v = S[b, L:2 * L].reshape((3, n1))
+    F = S[b, 2 * L:3 * L].reshape((3, n1))
+    info = S[b, 3 * L:3 * L + N_INFO]
+    return x, v, F, info
+
+
+@njit
+def energy(x, v, p):
+    """Total mechanical energy V_h + K_h [J] of one env."""
+    N = x.shape[1] - 1
+    return (potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
+            + kinetic_energy(v, N, p[P_DZ], p[P_M_LIN], p[P_M_VES]))
+
+
+@njit
+def refresh(S, P, obs, b):
+    """Recompute env b's internal force, observation, energy and read-outs after a state change."""
+    x, v, F, info = views(S, b)
+    p = P[b]
+    N = x.shape[1] - 1
+    internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F)
+    observe(x, v, p, obs[b])
+    info[I_ENERGY] = energy(x, v, p)
+    st, amax = check_state(x, v, p[P_DIV])
+    info[I_MAXD] = amax
+    for d in range(3):
+        info[I_TOP + d] = x[d, N]
+
+
+@njit
+def step_batch(S, P, commands, obs, scratch):
+    """Advance every env b one control period under ``commands[b]`` [N] (finite).
+
+    Per env: the actuator chain (state and counters in its info block), the substep count from
+    the stability bound, the Verlet substeps, the divergence and safety checks (status), the
+    observation, the reward terms and the energy. On divergence the state is restored to the
+    start of the step (so every output stays finite) and the status says DIVERGED.
+    ``scratch``: (5, 9 (N + 1)) work rows.
+    """
+    B = S.shape[0]
+    force = np.empty(3)
+    n1 = (S.shape[1] - N_INFO) // 9
+    L = 3 * n1
+    backup = scratch[0, :]
+    g0 = scratch[1, :n1]
+    g1 = scratch[2, :n1]
+    gh0 = scratch[3, :n1]
+    gh1 = scratch[4, :n1]
+    for b in range(B):
+        x, v, F, info = views(S, b)
+        p = P[b]
+        N = n1 - 1
+        t = info[I_T]
+        for d in range(3):
+            force[d] = actuate(commands[b, d], t, p, d, info)
+        backup[:] = S[b, :3 * L]
+        ns = n_substeps(x, N, p)
+        info[I_NSUB] = ns
+        advance(x, v, F, t, p, force, g0, g1, gh0, gh1, ns)
+        st, amax = check_state(x, v, p[P_DIV])
+        if st != OK:
+            S[b, :3 * L] = backup
+            st2, amax = check_state(x, v, p[P_DIV])
+        else:
+            info[I_T] = t + p[P_DT_CTRL]
+            if amax > p[K_MAXD]:
+                st = UNSAFE
+        info[I_STATUS] = st
+        info[I_MAXD] = amax
+        for d in range(3):
+            info[I_TOP + d] = x[d, N]
+        observe(x, v, p, obs[b])
+        reward_terms(x, commands[b], p, info)
+        info[I_ENERGY] = energy(x, v, p)

@@ -1,0 +1,226 @@
+"""Named scenarios, keyword overrides and domain randomisation (shared by the single and vector env).
+
+A scenario is a set of parameter overrides on top of the paper's defaults. The env's keyword
+arguments are applied on top of the scenario, each routed to the record that owns the name
+(``T`` -> :class:`RiserParams`, ``U_bar`` -> :class:`LoadParams`, ``rho`` -> :class:`ActuatorParams`,
+``cfl_safety`` -> :class:`NumericsParams`, ``x_scale`` -> :class:`TaskSettings`, ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from riser_gym.initial import INITIAL_SHAPES
+from riser_gym.params import (ActuatorParams, FaultSchedule, LoadParams, NumericsParams,
+                              RiserParams, record_fields)
+from riser_gym.simulator import TaskSettings
+
+__all__ = ["SCENARIOS", "Scenario", "EnvConfig", "build_config", "sample_episode", "DEFAULT_RANDOMIZATION"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named preset: a description and overrides by parameter name."""
+
+    name: str
+    description: str
+    overrides: dict = field(default_factory=dict)
+
+
+_NO_FAULT = dict(u_h=1.0, u_f=0.0, u_h_schedule=FaultSchedule.never(), u_f_schedule=FaultSchedule.never())
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
+    Scenario("paper", "The paper's Section IV: current, vortex shedding and vessel disturbances; "
+             "u_h = 0.7 and u_f = 100 N from t = 0; quantizer rho = 0.6, u_min = 2e3 N; u_M = 2e6 N; "
+             "sign of omega drawn at reset (unknown control direction).", dict(omega=None)),
+    Scenario("nominal", "Paper loads, quantizer and saturation; no faults; omega = +1.",
+             dict(_NO_FAULT, omega=(1.0, 1.0, 1.0))),
+    Scenario("free", "No loads, no faults, no saturation, no quantizer, omega = +1 (for verification); "
+             "action_scale = 2e6 N.",
+             dict(_NO_FAULT, omega=(1.0, 1.0, 1.0), u_M=math.inf, quantize=False, distributed=False,
+                  vessel=False, action_scale=2.0e6)),
+    Scenario("sign_flip", "Paper, with omega = +1 reversing to -1 at t = 100 s (an aging amplifier).",
+             dict(omega=(1.0, 1.0, 1.0), omega_flip_time=100.0)),
+    Scenario("intermittent_fault", "Paper, but the loss of effectiveness (u_h = 0.3) switches on and "
+             "off: on for 10 s in every 20 s (the paper's open problem, Remark 5).",
+             dict(omega=None, u_h=0.3, u_h_schedule=FaultSchedule.intermittent(period=20.0, on_time=10.0))),
+    Scenario("stuck_actuator", "Paper, with the f-direction actuator stuck (u_h = 0: only the 100 N "
+             "bias passes) from t = 50 s.",
+             dict(omega=None, u_h=(0.0, 0.7, 0.7),
+                  u_h_schedule=(FaultSchedule.onset(50.0), FaultSchedule.always(), FaultSchedule.always()))),
+    Scenario("coarse_quantizer", "Paper, with a coarse quantizer: rho = 0.2 (delta = 0.67), u_min = 2e4 N.",
+             dict(omega=None, rho=0.2, u_min=2.0e4)),
+    Scenario("tight_saturation", "Paper, with u_M = 3e5 N per direction (action_scale follows u_M).",
+             dict(omega=None, u_M=3.0e5)),
+    Scenario("strong_current", "Paper, with a 3 m/s mean current (2.25x the drag) and U' = 0.5 m/s.",
+             dict(omega=None, U_bar=3.0, U_amp=0.5)),
+]}
+
+#: relative half-widths of the multiplicative uniform draws used by ``randomize=True``,
+#: plus ``fault_delay`` [s]: a uniform delay in [0, fault_delay] added to every fault window.
+DEFAULT_RANDOMIZATION = {"T": 0.2, "M": 0.2, "m": 0.1, "EA": 0.1, "c": 0.5, "U_bar": 0.25,
+                         "Theta_fg_mean": 0.5, "Theta_h_mean": 0.5, "u_h": 0.2, "fault_delay": 20.0}
+
+ENV_OPTIONS = ("scenario", "n_cells", "control_period", "episode_seconds", "observation",
+               "render_mode", "randomize", "initial_shape", "initial_amplitude", "action_scale")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything an env needs, resolved from a scenario and keyword overrides."""
+
+    scenario: str
+    riser: RiserParams
+    loads: LoadParams
+    actuators: ActuatorParams
+    numerics: NumericsParams
+    task: TaskSettings
+    episode_seconds: float
+    initial_shape: str
+    initial_amplitude: Any
+    action_scale: Any
+    randomize: dict
+
+    @property
+    def max_episode_steps(self) -> int:
+        return int(round(self.episode_seconds / self.numerics.control_period))
+
+    @property
+    def omega_random(self) -> bool:
+        return self.actuators.omega is None
+
+
+_OWNERS = [(RiserParams, "riser"), (LoadParams, "loads"), (ActuatorParams, "actuators"),
+           (NumericsParams, "numerics"), (TaskSettings, "task")]
+
+
+def allowed_names() -> list[str]:
+    names = [n for n in ENV_OPTIONS if n not in ("scenario", "render_mode", "observation")]
+    for cls, _ in _OWNERS:
+        names += record_fields(cls)
+    return sorted(set(names) - {"full"})
+
+
+def build_config(scenario: str = "paper", *, observation: str = "boundary", episode_seconds: float = 200.0,
+                 initial_shape: str = "paper", initial_amplitude=4.0, randomize=False,
+                 action_scale=None, **overrides) -> EnvConfig:
+    """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
+    if scenario not in SCENARIOS:
+        raise ValueError(f"scenario={scenario!r} is unknown; allowed: {sorted(SCENARIOS)}")
+    if observation not in ("boundary", "full"):
+        raise ValueError(f"observation={observation!r} is unknown; allowed: ['boundary', 'full']")
+    if initial_shape not in INITIAL_SHAPES:
+        raise ValueError(f"initial_shape={initial_shape!r} is unknown; allowed: {list(INITIAL_SHAPES)}")
+    amp = np.broadcast_to(np.asarray(initial_amplitude, dtype=float), (3,))
+    if not np.all(np.isfinite(amp)):
+        raise ValueError(f"initial_amplitude={initial_amplitude!r} must be finite")
+    try:
+        episode_seconds = float(episode_seconds)
+    except (TypeError, ValueError):
+        raise ValueError(f"episode_seconds={episode_seconds!r} must be a number > 0") from None
+    if not (episode_seconds > 0 and math.isfinite(episode_seconds)):
+        raise ValueError(f"episode_seconds={episode_seconds!r} is invalid; allowed: a finite number > 0")
+    merged = dict(SCENARIOS[scenario].overrides)
+    merged.update(overrides)
+    if action_scale is None:
+        action_scale = merged.pop("action_scale", None)
+    else:
+        merged.pop("action_scale", None)
+    unknown = sorted(set(merged) - set(allowed_names()))
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {unknown}; allowed: {allowed_names()}")
+    parts = {}
+    for cls, key in _OWNERS:
+        names = set(record_fields(cls))
+        kw = {k: v for k, v in merged.items() if k in names}
+        if cls is TaskSettings:
+            kw["full"] = observation == "full"
+        parts[key] = cls.make(**kw)
+    if action_scale is None:
+        action_scale = parts["actuators"].u_M
+    scale = np.broadcast_to(np.asarray(action_scale, dtype=float), (3,))
+    if not np.all(np.isfinite(scale) & (scale > 0)):
+        raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0 "
+                         "(give it explicitly when u_M is inf)")
+    rand = _randomization(randomize)
+    cfg = EnvConfig(scenario=scenario, episode_seconds=episode_seconds, initial_shape=initial_shape,
+                    initial_amplitude=tuple(amp.tolist()), action_scale=tuple(scale.tolist()),
+                    randomize=rand, **parts)
+    if cfg.max_episode_steps < 1:
+        raise ValueError(f"episode_seconds={episode_seconds} is shorter than one control period")
+    return cfg
+
+
+def _randomization(randomize) -> dict:
+    if randomize is False or randomize is None:
+        return {}
+    if randomize is True:
+        return dict(DEFAULT_RANDOMIZATION)
+    if not isinstance(randomize, dict):
+        raise ValueError(f"randomize={randomize!r} must be False, True or a dict name -> relative range")
+    allowed = set(record_fields(RiserParams)) | set(record_fields(LoadParams)) | {"u_h", "u_f", "fault_delay"}
+    allowed -= {"distributed", "vessel"}
+    for k, v in randomize.items():
+        if k not in allowed:
+            raise ValueError(f"randomize key {k!r} is unknown; allowed: {sorted(allowed)}")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 and (k == "fault_delay" or v < 1)):
+            raise ValueError(f"randomize[{k!r}]={v!r} is invalid; allowed: 0 <= value < 1 "
+                             "(fault_delay: seconds >= 0)")
+    return dict(randomize)
+
+
+def _delay(s: FaultSchedule, dt: float) -> FaultSchedule:
+    return FaultSchedule(windows=tuple((a + dt, b + dt) for a, b in s.windows),
+                         period=s.period, on_time=s.on_time, start=s.start + dt)
+
+
+def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
+    """Draw one episode's (riser, loads, actuators, omega) from ``rng`` (the env's np_random)."""
+    riser, loads, act = cfg.riser, cfg.loads, cfg.actuators
+    r = cfg.randomize
+    if r:
+        def draw(obj, names):
+            kw = {}
+            for n in names:
+                if n in r:
+                    val = getattr(obj, n)
+                    f = 1.0 + rng.uniform(-r[n], r[n], size=np.shape(val))
+                    kw[n] = tuple(np.asarray(val) * f) if np.ndim(val) else float(val * f)
+            return obj.replace(**kw) if kw else obj
+
+        riser = draw(riser, record_fields(RiserParams))
+        loads = draw(loads, [n for n in record_fields(LoadParams) if n not in ("distributed", "vessel")])
+        kw = {}
+        if "u_h" in r:
+            kw["u_h"] = tuple(np.clip(np.asarray(act.u_h) * (1 + rng.uniform(-r["u_h"], r["u_h"], 3)), 0, 1))
+        if "u_f" in r:
+            kw["u_f"] = tuple(np.asarray(act.u_f) * (1 + rng.uniform(-r["u_f"], r["u_f"], 3)))
+        if r.get("fault_delay", 0) > 0:
+            dt = float(rng.uniform(0.0, r["fault_delay"]))
+            kw["u_h_schedule"] = tuple(_delay(s, dt) for s in act.u_h_schedule)
+            kw["u_f_schedule"] = tuple(_delay(s, dt) for s in act.u_f_schedule)
+        if kw:
+            act = act.replace(**kw)
+    if act.omega is None:
+        omega = tuple(float(s) for s in rng.choice([-1.0, 1.0], size=3))
+    else:
+        omega = act.omega
+    return riser, loads, act, omega
+
+
+def describe(name: str) -> str:
+    return SCENARIOS[name].description
+
+
+def scenario_table() -> str:
+    """Markdown table of the scenarios (for the README)."""
+    rows = ["| scenario | what changes |", "|---|---|"]
+    rows += [f"| `{s.name}` | {s.description} |" for s in SCENARIOS.values()]
+    return "\n".join(rows)
+
+

@@ -1,0 +1,218 @@
+"""A batch of riser-vessel simulations on the numba kernel (used by the single and the vector env).
+
+Every env of the batch has its own parameter rows (physics, loads, actuators, task) so that
+domain randomisation is per env; all share ``n_cells``. One :meth:`Simulator.step` is one
+call into :func:`riser_gym.physics.kernel.step_batch`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from riser_gym import actuators as A
+from riser_gym import layout as Y
+from riser_gym.physics import kernel as K
+from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, Record, RiserParams, _positive
+
+
+class SimulationDiverged(RuntimeError):
+    """Raised by :meth:`Simulator.run` when a state becomes non-finite or leaves the bound."""
+
+
+@dataclass(frozen=True)
+class TaskSettings(Record):
+    """Observation scales and reward weights (dimensionless design choices of the env).
+
+    Attributes:
+        x_scale: displacement scale [m].
+        v_scale: velocity scale [m/s].
+        w_riser, w_top, w_effort: reward weights.
+        max_displacement: safety bound on |displacement| [m]; beyond it the episode terminates.
+        obs_bound: observations are clipped to [-obs_bound, obs_bound].
+        full: append the whole scaled state to the 12 boundary values.
+    """
+
+    x_scale: float = 5.0
+    v_scale: float = 1.0
+    w_riser: float = 1.0
+    w_top: float = 1.0
+    w_effort: float = 0.01
+    max_displacement: float = 50.0
+    obs_bound: float = 100.0
+    full: bool = False
+
+    def __post_init__(self):
+        for name in ("x_scale", "v_scale", "max_displacement", "obs_bound"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name)))
+        for name in ("w_riser", "w_top", "w_effort"):
+            w = getattr(self, name)
+            if not (isinstance(w, (int, float)) and 0 <= w < float("inf")):
+                raise ValueError(f"{name}={w!r} is invalid; allowed: a finite number >= 0")
+
+    def row(self):
+        return np.array([self.x_scale, self.v_scale, self.w_riser, self.w_top, self.w_effort,
+                         self.max_displacement, self.obs_bound, float(self.full)])
+
+
+def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsParams,
+                task: TaskSettings, actuators: ActuatorParams, omega, action_scale) -> None:
+    """Write one env's parameters into its P row (layout in :mod:`riser_gym.layout`)."""
+    row[[Y.P_L, Y.P_M_LIN, Y.P_M_VES, Y.P_T, Y.P_EI, Y.P_EA, Y.P_C]] = (
+        riser.l, riser.m, riser.M, riser.T, riser.EI, riser.EA, riser.c)
+    row[Y.P_DZ] = riser.l / numerics.n_cells
+    row[Y.P_DT_CTRL] = numerics.control_period
+    row[Y.P_CFL] = numerics.cfl_safety
+    row[Y.P_DIV] = numerics.divergence_bound
+    p = loads
+    row[Y.L_RHO:Y.L_VES + 1] = (p.rho_s, p.C_D, p.C_L, p.D, p.U_bar, p.U_amp, p.omega_c, p.St,
+                                p.A_D_ratio, p.alpha0, p.beta0, p.Theta_fg_mean, p.Theta_fg_amp,
+                                p.Theta_fg_freq, p.Theta_h_mean, p.Theta_h_amp, p.Theta_h_freq,
+                                float(p.distributed), float(p.vessel))
+    row[Y.K_XS:Y.K_OBSFULL + 1] = task.row()
+    A.pack_actuators(actuators, omega, action_scale, row)
+
+
+class Simulator:
+    """``n_envs`` riser-vessel systems advanced together, one control period per :meth:`step`.
+
+    Packed arrays (one row per env, see :mod:`riser_gym.layout`): ``P`` parameters, ``S`` state
+    and read-outs, ``obs`` (float32) observations. Views into them (b: env, d: f/g/h, j: node):
+
+        x, v: (n_envs, 3, n_cells + 1) displacement [m], velocity [m/s]
+        t: (n_envs,) time [s]; energy: (n_envs,) total mechanical energy [J]
+        rew: (n_envs, 4) reward, riser, top, effort; status: OK / DIVERGED / UNSAFE
+        events, saturated: (n_envs, 3) quantizer output changes, samples at saturation
+        last: (n_envs, 5, 3) commanded, saturated, quantized, applied, force [N]
+        fault_on: (n_envs, 3, 3) u_h active, u_f active, omega(t)
+    """
+
+    def __init__(self, n_envs: int = 1, numerics: NumericsParams | None = None,
+                 task: TaskSettings | None = None):
+        self.numerics = numerics or NumericsParams()
+        self.task_settings = task or TaskSettings()
+        B, N = int(n_envs), self.numerics.n_cells
+        self.n_envs, self.n_cells = B, N
+        self.n_obs = 12 + (6 * N if self.task_settings.full else 0)
+        n1 = N + 1
+        self.P = np.zeros((B, Y.N_PARAM))
+        self.S = np.zeros((B, Y.state_width(N)))
+        self.obs = np.zeros((B, self.n_obs), np.float32)
+        self._scratch = np.zeros((5, 9 * n1))
+        L, oi = 3 * n1, 9 * n1
+        self.x = self.S[:, 0:L].reshape(B, 3, n1)
+        self.v = self.S[:, L:2 * L].reshape(B, 3, n1)
+        self.F = self.S[:, 2 * L:3 * L].reshape(B, 3, n1)
+        self.info = self.S[:, oi:oi + Y.N_INFO]
+        assert np.shares_memory(self.x, self.S) and np.shares_memory(self.F, self.S)
+        self._oi = oi
+        for b in range(B):
+            self.configure(b)
+
+    # views into the info block
+    def _col(self, i, n=None):
+        return self.info[:, i] if n is None else self.info[:, i:i + n]
+
+    t = property(lambda self: self._col(Y.I_T))
+    energy = property(lambda self: self._col(Y.I_ENERGY))
+    max_disp = property(lambda self: self._col(Y.I_MAXD))
+    rew = property(lambda self: self._col(Y.I_REW, 4))
+    last = property(lambda self: self._col(Y.I_LAST, 15).reshape(self.n_envs, 5, 3))
+    fault_on = property(lambda self: self._col(Y.I_FAULT, 9).reshape(self.n_envs, 3, 3))
+    events = property(lambda self: self._col(Y.I_EVENTS, 3).astype(np.int64))
+    saturated = property(lambda self: self._col(Y.I_SATN, 3).astype(np.int64))
+    status = property(lambda self: self._col(Y.I_STATUS).astype(np.int64))
+    nsub = property(lambda self: self._col(Y.I_NSUB).astype(np.int64))
+
+    # ---- configuration ----------------------------------------------------------------
+    def configure(self, b: int, riser: RiserParams | None = None, loads: LoadParams | None = None,
+                  actuators: ActuatorParams | None = None, omega=None, action_scale=None):
+        """Set env b's parameters (defaults: the paper's). ``omega`` overrides ``actuators.omega``."""
+        riser = riser or RiserParams()
+        loads = loads or LoadParams()
+        actuators = actuators or ActuatorParams()
+        if omega is None:
+            omega = actuators.omega if actuators.omega is not None else (1.0, 1.0, 1.0)
+        if action_scale is None:
+            action_scale = actuators.u_M
+        scale = np.broadcast_to(np.asarray(action_scale, dtype=np.float64), (3,))
+        if not np.all(np.isfinite(scale) & (scale > 0)):
+            raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0"
+                             " (set it explicitly when u_M is inf)")
+        pack_params(self.P[b], riser, loads, self.numerics, self.task_settings, actuators, omega, scale)
+
+    def set_state(self, b: int, x, v, t: float = 0.0):
+        """Set env b's displacement and velocity (3, n_cells + 1) and reset its actuator state.
+
+        The clamp node is forced to 0.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        shape = (3, self.n_cells + 1)
+        if x.shape != shape or v.shape != shape:
+            raise ValueError(f"x and v must have shape {shape}, got {x.shape} and {v.shape}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v))):
+            raise ValueError("x and v must be finite")
+        self.x[b] = x
+        self.v[b] = v
+        self.x[b, :, 0] = 0.0
+        self.v[b, :, 0] = 0.0
+        self.info[b] = 0.0
+        self.info[b, Y.I_T] = t
+        self.info[b, Y.I_FAULT + 6:Y.I_FAULT + 9] = self.P[b, Y.A_BASE + Y.A_OMEGA::Y.N_ACT][:3]
+        K.refresh(self.S, self.P, self.obs, b)
+
+    def snapshot(self, b: int) -> np.ndarray:
+        """An exact copy of env b's dynamic state (x, v, F, time, actuator state, read-outs)."""
+        return np.concatenate([self.S[b], self.obs[b].astype(np.float64)])
+
+    def restore(self, b: int, snap: np.ndarray):
+        n = self.S.shape[1]
+        self.S[b] = snap[:n]
+        self.obs[b] = snap[n:]
+
+    # ---- stepping ---------------------------------------------------------------------
+    def step(self, commands) -> None:
+        """Advance all envs one control period under ``commands`` (n_envs, 3) [N], finite."""
+        K.step_batch(self.S, self.P, commands, self.obs, self._scratch)
+
+    def run(self, commands, n_steps: int) -> None:
+        """Step ``n_steps`` times with constant commands; raise SimulationDiverged on divergence."""
+        commands = np.ascontiguousarray(np.broadcast_to(commands, (self.n_envs, 3)), dtype=np.float64)
+        for _ in range(n_steps):
+            self.step(commands)
+            st = self.status
+            if np.any(st == Y.DIVERGED):
+                bad = np.flatnonzero(st == Y.DIVERGED).tolist()
+                raise SimulationDiverged(f"envs {bad} diverged at t = {self.t[bad[0]]:.3f} s")
+
+    # ---- read-outs --------------------------------------------------------------------
+    def energy_of(self, b: int = 0) -> float:
+        return float(K.energy(self.x[b], self.v[b], self.P[b]))
+
+    def substeps(self, b: int = 0) -> int:
+        return int(K.n_substeps(self.x[b], self.n_cells, self.P[b]))
+
+    def z(self, b: int = 0) -> np.ndarray:
+        return np.linspace(0.0, self.P[b, Y.P_L], self.n_cells + 1)
+
+
+def fundamental_period(r: RiserParams) -> float:
+    """Analytic small-amplitude transverse fundamental period [s] of a string with tip mass.
+
+    Root beta of beta tan beta = m l / M in (0, pi/2); omega = beta sqrt(T/m) / l. EI is neglected.
+    """
+    from math import sqrt, tan, pi
+
+    a = r.m * r.l / r.M
+    lo, hi = 0.0, pi / 2 - 1e-15
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid * tan(mid) < a:
+            lo = mid
+        else:
+            hi = mid
+    beta = 0.5 * (lo + hi)
+    return 2 * math.pi / (beta * sqrt(r.T / r.m) / r.l)

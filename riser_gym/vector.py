@@ -1,0 +1,123 @@
+"""The batched ``RiserVessel-v0``: B envs advanced by one call into the same numba kernel."""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from riser_gym.env import info_arrays, reset_slot, scale_actions, termination_cost
+from riser_gym.layout import I_REW, I_STATUS, OK
+from riser_gym.scenarios import build_config
+from riser_gym.simulator import Simulator
+
+
+class RiserVesselVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`~riser_gym.env.RiserVesselEnv` in one simulator.
+
+    Same keyword arguments as the single env. Env i reset with ``seed=s`` behaves exactly like a
+    single env reset with ``seed=s + i`` (per-env generators; per-env randomisation). Autoreset
+    is ``AutoresetMode.SAME_STEP``: a finished env is reset inside ``step``; its last observation
+    and info are in ``infos["final_obs"]`` (object array) and ``infos["final_info"]``. Infos are
+    arrays with a leading env axis and ``_key`` masks.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
+
+    def __init__(self, num_envs: int = 1, scenario: str = "paper", n_cells: int = 20,
+                 control_period: float = 0.06, episode_seconds: float = 200.0,
+                 observation: str = "boundary", render_mode: str | None = None,
+                 max_episode_steps: int | None = None, **kwargs):
+        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
+            raise ValueError(f"num_envs={num_envs!r} is invalid; allowed: an integer >= 1")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r} is unknown; allowed: [None, 'rgb_array']")
+        self.config = build_config(scenario, observation=observation, episode_seconds=episode_seconds,
+                                   n_cells=n_cells, control_period=control_period, **kwargs)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
+        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task)
+        self._scale = np.asarray(self.config.action_scale, dtype=np.float64)
+        self._term_cost = termination_cost(self.config.task)
+        b = self.config.task.obs_bound
+        self.single_observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
+        self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        self._steps = np.zeros(self.num_envs, np.int64)
+        self._cmd = np.zeros((self.num_envs, 3))
+        self._renderer = None
+
+    def _masked(self, info: dict, mask: np.ndarray) -> dict:
+        out = dict(info)
+        for k in info:
+            out["_" + k] = mask
+        return out
+
+    def reset(self, *, seed=None, options=None):
+        mask = np.ones(self.num_envs, bool)
+        if options and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"], bool)
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"reset_mask has shape {mask.shape}; allowed: ({self.num_envs},)")
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if np.ndim(seed) == 0 else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed has {len(seeds)} entries; allowed: an int or {self.num_envs} ints")
+            for i in np.flatnonzero(mask):
+                if seeds[i] is not None:
+                    self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
+        for i in np.flatnonzero(mask):
+            reset_slot(self.sim, i, self.config, self._rngs[i])
+            self._steps[i] = 0
+        return self.sim.obs.copy(), self._masked(info_arrays(self.sim), mask)
+
+    def step(self, actions):
+        scale_actions(actions, (self.num_envs, 3), self._scale, self._cmd)
+        sim = self.sim
+        sim.step(self._cmd)
+        self._steps += 1
+        terminated = sim.info[:, I_STATUS] != OK
+        truncated = (self._steps >= self.max_episode_steps) & ~terminated
+        rewards = sim.info[:, I_REW].copy()
+        if terminated.any():
+            left = np.maximum(0, self.max_episode_steps - self._steps)
+            rewards -= np.where(terminated, self._term_cost * left, 0.0)
+        obs = sim.obs.copy()
+        infos = info_arrays(sim)
+        done = terminated | truncated
+        if done.any():
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            idx = np.flatnonzero(done)
+            for i in idx:
+                final_obs[i] = obs[i].copy()
+            infos = self._masked(infos, np.ones(self.num_envs, bool))
+            infos["final_info"] = self._masked({k: v.copy() for k, v in info_arrays(sim).items()}, done)
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = done
+            infos["_final_info"] = done
+            for i in idx:
+                reset_slot(sim, i, self.config, self._rngs[i])
+                self._steps[i] = 0
+            obs[idx] = sim.obs[idx]
+            fresh = info_arrays(sim)
+            for k, v in fresh.items():
+                infos[k][idx] = v[idx]
+            return obs, rewards, terminated, truncated, infos
+        return obs, rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from riser_gym.render import RiserRenderer
+
+        if self._renderer is None:
+            self._renderer = RiserRenderer()
+        return self._renderer.draw(self.sim, 0, self.config.task.x_scale)
+
+    def close_extras(self, **kwargs):
+        self._renderer = None
