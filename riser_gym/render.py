@@ -31,12 +31,12 @@ class RiserRenderer:
         self.axh = self.fig.add_subplot(2, 2, 4)
 
     def draw(self, sim, b: int, x_scale: float):
-        from riser_gym.actuators import LAST_APPLIED, LAST_CMD
-        from riser_gym.physics.kernel import P_L
+        from riser_gym.layout import LAST_APPLIED, LAST_CMD
+        from riser_gym.layout import P_L
 
         z = sim.z(b)
         f, g, h = sim.x[b]
-        l = sim.phys[b, P_L]
+        l = sim.P[b, P_L]
         lim = max(2.0 * x_scale, float(np.abs(sim.x[b, :2]).max()) * 1.1)
         ax = self.ax3
         ax.cla()

@@ -1,0 +1,249 @@
+"""Reference controllers behind the SB3-style policy interface.
+
+Every controller has ``predict(obs, state=None, episode_start=None, deterministic=True)
+-> (action, state)`` and ``reset()``, so the benchmark treats a baseline and a trained SB3 model
+alike. ``obs`` is the env's boundary observation, shape (12,) or (n_envs, 12); the action is in
+the env's [-1, 1] units (command / action_scale). A controller sees only what a real one could:
+the boundary measurements, its own past commands and its own clock; never the true omega, the
+faults or the simulator's internals. The plant knowledge a designer has (l, M, the scales of
+the sensors, u_M) comes from :class:`PlantInfo`, built from the env's nominal configuration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+LOG_FLOAT_MAX = math.log(np.finfo(np.float64).max)  # e^k overflows beyond this (about 709.78)
+
+
+class NussbaumOverflow(FloatingPointError):
+    """The Nussbaum gain e^k cos(pi k / 2) left the float64 range (k > 709.78)."""
+
+
+@dataclass(frozen=True)
+class PlantInfo:
+    """What a controller designer knows about the plant (nominal values, SI units).
+
+    Attributes:
+        l: riser length [m]. M: vessel mass [kg]. u_M: saturation bound per direction [N].
+        action_scale: newtons per unit action, per direction. x_scale, v_scale: observation scales.
+        control_period: sampling period [s].
+    """
+
+    l: float = 1000.0
+    M: float = 9.6e6
+    u_M: tuple = (2e6, 2e6, 2e6)
+    action_scale: tuple = (2e6, 2e6, 2e6)
+    x_scale: float = 5.0
+    v_scale: float = 1.0
+    control_period: float = 0.06
+
+    @classmethod
+    def from_env(cls, env) -> PlantInfo:
+        cfg = env.unwrapped.config if hasattr(env, "unwrapped") else env.config
+        return cls(l=cfg.riser.l, M=cfg.riser.M, u_M=tuple(cfg.actuators.u_M),
+                   action_scale=tuple(cfg.action_scale), x_scale=cfg.task.x_scale,
+                   v_scale=cfg.task.v_scale, control_period=cfg.numerics.control_period)
+
+    def measurements(self, obs):
+        """(x_l, x'_l, v_l) [m, -, m/s], each (n, 3), from the scaled boundary observation."""
+        o = np.asarray(obs, dtype=np.float64).reshape(-1, np.shape(obs)[-1])[:, :12].reshape(-1, 3, 4)
+        return (o[:, :, 0] * self.x_scale, o[:, :, 1] * self.x_scale / self.l, o[:, :, 2] * self.v_scale)
+
+
+class Controller:
+    """Base class: batching, episode starts and the command-to-action conversion."""
+
+    def __init__(self, plant: PlantInfo | None = None):
+        self.plant = plant or PlantInfo()
+        self.n = 0
+        self.reset()
+
+    def reset(self, n_envs: int | None = None):
+        """Forget every internal state (all envs)."""
+        self.n = 0 if n_envs is None else n_envs
+
+    def _ensure(self, n: int):
+        if n != self.n:
+            self.reset(n)
+
+    def _reset_envs(self, mask: np.ndarray):  # override for stateful controllers
+        pass
+
+    def command(self, obs) -> np.ndarray:  # (n, 3) newtons
+        raise NotImplementedError
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs, dtype=np.float64)
+        single = obs.ndim == 1
+        batch = obs.reshape(1, -1) if single else obs
+        self._ensure(batch.shape[0])
+        if episode_start is not None:
+            mask = np.broadcast_to(np.asarray(episode_start, bool), (batch.shape[0],))
+            if mask.any():
+                self._reset_envs(mask)
+        u = self.command(batch)
+        action = (u / np.asarray(self.plant.action_scale)).astype(np.float32)
+        return (action[0] if single else action), state
+
+
+class ZeroControl(Controller):
+    """No control: the action is always 0."""
+
+    def command(self, obs):
+        return np.zeros((obs.shape[0], 3))
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """Gains of :class:`BoundaryPD`: u = -k_s (x-dot_l + beta l x'_l) - k_p x_l per direction."""
+
+    k_s: tuple = (1.0e7, 1.0e7, 1.0e7)  # [N s/m]
+    k_p: tuple = (1.0e6, 1.0e6, 1.0e6)  # [N/m]
+    beta: float = 4.9e-4  # [1/(m s)]
+
+
+class BoundaryPD(Controller):
+    """The paper's unnamed "comparison control": a classic boundary damper plus position feedback.
+
+    u_d = -k_s s - k_p x_l with s = x-dot_l + beta l x'_l. It assumes omega = +1 and ignores the
+    saturation: its commands exceed u_M (the env clips them).
+    """
+
+    def __init__(self, plant: PlantInfo | None = None, gains: PDGains | None = None):
+        self.gains = gains or PDGains()
+        super().__init__(plant)
+
+    def command(self, obs):
+        x, xp, v = self.plant.measurements(obs)
+        g = self.gains
+        s = v + g.beta * self.plant.l * xp
+        return -np.asarray(g.k_s) * s - np.asarray(g.k_p) * x
+
+
+@dataclass(frozen=True)
+class FTCGains:
+    """Parameters of :class:`AdaptiveFTC` (paper Table I names), per direction (f, g, h).
+
+    Attributes:
+        beta: weight of the slope in s = x-dot_l + beta l x'_l [1/(m s)] (shared).
+        k1, k2: feedback gains of Pi [N s/m].
+        kappa: adaptation rate of D-hat. gamma: adaptation rate of the Nussbaum argument k.
+        sigma0, sigma_rate: sigma(t) = sigma0 exp(-sigma_rate t) (leakage and robust-term width).
+        k_cap: safeguard: N(k) = e^min(k, k_cap) cos(pi k / 2), so the gain stays finite while the
+            sign search (the cosine) goes on; inf: the literal law (e^k overflows past k = 709.78).
+        use_tanh: command u_M tanh(u_d / u_M) (the paper's saturation design) instead of u_d.
+    """
+
+    beta: float = 4.9e-4
+    k1: tuple = (2.0, 4.0, 3.0)
+    k2: tuple = (5.0e7, 1.0e7, 6.0e7)
+    kappa: tuple = (1.0, 1.0, 1.0)
+    gamma: tuple = (1.0e-3, 1.0e-3, 1.0e-3)
+    sigma0: float = 1.0
+    sigma_rate: float = 0.01
+    k_cap: float = math.inf
+    use_tanh: bool = True
+    notes: str = field(default="", compare=False)
+
+
+#: The paper's literal Table I (k overflows within seconds, see the tests) and the tuned set
+#: (found by ``python -m baselines.tune``; procedure and evidence in the README).
+FTC_PARAMS = {
+    "table1": FTCGains(notes="paper Table I, literal"),
+    "tuned": FTCGains(beta=4.9e-4, k1=(2.0e7, 2.0e7, 2.0e7), k2=(1.0e5, 1.0e5, 1.0e5),
+                      kappa=(1.0, 1.0, 1.0), gamma=(1.0e-13, 1.0e-13, 1.0e-13), k_max=12.0,
+                      notes="see baselines/tune.py"),
+}
+
+
+def nussbaum(k, k_cap=math.inf):
+    """N(k) = e^k cos(pi k / 2), with the magnitude factor capped at e^k_cap."""
+    return np.exp(np.minimum(k, k_cap)) * np.cos(0.5 * np.pi * k)
+
+
+class AdaptiveFTC(Controller):
+    """The paper's adaptive quantized fault-tolerant boundary controller (eqs. 27-38).
+
+    Per direction, with top measurements (x_l, x'_l, x-dot_l) and x-dot'_l by backward
+    difference of the measured slope (paper Remark 3)::
+
+        s   = x-dot_l + beta l x'_l
+        Pi  = M beta l x-dot'_l + k1 s + 2 k2 (x-dot_l - beta l x'_l) + s D^2 / sqrt(s^2 D^2 + sigma^2)
+        u_d = -N(k) Pi,   N(k) = e^k cos(pi k / 2)
+        dk/dt = gamma s Pi,   dD/dt = kappa s - kappa sigma(t) D,   sigma(t) = sigma0 e^(-sigma_rate t)
+
+    Discrete time (period dt, signals held over the period): k by forward Euler; the safeguard
+    caps the magnitude factor, N(k) = e^min(k, k_cap) cos(pi k / 2) (the search of N(k)
+    multiplies the gain by about e^2 per half-turn; clamping k itself could freeze it at a zero
+    or at the wrong sign of the cosine);
+    D by the exact solution of its linear ODE, stable for any kappa, sigma > 0 (explicit Euler
+    diverges for kappa sigma dt > 2). The command is u_M tanh(u_d / u_M) (the paper's
+    hyperbolic-tangent design) unless ``use_tanh=False``. Raises :class:`NussbaumOverflow` when
+    k passes 709.78 (e^k overflows), which is what the literal Table I does.
+    """
+
+    def __init__(self, plant: PlantInfo | None = None, params: str | FTCGains = "tuned"):
+        if isinstance(params, str):
+            if params not in FTC_PARAMS:
+                raise ValueError(f"params={params!r} is unknown; allowed: {sorted(FTC_PARAMS)}")
+            params = FTC_PARAMS[params]
+        self.gains = params
+        super().__init__(plant)
+
+    def reset(self, n_envs: int | None = None):
+        super().reset(n_envs)
+        n = self.n
+        self.k = np.zeros((n, 3))
+        self.D = np.zeros((n, 3))
+        self.t = np.zeros((n, 1))
+        self.prev_slope = np.full((n, 3), np.nan)
+        self.k_history_max = np.zeros((n, 3))
+
+    def _reset_envs(self, mask):
+        for a in (self.k, self.D, self.t, self.k_history_max):
+            a[mask] = 0.0
+        self.prev_slope[mask] = np.nan
+
+    def command(self, obs):
+        g, p = self.gains, self.plant
+        dt = p.control_period
+        x, xp, v = p.measurements(obs)
+        xpdot = np.where(np.isnan(self.prev_slope), 0.0, (xp - np.nan_to_num(self.prev_slope)) / dt)
+        self.prev_slope = xp.copy()
+        bl = g.beta * p.l
+        s = v + bl * xp
+        sigma = g.sigma0 * np.exp(-g.sigma_rate * self.t)
+        D2 = self.D * self.D
+        robust = s * D2 / np.sqrt(s * s * D2 + sigma * sigma)
+        Pi = p.M * bl * xpdot + np.asarray(g.k1) * s + 2.0 * np.asarray(g.k2) * (v - bl * xp) + robust
+        if np.any(np.minimum(self.k, g.k_cap) > LOG_FLOAT_MAX):
+            raise NussbaumOverflow(f"Nussbaum argument k = {self.k.max():.1f} > {LOG_FLOAT_MAX:.2f} "
+                                   f"at t = {self.t.max():.2f} s: e^k overflows float64")
+        u_d = -nussbaum(self.k, g.k_cap) * Pi
+        uM = np.asarray(p.u_M)
+        u = uM * np.tanh(u_d / uM) if g.use_tanh else u_d
+        # adaptation over the period
+        self.k = self.k + dt * np.asarray(g.gamma) * s * Pi
+        self.k_history_max = np.maximum(self.k_history_max, np.abs(self.k))
+        a = np.asarray(g.kappa) * sigma * dt
+        decay = np.exp(-a)
+        self.D = self.D * decay + (s / sigma) * (1.0 - decay)
+        self.t = self.t + dt
+        return u
+
+
+CONTROLLERS = {"zero": ZeroControl, "pd": BoundaryPD, "ftc": AdaptiveFTC}
+
+
+def make_controller(name: str, env=None, **kwargs) -> Controller:
+    """Build a named baseline (``zero``, ``pd``, ``ftc``, ``ftc-table1``) for ``env``."""
+    plant = PlantInfo.from_env(env) if env is not None else PlantInfo()
+    if name == "ftc-table1":
+        return AdaptiveFTC(plant, "table1")
+    if name not in CONTROLLERS:
+        raise ValueError(f"controller={name!r} is unknown; allowed: {sorted(CONTROLLERS) + ['ftc-table1']}")
+    return CONTROLLERS[name](plant, **kwargs)

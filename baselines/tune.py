@@ -1,0 +1,104 @@
+"""Rerunnable tuning of the "tuned" AdaptiveFTC gains (a documented grid search).
+
+Procedure: the structure of the law stays exactly the paper's; only its gains change. Every
+combination of the grid below is run for 200 s in the ``paper`` scenario with domain
+randomisation on (T, M, m, EA, c, current, disturbance means, u_h and the fault timing drawn
+per seed; see ``riser_gym.scenarios.DEFAULT_RANDOMIZATION``), on tuning seeds 100-102, with
+omega = +1 and omega = -1. So the gains are not fitted to the nominal paper case that the
+acceptance tests and the benchmark evaluate. The score is the mean over these 6 episodes of
+(rms_f + rms_g) / (rms_f + rms_g of ZeroControl on the same episode), where rms is the RMS
+deflection over the riser and over t in [100, 200] s; a terminated episode scores 10. The h
+direction gets its own pick by the same score on rms_h (``score_h``).
+
+    python -m baselines.tune [--quick] [--out tune_results.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+
+import riser_gym  # noqa: F401
+from baselines.controllers import AdaptiveFTC, FTCGains, PlantInfo, ZeroControl
+from riser_gym.metrics import episode_metrics, rollout
+
+GRID = {
+    "k1": [1e6, 2e6, 5e6, 1e7],
+    "k2": [1e4, 1e5],
+    "beta": [4.9e-4, 1e-3, 4.9e-3],
+    "gamma": [1e-6, 3e-6, 1e-5],
+    "kappa": [1.0],
+    "k_cap": [8.0, 12.0],
+}
+QUICK_GRID = {"k1": [2e6], "k2": [1e4], "beta": [4.9e-4], "gamma": [3e-6], "kappa": [1.0], "k_cap": [8.0, 12.0]}
+TUNING_SEEDS = (100, 101, 102)
+OMEGAS = ((1.0, 1.0, 1.0), (-1.0, -1.0, -1.0))
+
+
+def gains_of(c: dict) -> FTCGains:
+    return FTCGains(beta=c["beta"], k1=(c["k1"],) * 3, k2=(c["k2"],) * 3, kappa=(c["kappa"],) * 3,
+                    gamma=(c["gamma"],) * 3, k_cap=c["k_cap"])
+
+
+CASES = [(seed, om) for seed in TUNING_SEEDS for om in OMEGAS]
+
+
+def _episode(args):
+    which, c, (seed, omega) = args
+    env = gym.make("RiserVessel-v0", scenario="paper", omega=omega, randomize=True)
+    plant = PlantInfo.from_env(env)
+    pol = ZeroControl(plant) if which == "zero" else AdaptiveFTC(plant, gains_of(c))
+    return episode_metrics(rollout(pol, env, seed=seed))
+
+
+def score(ms, zeros, keys=("rms_f", "rms_g")) -> float:
+    vals = []
+    for m, z in zip(ms, zeros):
+        if m["terminated"]:
+            vals.append(10.0)
+        else:
+            vals.append(sum(m[k] for k in keys) / sum(z[k] for k in keys))
+    return float(np.mean(vals))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--out", default="tune_results.json")
+    args = ap.parse_args(argv)
+    grid = QUICK_GRID if args.quick else GRID
+    combos = [dict(zip(grid, v)) for v in itertools.product(*grid.values())]
+    t0 = time.time()
+    with ProcessPoolExecutor(args.workers) as ex:
+        zeros = list(ex.map(_episode, [("zero", None, case) for case in CASES]))
+        jobs = [("ftc", c, case) for c in combos for case in CASES]
+        res = list(ex.map(_episode, jobs, chunksize=4))
+    rows = []
+    n = len(CASES)
+    for i, c in enumerate(combos):
+        ms = res[n * i:n * i + n]
+        red = [1 - (m["rms_f"] + m["rms_g"]) / (z["rms_f"] + z["rms_g"]) for m, z in zip(ms, zeros)]
+        rows.append({**c, "score": score(ms, zeros), "score_h": score(ms, zeros, ("rms_h",)),
+                     "worst_reduction_fg": float(min(red)),
+                     "mean_reduction_fg": float(np.mean(red)),
+                     "terminated": sum(m["terminated"] for m in ms)})
+    rows.sort(key=lambda r: r["score"])
+    print(f"{len(combos)} combinations x {len(OMEGAS)} omegas in {time.time() - t0:.0f} s; best 10:")
+    for r in rows[:10]:
+        print(r)
+    with open(args.out, "w") as f:
+        json.dump({"grid": grid, "seeds": TUNING_SEEDS, "omegas": OMEGAS, "results": rows}, f, indent=1)
+    best_h = min(rows, key=lambda r: r["score_h"])
+    print("best for h (directions are tuned separately, the coupling is weak):", best_h)
+    print("best f, g:", gains_of(rows[0]))
+
+
+if __name__ == "__main__":
+    main()

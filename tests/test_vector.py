@@ -1,0 +1,77 @@
+"""The batched env: same kernel, equivalence with the single env, autoreset, infos."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import riser_gym  # noqa: F401
+from riser_gym.vector import RiserVesselVectorEnv
+
+KW = dict(scenario="paper", randomize=True, episode_seconds=3.0)
+
+
+def test_make_vec_uses_vector_entry_point():
+    venv = gym.make_vec("RiserVessel-v0", num_envs=4)
+    assert isinstance(venv.unwrapped, RiserVesselVectorEnv)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    obs, infos = venv.reset(seed=0)
+    assert obs.shape == (4, 12) and obs.dtype == np.float32
+    assert infos["t"].shape == (4,) and infos["_t"].all()
+    assert venv.observation_space.contains(obs)
+
+
+def test_env_i_equals_single_env_seeded_i_across_autoreset():
+    B, seed = 5, 11
+    venv = RiserVesselVectorEnv(num_envs=B, **KW)
+    singles = [gym.make("RiserVessel-v0", **KW) for _ in range(B)]
+    vobs, _ = venv.reset(seed=seed)
+    sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    np.testing.assert_array_equal(vobs, np.stack(sobs))
+    rng = np.random.default_rng(0)
+    n_done = 0
+    for step in range(120):  # 50 steps per episode: crosses two autoresets
+        a = rng.uniform(-1.2, 1.2, (B, 3)).astype(np.float32)
+        vobs, vr, vte, vtr, vinfo = venv.step(a)
+        for i, e in enumerate(singles):
+            o, r, te, tr, info = e.step(a[i])
+            assert vr[i] == r and vte[i] == te and vtr[i] == tr
+            assert vinfo["energy"][i] == info["energy"] or te or tr
+            if te or tr:
+                n_done += 1
+                np.testing.assert_array_equal(vinfo["final_obs"][i], o)
+                assert vinfo["final_info"]["energy"][i] == info["energy"]
+                assert vinfo["_final_obs"][i]
+                o, info = e.reset()
+                assert vinfo["t"][i] == 0.0
+            np.testing.assert_array_equal(vobs[i], o)
+    assert n_done == 2 * B
+
+
+def test_bad_actions_rejected_without_side_effects():
+    venv = RiserVesselVectorEnv(num_envs=3)
+    venv.reset(seed=0)
+    S = venv.sim.S.copy()
+    for bad in (np.zeros((2, 3)), np.full((3, 3), np.nan)):
+        with pytest.raises(ValueError, match="action"):
+            venv.step(bad)
+    assert np.array_equal(venv.sim.S, S)
+
+
+def test_reset_mask_and_seed_list():
+    venv = RiserVesselVectorEnv(num_envs=3)
+    venv.reset(seed=[1, 2, 3])
+    for _ in range(5):
+        venv.step(np.zeros((3, 3), np.float32))
+    t_before = venv.sim.t.copy()
+    venv.reset(options={"reset_mask": np.array([True, False, False])})
+    assert venv.sim.t[0] == 0.0 and venv.sim.t[1] == t_before[1]
+
+
+def test_vector_kwargs_match_single():
+    venv = gym.make_vec("RiserVessel-v0", num_envs=2, scenario="free", n_cells=30, observation="full",
+                        T=8.11e7)
+    assert venv.single_observation_space.shape == (12 + 180,)
+    assert venv.unwrapped.config.riser.T == 8.11e7
+    with pytest.raises(ValueError, match="scenario"):
+        RiserVesselVectorEnv(num_envs=2, scenario="bogus")
