@@ -86,6 +86,7 @@ class Controller:
             if mask.any():
                 self._reset_envs(mask)
         u = self.command(batch)
+        self.last_command = u  # newtons, before the env's clipping to [-1, 1]
         action = (u / np.asarray(self.plant.action_scale)).astype(np.float32)
         return (action[0] if single else action), state
 
@@ -154,9 +155,10 @@ class FTCGains:
 #: (found by ``python -m baselines.tune``; procedure and evidence in the README).
 FTC_PARAMS = {
     "table1": FTCGains(notes="paper Table I, literal"),
-    "tuned": FTCGains(beta=4.9e-4, k1=(2.0e7, 2.0e7, 2.0e7), k2=(1.0e5, 1.0e5, 1.0e5),
-                      kappa=(1.0, 1.0, 1.0), gamma=(1.0e-13, 1.0e-13, 1.0e-13), k_max=12.0,
-                      notes="see baselines/tune.py"),
+    "tuned": FTCGains(beta=1.0e-3, k1=(1.0e7, 1.0e7, 1.0e8), k2=(1.0e5, 1.0e5, 1.0e6),
+                      kappa=(1.0, 1.0, 1.0), gamma=(3.0e-6, 3.0e-6, 3.0e-7), k_cap=12.0,
+                      notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
+                            "omega = +-1): f, g from the best score, h from the best score_h"),
 }
 
 

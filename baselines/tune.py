@@ -3,9 +3,9 @@
 Procedure: the structure of the law stays exactly the paper's; only its gains change. Every
 combination of the grid below is run for 200 s in the ``paper`` scenario with domain
 randomisation on (T, M, m, EA, c, current, disturbance means, u_h and the fault timing drawn
-per seed; see ``riser_gym.scenarios.DEFAULT_RANDOMIZATION``), on tuning seeds 100-102, with
+per seed; see ``riser_gym.scenarios.DEFAULT_RANDOMIZATION``), on tuning seeds 100-105, with
 omega = +1 and omega = -1. So the gains are not fitted to the nominal paper case that the
-acceptance tests and the benchmark evaluate. The score is the mean over these 6 episodes of
+acceptance tests and the benchmark evaluate. The score is the mean over these 12 episodes of
 (rms_f + rms_g) / (rms_f + rms_g of ZeroControl on the same episode), where rms is the RMS
 deflection over the riser and over t in [100, 200] s; a terminated episode scores 10. The h
 direction gets its own pick by the same score on rms_h (``score_h``).
@@ -28,16 +28,22 @@ import riser_gym  # noqa: F401
 from baselines.controllers import AdaptiveFTC, FTCGains, PlantInfo, ZeroControl
 from riser_gym.metrics import episode_metrics, rollout
 
+# Earlier passes (3 seeds): k1 in 1e6..1e7, k2 in 1e4..1e5, beta up to 4.9e-3, gamma 1e-6..1e-5,
+# k_cap 8 or 12 put the best f/g gains at the k1 = 1e7 edge, beta = 4.9e-4, k_cap = 12 mattering
+# little; a second pass (k1 up to 5e7, k2 up to 1e6) favoured k1 = 1e7, k2 = 1e6, gamma = 1e-6,
+# but the outcome of the Nussbaum sign search is erratic from episode to episode, so this last
+# pass uses 6 seeds and adds smaller gammas (slower sign search: with omega = +1, k must stay
+# below 1 for the whole episode, since k only grows while the disturbances keep s away from 0).
 GRID = {
-    "k1": [1e6, 2e6, 5e6, 1e7],
-    "k2": [1e4, 1e5],
-    "beta": [4.9e-4, 1e-3, 4.9e-3],
-    "gamma": [1e-6, 3e-6, 1e-5],
+    "k1": [1e7, 3e7, 1e8],
+    "k2": [1e5, 1e6],
+    "beta": [4.9e-4, 1e-3],
+    "gamma": [1e-8, 3e-8, 1e-7, 3e-7, 1e-6, 3e-6],
     "kappa": [1.0],
-    "k_cap": [8.0, 12.0],
+    "k_cap": [12.0],
 }
 QUICK_GRID = {"k1": [2e6], "k2": [1e4], "beta": [4.9e-4], "gamma": [3e-6], "kappa": [1.0], "k_cap": [8.0, 12.0]}
-TUNING_SEEDS = (100, 101, 102)
+TUNING_SEEDS = (100, 101, 102, 103, 104, 105)
 OMEGAS = ((1.0, 1.0, 1.0), (-1.0, -1.0, -1.0))
 
 

@@ -148,8 +148,8 @@ class RiserVesselEnv(gym.Env):
     | 4k+3 | top slope rate d-dot'_l | v_scale / l |
 
     ``"full"``: the 12 values followed by all nodal displacements (nodes 1..N of f, g, h) over
-    x_scale and all nodal velocities over v_scale: 12 + 6 N values. Everything is clipped to
-    [-100, 100].
+    x_scale and all nodal velocities over v_scale: 12 + 6 N values. ``include_action=True``
+    appends the last clipped action (3 values). Everything is clipped to [-100, 100].
 
     ## Rewards
 

@@ -12,12 +12,13 @@ P_L, P_M_LIN, P_M_VES, P_T, P_EI, P_EA, P_C, P_DZ, P_DT_CTRL, P_CFL, P_DIV = ran
 # ---- P: loads
 _L = 11
 (L_RHO, L_CD, L_CL, L_D, L_UBAR, L_UAMP, L_OMC, L_ST, L_AD, L_ALPHA, L_BETA, L_THFG0, L_THFG1,
- L_THFGW, L_THH0, L_THH1, L_THHW, L_DIST, L_VES) = range(_L, _L + 19)
+ L_THFGW, L_THH0, L_THH1, L_THHW, L_DIST, L_VES,
+ L_CALPHA, L_SALPHA, L_CBETA, L_SBETA) = range(_L, _L + 23)  # the last four: cos/sin of the phases
 # ---- P: task (observation scales, reward weights, bounds)
-_K = _L + 19
-K_XS, K_VS, K_WR, K_WT, K_WE, K_MAXD, K_OBSB, K_OBSFULL = range(_K, _K + 8)
+_K = _L + 23
+K_XS, K_VS, K_WR, K_WT, K_WE, K_MAXD, K_OBSB, K_OBSFULL, K_OBSACT = range(_K, _K + 9)
 # ---- P: actuators, column A_BASE + N_ACT * d + field
-A_BASE = _K + 8
+A_BASE = _K + 9
 A_UM, A_QUANT, A_RHO, A_UMIN, A_UH, A_UF, A_OMEGA, A_FLIP, A_SCALE = range(9)
 N_ACT = 9
 # ---- P: fault schedules, block W_BASE + W_SIZE * (3 * kind + d), kind 0: u_h, 1: u_f

@@ -16,9 +16,14 @@ from riser_gym.registration import ENV_ID
 
 @dataclass
 class Trajectory:
-    """One episode: times (n,), riser shapes (n, 3, N+1), commands and applied forces (n, 3)."""
+    """One episode: times (n,), riser shapes (n, 3, N+1), commands and applied forces (n, 3).
+
+    ``u_desired`` is the policy's own command before the env clips the action (a baseline's
+    ``last_command``; for other policies the clipped command).
+    """
 
     t: np.ndarray
+    u_desired: np.ndarray
     x: np.ndarray
     u_command: np.ndarray
     u_saturated: np.ndarray
@@ -44,7 +49,8 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
     obs, info = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
-    rec = {k: [] for k in ("t", "x", "u_command", "u_saturated", "u_quantized", "u_applied", "reward")}
+    rec = {k: [] for k in ("t", "x", "u_desired", "u_command", "u_saturated", "u_quantized", "u_applied",
+                           "reward")}
     state, start = None, np.ones(1, bool)
     step = 0
     terminated = diverged = False
@@ -58,6 +64,8 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
             rec["x"].append(sim.x[0].copy())
             for k in ("u_command", "u_saturated", "u_quantized", "u_applied"):
                 rec[k].append(info[k])
+            desired = getattr(policy, "last_command", None)
+            rec["u_desired"].append(info["u_command"] if desired is None else np.reshape(desired, -1)[:3])
             rec["reward"].append(r)
         if terminated or truncated:
             diverged = info["diverged"]
@@ -123,7 +131,7 @@ def episode_metrics(traj: Trajectory, t0: float = 100.0) -> dict:
         "peak_top_after_t0": top_peak,
         "settling_time": settling_time(traj),
         "control_energy": float(np.sum(traj.u_applied ** 2) * dt),
-        "peak_u_over_uM": float(np.nanmax(np.abs(traj.u_command) / uM)),
+        "peak_u_over_uM": float(np.nanmax(np.abs(traj.u_desired) / uM)),
         "saturation_fraction": float(np.mean(np.abs(traj.u_command) >= uM)),
         "quantizer_events_per_s": float(np.sum(traj.events) / max(duration, dt)),
         "return": float(np.sum(traj.reward)),

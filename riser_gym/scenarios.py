@@ -103,7 +103,7 @@ def allowed_names() -> list[str]:
     names = [n for n in ENV_OPTIONS if n not in ("scenario", "render_mode", "observation")]
     for cls, _ in _OWNERS:
         names += record_fields(cls)
-    return sorted(set(names) - {"full"})
+    return sorted(set(names) - {"full"})  # "full" is set by observation=
 
 
 def build_config(scenario: str = "paper", *, observation: str = "boundary", episode_seconds: float = 200.0,

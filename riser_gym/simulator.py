@@ -33,6 +33,9 @@ class TaskSettings(Record):
         max_displacement: safety bound on |displacement| [m]; beyond it the episode terminates.
         obs_bound: observations are clipped to [-obs_bound, obs_bound].
         full: append the whole scaled state to the 12 boundary values.
+        include_action: append the last (clipped) action, 3 values, to the observation (a
+            controller's own past command; lets a memoryless policy with frame stacking infer
+            the sign of the control gain).
     """
 
     x_scale: float = 5.0
@@ -43,6 +46,7 @@ class TaskSettings(Record):
     max_displacement: float = 50.0
     obs_bound: float = 100.0
     full: bool = False
+    include_action: bool = False
 
     def __post_init__(self):
         for name in ("x_scale", "v_scale", "max_displacement", "obs_bound"):
@@ -54,7 +58,8 @@ class TaskSettings(Record):
 
     def row(self):
         return np.array([self.x_scale, self.v_scale, self.w_riser, self.w_top, self.w_effort,
-                         self.max_displacement, self.obs_bound, float(self.full)])
+                         self.max_displacement, self.obs_bound, float(self.full),
+                         float(self.include_action)])
 
 
 def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsParams,
@@ -71,7 +76,8 @@ def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsPa
                                 p.A_D_ratio, p.alpha0, p.beta0, p.Theta_fg_mean, p.Theta_fg_amp,
                                 p.Theta_fg_freq, p.Theta_h_mean, p.Theta_h_amp, p.Theta_h_freq,
                                 float(p.distributed), float(p.vessel))
-    row[Y.K_XS:Y.K_OBSFULL + 1] = task.row()
+    row[Y.L_CALPHA:Y.L_SBETA + 1] = (math.cos(p.alpha0), math.sin(p.alpha0), math.cos(p.beta0), math.sin(p.beta0))
+    row[Y.K_XS:Y.K_OBSACT + 1] = task.row()
     A.pack_actuators(actuators, omega, action_scale, row)
 
 
@@ -95,7 +101,7 @@ class Simulator:
         self.task_settings = task or TaskSettings()
         B, N = int(n_envs), self.numerics.n_cells
         self.n_envs, self.n_cells = B, N
-        self.n_obs = 12 + (6 * N if self.task_settings.full else 0)
+        self.n_obs = 12 + (6 * N if self.task_settings.full else 0) + (3 if self.task_settings.include_action else 0)
         n1 = N + 1
         self.P = np.zeros((B, Y.N_PARAM))
         self.S = np.zeros((B, Y.state_width(N)))

@@ -4,32 +4,18 @@ import numpy as np
 import pytest
 
 from riser_gym.initial import initial_state
-from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, RiserParams
+from riser_gym.params import NumericsParams, RiserParams
 from riser_gym.simulator import SimulationDiverged, Simulator, fundamental_period
-
-FREE = dict(loads=LoadParams.none(), actuators=ActuatorParams.ideal())
-
+from riser_gym.verification import energy_history, free_simulator, measured_period, static_top
 
 def make_sim(n_cells=20, riser=None, cfl=0.9, **num):
-    sim = Simulator(1, NumericsParams(n_cells=n_cells, cfl_safety=cfl, **num))
-    sim.configure(0, riser or RiserParams(), action_scale=1.0, **FREE)
-    return sim
+    return free_simulator(n_cells, riser, cfl, **num)
 
 
 def test_energy_conserved_without_loads_and_damping():
-    sim = make_sim(riser=RiserParams(c=0.0))
-    x0, v0 = initial_state("paper", 4.0, 20, 1000.0)
-    sim.set_state(0, x0, v0)
-    E0 = sim.energy_of()
-    zero = np.zeros((1, 3))
-    E, subs = [], 0
-    while subs < 100_000:
-        sim.step(zero)
-        subs += int(sim.nsub[0])
-        E.append(sim.energy[0])
-    rel = np.asarray(E) / E0 - 1.0
+    rel = energy_history(100_000)
     assert np.abs(rel).max() < 1e-5
-    # no trend: the mean error of the last tenth is no larger than in the first tenth (+ noise)
+    # no trend: the mean error of the last tenth equals that of the first tenth (to noise)
     n = len(rel) // 10
     assert abs(rel[-n:].mean() - rel[:n].mean()) < 1e-7
     slope = np.polyfit(np.arange(len(rel)), rel, 1)[0] * len(rel)
@@ -37,35 +23,9 @@ def test_energy_conserved_without_loads_and_damping():
 
 
 def test_energy_never_increases_with_damping():
-    sim = make_sim(riser=RiserParams(c=50.0))
-    x0, v0 = initial_state("paper", 4.0, 20, 1000.0)
-    sim.set_state(0, x0, v0)
-    zero = np.zeros((1, 3))
-    E = [sim.energy[0]]
-    for _ in range(3000):
-        sim.step(zero)
-        E.append(sim.energy[0])
-    dE = np.diff(E)
-    assert np.all(dE <= 1e-12 * E[0])
-    assert E[-1] < 0.9 * E[0]
-
-
-def measured_period(n_cells, cfl=0.05, amp=0.01):
-    """Period from a least-squares fit of the top's zero crossings (linear regime)."""
-    sim = make_sim(n_cells, RiserParams(c=0.0), cfl=cfl)
-    x0, v0 = initial_state("paper", (amp, 0.0, 0.0), n_cells, 1000.0)
-    sim.set_state(0, x0, v0)
-    zero = np.zeros((1, 3))
-    top, ts = [], []
-    for _ in range(int(8 * 37.2 / 0.06)):
-        sim.step(zero)
-        top.append(sim.x[0, 0, -1])
-        ts.append(sim.t[0])
-    top, ts = np.asarray(top), np.asarray(ts)
-    i = np.flatnonzero(np.sign(top[1:]) != np.sign(top[:-1]))
-    tc = ts[i] - top[i] * (ts[i + 1] - ts[i]) / (top[i + 1] - top[i])
-    slope = np.polyfit(np.arange(len(tc)), tc, 1)[0]
-    return 2.0 * slope
+    rel = energy_history(9_000, c=50.0)
+    assert np.all(np.diff(rel) <= 1e-12)
+    assert rel[-1] < -0.1
 
 
 def test_fundamental_period_matches_analytic_root():
@@ -82,32 +42,24 @@ def test_period_converges_at_second_order():
     assert 3.0 < r1 < 5.0 and 3.0 < r2 < 5.0, errs
 
 
-def settle(sim, force, seconds):
-    cmd = np.asarray(force, dtype=float).reshape(1, 3)
-    sim.run(cmd, int(seconds / 0.06))
-
-
 def test_static_axial_deflection():
-    r = RiserParams(c=1.2e3)
-    sim = make_sim(riser=r)
-    sim.set_state(0, *initial_state("rest", 0.0, 20, r.l))
-    F = 1e5
-    settle(sim, (0.0, 0.0, F), 1200)
+    r, F = RiserParams(), 1e5
     # exact in the discrete model too: EA e = F in every cell
-    assert sim.x[0, 2, -1] == pytest.approx(F * r.l / r.EA, rel=1e-9)
-    assert np.abs(sim.v[0]).max() < 1e-9
+    assert static_top((0.0, 0.0, F), c=1.2e3)[2] == pytest.approx(F * r.l / r.EA, rel=1e-9)
 
 
 def test_static_transverse_deflection():
-    r = RiserParams(c=3.2e3)
-    sim = make_sim(riser=r)
-    sim.set_state(0, *initial_state("rest", 0.0, 20, r.l))
-    F = 1e4
-    settle(sim, (F, 0.0, 0.0), 1200)
+    r, F = RiserParams(), 1e4
     # EI correction: the clamp's bending layer sqrt(EI/T) = 2 cm is far below dz = 50 m; the
     # discrete bending term changes the top deflection by O(EI / (T dz l)) ~ 1e-8 relative.
-    assert sim.x[0, 0, -1] == pytest.approx(F * r.l / r.T, rel=1e-4)
-    # the string shape is straight: f(z) = F z / T
+    assert static_top((F, 0.0, 0.0))[0] == pytest.approx(F * r.l / r.T, rel=1e-4)
+
+
+def test_static_transverse_shape_is_straight():
+    r, F = RiserParams(c=3.2e3), 1e4
+    sim = make_sim(riser=r)
+    sim.set_state(0, *initial_state("rest", 0.0, 20, r.l))
+    sim.run(np.array([[F, 0.0, 0.0]]), 20000)
     np.testing.assert_allclose(sim.x[0, 0], F * sim.z() / r.T, rtol=1e-4, atol=1e-9)
 
 

@@ -28,8 +28,8 @@ from riser_gym._jit import njit
 from riser_gym.actuators import actuate
 
 from riser_gym.layout import (A_BASE, A_SCALE, DIVERGED, I_ENERGY, I_MAXD, I_NSUB, I_REW, I_STATUS,
-                              I_T, I_TOP, K_MAXD, K_OBSB, K_OBSFULL, K_VS, K_WE, K_WR, K_WT, K_XS,
-                              L_AD, L_ALPHA, L_BETA, L_CD, L_CL, L_D, L_DIST, L_OMC, L_RHO, L_ST,
+                              I_T, I_TOP, K_MAXD, K_OBSACT, K_OBSB, K_OBSFULL, K_VS, K_WE, K_WR, K_WT, K_XS,
+                              L_AD, L_CALPHA, L_CBETA, L_CD, L_CL, L_D, L_DIST, L_OMC, L_RHO, L_SALPHA, L_SBETA, L_ST,
                               L_THFG0, L_THFG1, L_THFGW, L_THH0, L_THH1, L_THHW, L_UAMP, L_UBAR,
                               L_VES, N_ACT, N_INFO, OK, P_C, P_CFL, P_DIV, P_DT_CTRL, P_DZ, P_EA,
                               P_EI, P_L, P_M_LIN, P_M_VES, P_T, UNSAFE)
@@ -169,8 +169,7 @@ def distributed_loads(t, load, N, dz, l, g_fg, g_h):
     # half-angle step: 2 pi f_q(z_j) t = j * psi
     psi = 2.0 * math.pi * load[L_ST] * u0 * dz * t / (l * load[L_D])
     cp, sp = math.cos(psi), math.sin(psi)
-    ca, sa = math.cos(load[L_ALPHA]), math.sin(load[L_ALPHA])
-    cb, sb = math.cos(load[L_BETA]), math.sin(load[L_BETA])
+    ca, sa, cb, sb = load[L_CALPHA], load[L_SALPHA], load[L_CBETA], load[L_SBETA]
     c, s = 1.0, 0.0  # cos(j psi), sin(j psi)
     for j in range(N + 1):
         zl = j * dz / l
@@ -211,43 +210,51 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
     distributed_loads(t, phys, N, dz, l, g0, gh0)
     distributed_loads(t + period, phys, N, dz, l, g1, gh1)
     th_fg, th_h = vessel_disturbance(t, phys)
+    fi = 0.5 * h * inv_mu
+    di = 1.0 / (1.0 + 0.5 * h * gam_in)
+    ci = 0.5 * h * gam_in
+    ft = 0.5 * h * inv_top
+    dt_ = 1.0 / (1.0 + 0.5 * h * gam_top)
+    ct = 0.5 * h * gam_top
+    # first half kick of substep 0 (damping implicit)
+    for j in range(1, N):
+        v[0, j] = (v[0, j] + fi * (F[0, j] + g0[j])) * di
+        v[1, j] = (v[1, j] + fi * (F[1, j] + g0[j])) * di
+        v[2, j] = (v[2, j] + fi * (F[2, j] + gh0[j])) * di
+    v[0, N] = (v[0, N] + ft * (F[0, N] + g0[N] + th_fg + top_force[0])) * dt_
+    v[1, N] = (v[1, N] + ft * (F[1, N] + g0[N] + th_fg + top_force[1])) * dt_
+    v[2, N] = (v[2, N] + ft * (F[2, N] + gh0[N] + th_h + top_force[2])) * dt_
     for s in range(nsub):
-        w0 = s / nsub
-        # --- first half kick (damping implicit) ---
-        fi = 0.5 * h * inv_mu
-        di = 1.0 / (1.0 + 0.5 * h * gam_in)
-        for j in range(1, N):
-            gf = g0[j] + w0 * (g1[j] - g0[j])
-            gh = gh0[j] + w0 * (gh1[j] - gh0[j])
-            v[0, j] = (v[0, j] + fi * (F[0, j] + gf)) * di
-            v[1, j] = (v[1, j] + fi * (F[1, j] + gf)) * di
-            v[2, j] = (v[2, j] + fi * (F[2, j] + gh)) * di
-        ft = 0.5 * h * inv_top
-        dt_ = 1.0 / (1.0 + 0.5 * h * gam_top)
-        gf = g0[N] + w0 * (g1[N] - g0[N])
-        gh = gh0[N] + w0 * (gh1[N] - gh0[N])
-        v[0, N] = (v[0, N] + ft * (F[0, N] + gf + th_fg + top_force[0])) * dt_
-        v[1, N] = (v[1, N] + ft * (F[1, N] + gf + th_fg + top_force[1])) * dt_
-        v[2, N] = (v[2, N] + ft * (F[2, N] + gh + th_h + top_force[2])) * dt_
-        # --- drift ---
+        # drift
         for d in range(3):
             for j in range(1, N + 1):
                 x[d, j] += h * v[d, j]
-        # --- new force, second half kick (damping explicit at the half step) ---
+        # new force; second half kick (damping explicit at the half step), fused with the next
+        # substep's first half kick (same time, same loads) except after the last substep
         internal_forces(x, N, dz, T, EA, EI, F)
         w1 = (s + 1.0) / nsub
         th_fg, th_h = vessel_disturbance(t + (s + 1.0) * h, phys)
-        for j in range(1, N):
+        last = s == nsub - 1
+        for j in range(1, N + 1):
             gf = g0[j] + w1 * (g1[j] - g0[j])
             gh = gh0[j] + w1 * (gh1[j] - gh0[j])
-            v[0, j] += fi * (F[0, j] + gf) - 0.5 * h * gam_in * v[0, j]
-            v[1, j] += fi * (F[1, j] + gf) - 0.5 * h * gam_in * v[1, j]
-            v[2, j] += fi * (F[2, j] + gh) - 0.5 * h * gam_in * v[2, j]
-        gf = g0[N] + w1 * (g1[N] - g0[N])
-        gh = gh0[N] + w1 * (gh1[N] - gh0[N])
-        v[0, N] += ft * (F[0, N] + gf + th_fg + top_force[0]) - 0.5 * h * gam_top * v[0, N]
-        v[1, N] += ft * (F[1, N] + gf + th_fg + top_force[1]) - 0.5 * h * gam_top * v[1, N]
-        v[2, N] += ft * (F[2, N] + gh + th_h + top_force[2]) - 0.5 * h * gam_top * v[2, N]
+            if j < N:
+                a0, a1, a2, c_, k_, dd = F[0, j] + gf, F[1, j] + gf, F[2, j] + gh, ci, fi, di
+            else:
+                a0 = F[0, N] + gf + th_fg + top_force[0]
+                a1 = F[1, N] + gf + th_fg + top_force[1]
+                a2 = F[2, N] + gh + th_h + top_force[2]
+                c_, k_, dd = ct, ft, dt_
+            v0 = v[0, j] + k_ * a0 - c_ * v[0, j]
+            v1 = v[1, j] + k_ * a1 - c_ * v[1, j]
+            v2 = v[2, j] + k_ * a2 - c_ * v[2, j]
+            if not last:
+                v0 = (v0 + k_ * a0) * dd
+                v1 = (v1 + k_ * a1) * dd
+                v2 = (v2 + k_ * a2) * dd
+            v[0, j] = v0
+            v[1, j] = v1
+            v[2, j] = v2
 
 
 @njit
@@ -340,6 +347,9 @@ def refresh(S, P, obs, b):
     N = x.shape[1] - 1
     internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F)
     observe(x, v, p, obs[b])
+    if p[K_OBSACT] != 0.0:
+        for d in range(3):
+            obs[b, obs.shape[1] - 3 + d] = 0.0
     info[I_ENERGY] = energy(x, v, p)
     st, amax = check_state(x, v, p[P_DIV])
     info[I_MAXD] = amax
@@ -390,5 +400,10 @@ def step_batch(S, P, commands, obs, scratch):
         for d in range(3):
             info[I_TOP + d] = x[d, N]
         observe(x, v, p, obs[b])
+        if p[K_OBSACT] != 0.0:
+            no = obs.shape[1]
+            for d in range(3):
+                a = commands[b, d] / p[A_BASE + N_ACT * d + A_SCALE]
+                obs[b, no - 3 + d] = min(1.0, max(-1.0, a))
         reward_terms(x, commands[b], p, info)
         info[I_ENERGY] = energy(x, v, p)

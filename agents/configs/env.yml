@@ -1,0 +1,6 @@
+# Env keyword arguments used to train the shipped models (gym.make("RiserVessel-v0", **env_kwargs)).
+# include_action appends the last action to the observation; with frame stacking the policy can
+# infer the (unknown, random-sign) control direction from its own commands and their effect.
+env_kwargs:
+  scenario: paper
+  include_action: true

@@ -1,0 +1,18 @@
+# rl-zoo3 hyperparameter format (special keys: n_envs, n_timesteps, policy, normalize, frame_stack).
+# Env settings (not part of the rl-zoo3 format) are in agents/configs/env.yml.
+RiserVessel-v0:
+  n_envs: 4
+  n_timesteps: !!float 2e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
+  frame_stack: 8
+  learning_rate: !!float 3e-4
+  buffer_size: 200000
+  batch_size: 256
+  learning_starts: 5000
+  gamma: 0.99
+  tau: 0.01
+  train_freq: 4
+  gradient_steps: 2
+  ent_coef: 'auto'
+  policy_kwargs: "dict(net_arch=[128, 128])"

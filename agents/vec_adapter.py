@@ -1,0 +1,112 @@
+"""Stable-Baselines3 ``VecEnv`` adapter for the batched ``RiserVessel-v0``.
+
+SB3 does not accept a Gymnasium ``VectorEnv``. This adapter exposes the batched env with SB3's
+4-tuple API: ``dones = terminated | truncated``; a finished env's last observation is in
+``infos[i]["terminal_observation"]`` and ``infos[i]["TimeLimit.truncated"]`` is True when the
+time limit (not a failure) ended it, so bootstrapping is right. The batched env resets finished
+envs in the same step (``AutoresetMode.SAME_STEP``), which is SB3's convention.
+
+Each info carries ``energy`` (J; for a finished env, its new episode's) and, when done,
+``terminal_energy``. :class:`EnergyShaping` uses them.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
+
+from riser_gym.vector import RiserVesselVectorEnv
+
+
+class RiserSB3VecEnv(VecEnv):
+    """``RiserSB3VecEnv(num_envs, **env_kwargs)`` or ``RiserSB3VecEnv(vector_env=...)``."""
+
+    def __init__(self, num_envs: int = 8, vector_env: RiserVesselVectorEnv | None = None, **env_kwargs):
+        self.venv = vector_env or RiserVesselVectorEnv(num_envs=num_envs, **env_kwargs)
+        super().__init__(self.venv.num_envs, self.venv.single_observation_space,
+                         self.venv.single_action_space)
+        self._actions = None
+        self.render_mode = None
+
+    # ---- VecEnv API ---------------------------------------------------------------------
+    def reset(self):
+        seeds = self._seeds if any(s is not None for s in self._seeds) else None
+        obs, infos = self.venv.reset(seed=seeds)
+        self._reset_seeds()
+        self.reset_infos = [{"energy": e} for e in infos["energy"].tolist()]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rew, term, trunc, infos = self.venv.step(self._actions)
+        dones = term | trunc
+        out: list[dict[str, Any]] = [{"energy": e} for e in infos["energy"].tolist()]
+        if dones.any():
+            final = infos["final_obs"]
+            for i in np.flatnonzero(dones):
+                out[i]["terminal_observation"] = final[i]
+                out[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                out[i]["terminal_energy"] = float(infos["final_info"]["energy"][i])
+                out[i]["diverged"] = bool(infos["final_info"]["diverged"][i])
+        return obs, rew.astype(np.float32), dones, out
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_images(self):
+        return [self.venv.render()]
+
+    def _indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        fn = getattr(self.venv, method_name)
+        return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+
+class EnergyShaping(VecEnvWrapper):
+    """Potential-based reward shaping for training (Ng, Harada, Russell 1999).
+
+    r' = r + gamma Phi(s') - Phi(s) with Phi = -coef E / energy_scale, E the total mechanical
+    energy [J] and Phi = 0 after a failure. It leaves the optimal policy unchanged and credits
+    energy removal at the step where it happens, which the slow deflection reward (37 s period,
+    98 s axially) does not. Put it below ``VecMonitor``'s consumers with care: the benchmark
+    and the shipped curves use the env's own reward.
+    """
+
+    def __init__(self, venv, coef: float = 1.0, gamma: float = 0.99, energy_scale: float = 1e6):
+        super().__init__(venv)
+        self.coef, self.gamma, self.scale = float(coef), float(gamma), float(energy_scale)
+        self._phi = np.zeros(self.num_envs)
+
+    def reset(self):
+        obs = self.venv.reset()
+        self._phi = -self.coef * np.array([i["energy"] for i in self.venv.unwrapped.reset_infos]) / self.scale
+        return obs
+
+    def step_wait(self):
+        obs, rew, dones, infos = self.venv.step_wait()
+        e_next = np.array([i.get("terminal_energy", i["energy"]) for i in infos])
+        failed = np.array([bool(d and not i.get("TimeLimit.truncated", False)) for d, i in zip(dones, infos)])
+        phi_next = np.where(failed, 0.0, -self.coef * e_next / self.scale)
+        shaped = rew + self.gamma * phi_next - self._phi
+        self._phi = -self.coef * np.array([i["energy"] for i in infos]) / self.scale
+        return obs, shaped.astype(np.float32), dones, infos

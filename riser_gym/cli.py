@@ -1,0 +1,169 @@
+"""``riser-gym`` console command: simulate, figures, benchmark, train, tune.
+
+``simulate`` needs only the core install; ``benchmark`` and ``train`` need the ``[rl]`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _kv(items):
+    """Parse ``key=value`` pairs (values as Python literals where possible)."""
+    import ast
+
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise SystemExit(f"--set expects key=value, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k] = ast.literal_eval(v)
+        except (ValueError, SyntaxError):
+            out[k] = v
+    return out
+
+
+def cmd_simulate(a):
+    import gymnasium as gym
+    import numpy as np
+
+    import riser_gym  # noqa: F401
+    from baselines.controllers import make_controller
+    from riser_gym.metrics import episode_metrics, rollout
+
+    env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
+    if a.controller in ("ppo", "sac") or Path(a.controller).is_dir():
+        from agents.policies import load_agent
+
+        policy = load_agent(a.controller)
+        env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds,
+                       **{**policy.env_kwargs, "scenario": a.scenario, **_kv(a.set)})
+    else:
+        policy = make_controller(a.controller, env)
+    traj = rollout(policy, env, seed=a.seed)
+    m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
+    peak = np.abs(traj.x[:, :, :]).max(axis=(0, 2))
+    print(f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, omega {traj.omega.tolist()}, "
+          f"{traj.t[-1]:.1f} s{' (terminated)' if traj.terminated else ''}")
+    print(f"  peak deflection   f {peak[0]:.3f} m   g {peak[1]:.3f} m   h {peak[2]:.3f} m")
+    print(f"  RMS over riser, t >= {min(100.0, a.seconds / 2):g} s: f {m['rms_f']:.3f} m   "
+          f"g {m['rms_g']:.3f} m   h {m['rms_h']:.3f} m")
+    print(f"  control effort    {m['control_energy']:.3e} N^2 s, peak |u_d|/u_M {m['peak_u_over_uM']:.2f}, "
+          f"saturated {100 * m['saturation_fraction']:.1f} % of samples")
+    print(f"  quantizer events  {traj.events.tolist()} ({m['quantizer_events_per_s']:.2f} /s)")
+    print(f"  episode return    {m['return']:.1f}")
+    if a.out:
+        from baselines.figures import plot_episode
+
+        plot_episode(traj, a.out, title=f"{a.scenario} / {a.controller}")
+        print(f"  figure            {a.out}")
+
+
+def cmd_figures(a):
+    from baselines.figures import paper_figures
+
+    for p in paper_figures(a.out, seed=a.seed):
+        print(p)
+
+
+def cmd_benchmark(a):
+    from agents.benchmark import CONTROLLERS, benchmark
+
+    ctrls = a.controllers.split(",") if a.controllers else CONTROLLERS
+    scen = a.scenarios.split(",") if a.scenarios else None
+    benchmark(a.out, controllers=ctrls, scenarios=scen, seeds=a.seeds, episode_seconds=a.seconds,
+              workers=a.workers, quick=a.quick, progress=not a.no_progress)
+    print((Path(a.out) / "summary.md").read_text())
+    print(f"wrote {a.out}/episodes.csv, results.json, summary.md, bars.png, timeseries_*.png")
+
+
+def cmd_train(a):
+    from agents.train import train
+
+    ekw = None
+    if a.scenario or a.set:
+        from agents.train import load_env_kwargs
+
+        ekw = load_env_kwargs()
+        if a.scenario:
+            ekw["scenario"] = a.scenario
+        ekw.update(_kv(a.set))
+    out = train(a.algo, out=a.out or f"runs/{a.algo}", timesteps=a.timesteps, seed=a.seed, config=a.config,
+                env_kwargs=ekw, n_envs=a.n_envs, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
+                tensorboard=a.tensorboard, resume=a.resume, progress=not a.no_progress)
+    print(f"saved {out}/model.zip, vecnormalize.pkl, config.json, curve.png")
+
+
+def cmd_tune(a):
+    from baselines.tune import main as tune_main
+
+    tune_main(["--out", a.out] + (["--quick"] if a.quick else []))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="riser-gym", description=__doc__)
+    sub = p.add_subparsers(dest="cmd", required=True)
+
+    s = sub.add_parser("simulate", help="run one episode with a controller, print a summary, write a figure")
+    s.add_argument("--scenario", default="paper")
+    s.add_argument("--controller", default="ftc", help="zero, pd, ftc, ftc-table1, ppo, sac or a run folder")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seconds", type=float, default=200.0)
+    s.add_argument("--out", default="simulation.png", help="figure path ('' for none)")
+    s.add_argument("--set", nargs="*", help="env keyword overrides, e.g. T=8.11e7 omega=(-1,1,1)")
+    s.set_defaults(fn=cmd_simulate)
+
+    f = sub.add_parser("figures", help="reproduce the paper's Figs. 3-14 as PNG files")
+    f.add_argument("--out", default="figures")
+    f.add_argument("--seed", type=int, default=0)
+    f.set_defaults(fn=cmd_figures)
+
+    b = sub.add_parser("benchmark", help="learned vs Nussbaum control over the scenario suite")
+    b.add_argument("--out", default="benchmark_results")
+    b.add_argument("--controllers", default=None, help="comma list (default: zero,pd,ftc,ppo,sac)")
+    b.add_argument("--scenarios", default=None, help="comma list (default: the whole suite)")
+    b.add_argument("--seeds", type=int, default=5)
+    b.add_argument("--seconds", type=float, default=200.0)
+    b.add_argument("--workers", type=int, default=None)
+    b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s (CI)")
+    b.add_argument("--no-progress", action="store_true")
+    b.set_defaults(fn=cmd_benchmark)
+
+    t = sub.add_parser("train", help="train PPO or SAC on the batched env (SB3)")
+    t.add_argument("--algo", choices=["ppo", "sac"], default="ppo")
+    t.add_argument("--scenario", default=None)
+    t.add_argument("--timesteps", type=float, default=None, help="default: n_timesteps of the YAML")
+    t.add_argument("--config", default=None, help="rl-zoo3 YAML (default agents/configs/<algo>.yml)")
+    t.add_argument("--n-envs", type=int, default=None)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default=None)
+    t.add_argument("--eval-freq", type=int, default=100_000)
+    t.add_argument("--checkpoint-freq", type=int, default=500_000)
+    t.add_argument("--tensorboard", default=None, help="TensorBoard log folder")
+    t.add_argument("--resume", action="store_true", help="continue the run in --out")
+    t.add_argument("--set", nargs="*", help="env keyword overrides")
+    t.add_argument("--no-progress", action="store_true")
+    t.set_defaults(fn=cmd_train)
+
+    u = sub.add_parser("tune", help="rerun the AdaptiveFTC gain search")
+    u.add_argument("--out", default="tune_results.json")
+    u.add_argument("--quick", action="store_true")
+    u.set_defaults(fn=cmd_tune)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        args.fn(args)
+    except ValueError as e:
+        print(f"riser-gym: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,101 @@
+"""Reference controllers verified inside the env."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import riser_gym  # noqa: F401
+from baselines.controllers import (FTC_PARAMS, AdaptiveFTC, BoundaryPD, NussbaumOverflow, PlantInfo,
+                                   ZeroControl, nussbaum)
+from riser_gym.metrics import episode_metrics, rollout
+
+
+def env_for(omega, **kw):
+    return gym.make("RiserVessel-v0", scenario="paper", omega=omega, **kw)
+
+
+def test_policy_interface_single_and_batched():
+    obs = np.zeros(12, np.float32)
+    for c in (ZeroControl(), BoundaryPD(), AdaptiveFTC()):
+        a, state = c.predict(obs)
+        assert a.shape == (3,) and a.dtype == np.float32 and state is None
+        a, _ = c.predict(np.zeros((4, 15)), episode_start=np.ones(4, bool))
+        assert a.shape == (4, 3)
+
+
+def test_controller_sees_only_the_observation():
+    # identical observations give identical actions whatever the hidden omega / faults are
+    c1, c2 = AdaptiveFTC(), AdaptiveFTC()
+    e1, e2 = env_for((1, 1, 1)), env_for((-1, -1, -1), u_h=0.2)
+    o1, _ = e1.reset(seed=0)
+    o2, _ = e2.reset(seed=0)
+    assert np.array_equal(o1, o2)
+    assert np.array_equal(c1.predict(o1)[0], c2.predict(o2)[0])
+
+
+def test_table1_gain_overflows_within_seconds():
+    env = env_for((1, 1, 1))
+    c = AdaptiveFTC(PlantInfo.from_env(env), "table1")
+    with pytest.raises(NussbaumOverflow, match="overflows") as e:
+        rollout(c, env, seed=0)
+    assert c.t.max() < 5.0
+    assert "k =" in str(e.value)
+
+
+def test_nussbaum_safeguard_keeps_gain_finite_and_signed():
+    k = np.array([0.0, 2.0, 800.0, 802.0])
+    n = nussbaum(k, k_cap=12.0)
+    assert np.all(np.isfinite(n))
+    assert n[0] == 1.0 and n[1] < 0 and abs(n[2]) == pytest.approx(np.exp(12.0))
+    assert np.sign(n[2]) == -np.sign(n[3])  # the sign search continues past the cap
+
+
+def test_d_hat_update_is_stable_for_stiff_leakage():
+    g = FTC_PARAMS["tuned"]
+    from dataclasses import replace
+
+    c = AdaptiveFTC(params=replace(g, kappa=(1e6, 1e6, 1e6)))  # kappa sigma dt = 6e4 >> 2
+    obs = np.zeros(12)
+    obs[2] = 0.5  # velocity
+    for _ in range(200):
+        c.predict(obs)
+    assert np.all(np.isfinite(c.D)) and np.all(np.abs(c.D) < 10.0)
+
+
+@pytest.fixture(scope="module")
+def zero_runs():
+    return {om: episode_metrics(rollout(ZeroControl(), env_for((om,) * 3), seed=0)) for om in (1, -1)}
+
+
+@pytest.mark.parametrize("om", [1, -1])
+def test_tuned_ftc_suppresses_vibration_inside_the_bounds(om, zero_runs):
+    env = env_for((om,) * 3)
+    c = AdaptiveFTC(PlantInfo.from_env(env), "tuned")
+    tr = rollout(c, env, seed=0)
+    m, z = episode_metrics(tr), zero_runs[om]
+    assert not tr.terminated
+    assert np.abs(tr.u_saturated).max() <= 2e6 and np.abs(tr.u_command).max() <= 2e6
+    for d in "fg":  # vibration about the mean deflection, t in [100, 200] s
+        assert m[f"vib_rms_{d}"] <= 0.2 * z[f"vib_rms_{d}"]
+
+
+XFAIL_PLUS = pytest.mark.xfail(strict=True, reason=(
+    "measured: with omega = +1 the tuned law leaves the total RMS of f, g 22 % above no control "
+    "(vibration about the mean is cut by 90 %): the Nussbaum argument k keeps growing under the "
+    "persistent current load and the gain keeps changing sign. See the README."))
+
+
+@pytest.mark.parametrize("om", [pytest.param(1, marks=XFAIL_PLUS), -1])
+def test_tuned_ftc_cuts_total_rms_by_80_percent(om, zero_runs):
+    env = env_for((om,) * 3)
+    m = episode_metrics(rollout(AdaptiveFTC(PlantInfo.from_env(env), "tuned"), env, seed=0))
+    for d in "fg":
+        assert m[f"rms_{d}"] <= 0.2 * zero_runs[om][f"rms_{d}"]
+
+
+def test_boundary_pd_exceeds_the_saturation_bound():
+    env = env_for((1, 1, 1))
+    tr = rollout(BoundaryPD(PlantInfo.from_env(env)), env, seed=0)
+    assert np.abs(tr.u_desired).max() > 2e6  # commands as issued (the env clips the action)
+    assert np.abs(tr.u_command).max() <= 2e6
+    assert np.abs(tr.u_saturated).max() <= 2e6
