@@ -178,6 +178,32 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     return out
 
 
+def finalize_checkpoint(run: str | Path, steps: int, wall_time_s: float, algo: str,
+                        env_kwargs: dict, config: str | None = None, seed: int = 0,
+                        energy_shaping: float = 0.0) -> Path:
+    """Make ``run``'s model from its checkpoint at ``steps`` (a run stopped before its budget).
+
+    Copies ``checkpoints/<algo>_<steps>_steps.zip`` and its VecNormalize file to ``model.zip`` and
+    ``vecnormalize.pkl`` and writes ``config.json`` (``stopped_at_checkpoint: true``) and the curve.
+    """
+    import shutil
+
+    run = Path(run)
+    ck = run / "checkpoints"
+    shutil.copy(ck / f"{algo}_{steps}_steps.zip", run / "model.zip")
+    shutil.copy(ck / f"{algo}_vecnormalize_{steps}_steps.pkl", run / "vecnormalize.pkl")
+    hp_raw = load_hyperparams(algo, config)
+    _, n_envs, _, norm, frame_stack = split_hyperparams(hp_raw)
+    meta = {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs, "hyperparams": hp_raw,
+            "n_envs": n_envs, "frame_stack": frame_stack, "normalize": norm, "seed": seed,
+            "energy_shaping": energy_shaping, "timesteps": int(steps), "wall_time_s": round(wall_time_s, 1),
+            "stopped_at_checkpoint": True,
+            "machine": "2 CPU cores, no GPU (torch CPU build, 1 torch thread)"}
+    (run / "config.json").write_text(json.dumps(meta, indent=1))
+    plot_curve(run)
+    return run
+
+
 def plot_curve(run: str | Path) -> Path | None:
     """Training curve: monitor episode returns and periodic deterministic evaluations."""
     import matplotlib

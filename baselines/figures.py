@@ -78,7 +78,9 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     env = gym.make("RiserVessel-v0", scenario="paper", omega=omega)
     plant = PlantInfo.from_env(env)
     runs = {name: rollout(c, env, seed=seed) for name, c in
-            (("none", ZeroControl(plant)), ("ftc", AdaptiveFTC(plant, "tuned")), ("pd", BoundaryPD(plant)))}
+            (("none", ZeroControl(plant)), ("ftc", AdaptiveFTC(plant, "tuned")))}
+    # the comparison control assumes omega = +1; run it where that holds (it diverges otherwise)
+    runs["pd"] = rollout(BoundaryPD(plant), gym.make("RiserVessel-v0", scenario="paper", omega=(1, 1, 1)), seed=seed)
     paths = []
     for d in range(3):
         paths.append(_surface(runs["none"], d, f"Fig. {3 + d}: {DIRS[d]}(z, t) without control",
@@ -102,7 +104,7 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     for d in range(3):
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
         ax.plot(runs["pd"].t, runs["pd"].u_desired[:, d] / 1e6, lw=0.6, color="tab:orange",
-                label="comparison control (BoundaryPD), commanded")
+                label="comparison control (BoundaryPD, omega = +1), commanded")
         ax.step(runs["ftc"].t, runs["ftc"].u_quantized[:, d] / 1e6, lw=0.8, where="pre",
                 label="AdaptiveFTC, saturated + quantized")
         for s in (1, -1):

@@ -9,8 +9,7 @@
     venv = gym.make_vec("RiserVessel-v0", num_envs=256)
 """
 
-from riser_gym.params import (ActuatorParams, FaultSchedule, LoadParams, NumericsParams,
-                              RiserParams)
+from riser_gym.params import ActuatorParams, FaultSchedule, LoadParams, NumericsParams, RiserParams
 from riser_gym.registration import ENV_ID, register_envs
 from riser_gym.scenarios import SCENARIOS, build_config
 from riser_gym.simulator import SimulationDiverged, Simulator, TaskSettings

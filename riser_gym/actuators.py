@@ -23,12 +23,34 @@ import math
 import numpy as np
 
 from riser_gym._jit import njit
+from riser_gym.layout import (
+    A_BASE,
+    A_FLIP,
+    A_OMEGA,
+    A_QUANT,
+    A_RHO,
+    A_UF,
+    A_UH,
+    A_UM,
+    A_UMIN,
+    I_EVENTS,
+    I_FAULT,
+    I_LAST,
+    I_QCODE,
+    I_SATN,
+    LAST_APPLIED,
+    LAST_CMD,
+    LAST_FORCE,
+    LAST_QUANT,
+    LAST_SAT,
+    MAX_WINDOWS,
+    N_ACT,
+    N_INFO,
+    N_PARAM,
+    W_BASE,
+    W_SIZE,
+)
 from riser_gym.params import ActuatorParams, FaultSchedule
-
-from riser_gym.layout import (A_BASE, A_FLIP, A_OMEGA, A_QUANT, A_RHO, A_SCALE, A_UF, A_UH,
-                              A_UM, A_UMIN, I_EVENTS, I_FAULT, I_LAST, I_QCODE, I_SATN,
-                              LAST_APPLIED, LAST_CMD, LAST_FORCE, LAST_QUANT, LAST_SAT, MAX_WINDOWS,
-                              N_ACT, N_INFO, N_PARAM, W_BASE, W_SIZE)
 
 
 @njit

@@ -39,8 +39,8 @@ def cmd_simulate(a):
         from agents.policies import load_agent
 
         policy = load_agent(a.controller)
-        env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds,
-                       **{**policy.env_kwargs, "scenario": a.scenario, **_kv(a.set)})
+        env = gym.make("RiserVessel-v0", **{**policy.env_kwargs, "scenario": a.scenario,
+                                            "episode_seconds": a.seconds, **_kv(a.set)})
     else:
         policy = make_controller(a.controller, env)
     traj = rollout(policy, env, seed=a.seed)

@@ -8,13 +8,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from riser_gym.initial import initial_state
 from riser_gym import layout as Y
 from riser_gym._jit import njit
+from riser_gym.initial import initial_state
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator
 
-OBS_NAMES = tuple(f"{q}_{d}" for d in "fgh" for q in ("x_top", "slope_top", "vel_top", "slope_rate_top"))
 
 
 @njit

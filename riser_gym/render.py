@@ -31,8 +31,7 @@ class RiserRenderer:
         self.axh = self.fig.add_subplot(2, 2, 4)
 
     def draw(self, sim, b: int, x_scale: float):
-        from riser_gym.layout import LAST_APPLIED, LAST_CMD
-        from riser_gym.layout import P_L
+        from riser_gym.layout import LAST_APPLIED, LAST_CMD, P_L
 
         z = sim.z(b)
         f, g, h = sim.x[b]

@@ -8,7 +8,6 @@ arguments are applied on top of the scenario, each routed to the record that own
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -16,8 +15,14 @@ from typing import Any
 import numpy as np
 
 from riser_gym.initial import INITIAL_SHAPES
-from riser_gym.params import (ActuatorParams, FaultSchedule, LoadParams, NumericsParams,
-                              RiserParams, record_fields)
+from riser_gym.params import (
+    ActuatorParams,
+    FaultSchedule,
+    LoadParams,
+    NumericsParams,
+    RiserParams,
+    record_fields,
+)
 from riser_gym.simulator import TaskSettings
 
 __all__ = ["SCENARIOS", "Scenario", "EnvConfig", "build_config", "sample_episode", "DEFAULT_RANDOMIZATION"]
@@ -211,10 +216,6 @@ def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
     else:
         omega = act.omega
     return riser, loads, act, omega
-
-
-def describe(name: str) -> str:
-    return SCENARIOS[name].description
 
 
 def scenario_table() -> str:

@@ -14,8 +14,8 @@ import numpy as np
 
 from riser_gym import actuators as A
 from riser_gym import layout as Y
-from riser_gym.physics import kernel as K
 from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, Record, RiserParams, _positive
+from riser_gym.physics import kernel as K
 
 
 class SimulationDiverged(RuntimeError):
@@ -93,10 +93,13 @@ class Simulator:
         events, saturated: (n_envs, 3) quantizer output changes, samples at saturation
         last: (n_envs, 5, 3) commanded, saturated, quantized, applied, force [N]
         fault_on: (n_envs, 3, 3) u_h active, u_f active, omega(t)
+
+    ``parallel=True`` spreads the envs over numba threads (opt-in; on 2 cores the serial kernel
+    is the default, see the README's speed section).
     """
 
     def __init__(self, n_envs: int = 1, numerics: NumericsParams | None = None,
-                 task: TaskSettings | None = None):
+                 task: TaskSettings | None = None, parallel: bool = False):
         self.numerics = numerics or NumericsParams()
         self.task_settings = task or TaskSettings()
         B, N = int(n_envs), self.numerics.n_cells
@@ -114,6 +117,7 @@ class Simulator:
         self.info = self.S[:, oi:oi + Y.N_INFO]
         assert np.shares_memory(self.x, self.S) and np.shares_memory(self.F, self.S)
         self._oi = oi
+        self._kernel = K.step_batch_parallel if parallel else K.step_batch
         for b in range(B):
             self.configure(b)
 
@@ -182,7 +186,7 @@ class Simulator:
     # ---- stepping ---------------------------------------------------------------------
     def step(self, commands) -> None:
         """Advance all envs one control period under ``commands`` (n_envs, 3) [N], finite."""
-        K.step_batch(self.S, self.P, commands, self.obs, self._scratch)
+        self._kernel(self.S, self.P, commands, self.obs, self._scratch)
 
     def run(self, commands, n_steps: int) -> None:
         """Step ``n_steps`` times with constant commands; raise SimulationDiverged on divergence."""
@@ -210,7 +214,7 @@ def fundamental_period(r: RiserParams) -> float:
 
     Root beta of beta tan beta = m l / M in (0, pi/2); omega = beta sqrt(T/m) / l. EI is neglected.
     """
-    from math import sqrt, tan, pi
+    from math import pi, sqrt, tan
 
     a = r.m * r.l / r.M
     lo, hi = 0.0, pi / 2 - 1e-15

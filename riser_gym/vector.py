@@ -21,7 +21,8 @@ class RiserVesselVectorEnv(VectorEnv):
     single env reset with ``seed=s + i`` (per-env generators; per-env randomisation). Autoreset
     is ``AutoresetMode.SAME_STEP``: a finished env is reset inside ``step``; its last observation
     and info are in ``infos["final_obs"]`` (object array) and ``infos["final_info"]``. Infos are
-    arrays with a leading env axis and ``_key`` masks.
+    arrays with a leading env axis and ``_key`` masks. ``parallel=True`` uses the numba-threaded
+    kernel over envs (opt-in; same results).
     """
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
@@ -29,7 +30,7 @@ class RiserVesselVectorEnv(VectorEnv):
     def __init__(self, num_envs: int = 1, scenario: str = "paper", n_cells: int = 20,
                  control_period: float = 0.06, episode_seconds: float = 200.0,
                  observation: str = "boundary", render_mode: str | None = None,
-                 max_episode_steps: int | None = None, **kwargs):
+                 max_episode_steps: int | None = None, parallel: bool = False, **kwargs):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise ValueError(f"num_envs={num_envs!r} is invalid; allowed: an integer >= 1")
         if render_mode not in (None, "rgb_array"):
@@ -39,7 +40,7 @@ class RiserVesselVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
-        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task)
+        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel)
         self._scale = np.asarray(self.config.action_scale, dtype=np.float64)
         self._term_cost = termination_cost(self.config.task)
         b = self.config.task.obs_bound

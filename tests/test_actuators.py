@@ -7,8 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from riser_gym.actuators import (ActuatorChain, Fault, HysteresisQuantizer, Saturation, UnknownGain,
-                                 level_magnitude)
+from riser_gym.actuators import (
+    ActuatorChain,
+    Fault,
+    HysteresisQuantizer,
+    Saturation,
+    UnknownGain,
+    level_magnitude,
+)
 from riser_gym.params import ActuatorParams, FaultSchedule
 
 rhos = st.floats(0.05, 0.95)

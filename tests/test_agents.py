@@ -14,7 +14,7 @@ def test_sb3_adapter_terminal_observation_and_time_limit():
     venv = RiserSB3VecEnv(3, scenario="paper", episode_seconds=0.6)  # 10 steps
     obs = venv.reset()
     assert obs.shape == (3, 12)
-    for k in range(10):
+    for _k in range(10):
         obs, rew, dones, infos = venv.step(np.zeros((3, 3), np.float32))
     assert dones.all() and rew.dtype == np.float32
     for info in infos:

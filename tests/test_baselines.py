@@ -5,8 +5,15 @@ import numpy as np
 import pytest
 
 import riser_gym  # noqa: F401
-from baselines.controllers import (FTC_PARAMS, AdaptiveFTC, BoundaryPD, NussbaumOverflow, PlantInfo,
-                                   ZeroControl, nussbaum)
+from baselines.controllers import (
+    FTC_PARAMS,
+    AdaptiveFTC,
+    BoundaryPD,
+    NussbaumOverflow,
+    PlantInfo,
+    ZeroControl,
+    nussbaum,
+)
 from riser_gym.metrics import episode_metrics, rollout
 
 

@@ -8,6 +8,7 @@ from riser_gym.params import NumericsParams, RiserParams
 from riser_gym.simulator import SimulationDiverged, Simulator, fundamental_period
 from riser_gym.verification import energy_history, free_simulator, measured_period, static_top
 
+
 def make_sim(n_cells=20, riser=None, cfl=0.9, **num):
     return free_simulator(n_cells, riser, cfl, **num)
 

@@ -30,7 +30,7 @@ def test_env_i_equals_single_env_seeded_i_across_autoreset():
     np.testing.assert_array_equal(vobs, np.stack(sobs))
     rng = np.random.default_rng(0)
     n_done = 0
-    for step in range(120):  # 50 steps per episode: crosses two autoresets
+    for _step in range(120):  # 50 steps per episode: crosses two autoresets
         a = rng.uniform(-1.2, 1.2, (B, 3)).astype(np.float32)
         vobs, vr, vte, vtr, vinfo = venv.step(a)
         for i, e in enumerate(singles):
@@ -75,3 +75,17 @@ def test_vector_kwargs_match_single():
     assert venv.unwrapped.config.riser.T == 8.11e7
     with pytest.raises(ValueError, match="scenario"):
         RiserVesselVectorEnv(num_envs=2, scenario="bogus")
+
+
+def test_parallel_kernel_matches_serial_bitwise():
+    a = RiserVesselVectorEnv(num_envs=6, **KW)
+    b = RiserVesselVectorEnv(num_envs=6, parallel=True, **KW)
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    rng = np.random.default_rng(1)
+    for _ in range(80):
+        act = rng.uniform(-1, 1, (6, 3)).astype(np.float32)
+        ra, rb = a.step(act), b.step(act)
+        np.testing.assert_array_equal(ra[0], rb[0])
+        np.testing.assert_array_equal(ra[1], rb[1])
+    assert np.array_equal(a.sim.S, b.sim.S)

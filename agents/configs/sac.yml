@@ -2,17 +2,19 @@
 # Env settings (not part of the rl-zoo3 format) are in agents/configs/env.yml.
 RiserVessel-v0:
   n_envs: 4
-  n_timesteps: !!float 2e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
   frame_stack: 8
   learning_rate: !!float 3e-4
-  buffer_size: 200000
+  buffer_size: 300000
   batch_size: 256
-  learning_starts: 5000
+  learning_starts: 10000
   gamma: 0.99
   tau: 0.01
-  train_freq: 4
-  gradient_steps: 2
+  train_freq: 1
+  gradient_steps: 1
   ent_coef: 'auto'
-  policy_kwargs: "dict(net_arch=[128, 128])"
+  use_sde: true
+  sde_sample_freq: 64
+  policy_kwargs: "dict(net_arch=[256, 256], log_std_init=-3)"

@@ -23,16 +23,67 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import prange
 
 from riser_gym._jit import njit
 from riser_gym.actuators import actuate
-
-from riser_gym.layout import (A_BASE, A_SCALE, DIVERGED, I_ENERGY, I_MAXD, I_NSUB, I_REW, I_STATUS,
-                              I_T, I_TOP, K_MAXD, K_OBSACT, K_OBSB, K_OBSFULL, K_VS, K_WE, K_WR, K_WT, K_XS,
-                              L_AD, L_CALPHA, L_CBETA, L_CD, L_CL, L_D, L_DIST, L_OMC, L_RHO, L_SALPHA, L_SBETA, L_ST,
-                              L_THFG0, L_THFG1, L_THFGW, L_THH0, L_THH1, L_THHW, L_UAMP, L_UBAR,
-                              L_VES, N_ACT, N_INFO, OK, P_C, P_CFL, P_DIV, P_DT_CTRL, P_DZ, P_EA,
-                              P_EI, P_L, P_M_LIN, P_M_VES, P_T, UNSAFE)
+from riser_gym.layout import (
+    A_BASE,
+    A_SCALE,
+    DIVERGED,
+    I_ENERGY,
+    I_MAXD,
+    I_NSUB,
+    I_REW,
+    I_STATUS,
+    I_T,
+    I_TOP,
+    K_MAXD,
+    K_OBSACT,
+    K_OBSB,
+    K_OBSFULL,
+    K_VS,
+    K_WE,
+    K_WR,
+    K_WT,
+    K_XS,
+    L_AD,
+    L_CALPHA,
+    L_CBETA,
+    L_CD,
+    L_CL,
+    L_D,
+    L_DIST,
+    L_OMC,
+    L_RHO,
+    L_SALPHA,
+    L_SBETA,
+    L_ST,
+    L_THFG0,
+    L_THFG1,
+    L_THFGW,
+    L_THH0,
+    L_THH1,
+    L_THHW,
+    L_UAMP,
+    L_UBAR,
+    L_VES,
+    N_ACT,
+    N_INFO,
+    OK,
+    P_C,
+    P_CFL,
+    P_DIV,
+    P_DT_CTRL,
+    P_DZ,
+    P_EA,
+    P_EI,
+    P_L,
+    P_M_LIN,
+    P_M_VES,
+    P_T,
+    UNSAFE,
+)
 
 
 @njit
@@ -358,52 +409,64 @@ def refresh(S, P, obs, b):
 
 
 @njit
-def step_batch(S, P, commands, obs, scratch):
-    """Advance every env b one control period under ``commands[b]`` [N] (finite).
+def step_env(S, P, commands, obs, b, scratch):
+    """Advance env b one control period under ``commands[b]`` [N] (finite).
 
-    Per env: the actuator chain (state and counters in its info block), the substep count from
-    the stability bound, the Verlet substeps, the divergence and safety checks (status), the
+    The actuator chain (state and counters in its info block), the substep count from the
+    stability bound, the Verlet substeps, the divergence and safety checks (status), the
     observation, the reward terms and the energy. On divergence the state is restored to the
     start of the step (so every output stays finite) and the status says DIVERGED.
     ``scratch``: (5, 9 (N + 1)) work rows.
     """
-    B = S.shape[0]
-    force = np.empty(3)
     n1 = (S.shape[1] - N_INFO) // 9
     L = 3 * n1
-    backup = scratch[0, :]
-    g0 = scratch[1, :n1]
-    g1 = scratch[2, :n1]
-    gh0 = scratch[3, :n1]
-    gh1 = scratch[4, :n1]
-    for b in range(B):
-        x, v, F, info = views(S, b)
-        p = P[b]
-        N = n1 - 1
-        t = info[I_T]
+    N = n1 - 1
+    backup = scratch[0, :3 * L]
+    x, v, F, info = views(S, b)
+    p = P[b]
+    t = info[I_T]
+    force = (actuate(commands[b, 0], t, p, 0, info), actuate(commands[b, 1], t, p, 1, info),
+             actuate(commands[b, 2], t, p, 2, info))
+    backup[:] = S[b, :3 * L]
+    ns = n_substeps(x, N, p)
+    info[I_NSUB] = ns
+    advance(x, v, F, t, p, force, scratch[1, :n1], scratch[2, :n1], scratch[3, :n1], scratch[4, :n1], ns)
+    st, amax = check_state(x, v, p[P_DIV])
+    if st != OK:
+        S[b, :3 * L] = backup
+        st2, amax = check_state(x, v, p[P_DIV])
+    else:
+        info[I_T] = t + p[P_DT_CTRL]
+        if amax > p[K_MAXD]:
+            st = UNSAFE
+    info[I_STATUS] = st
+    info[I_MAXD] = amax
+    for d in range(3):
+        info[I_TOP + d] = x[d, N]
+    observe(x, v, p, obs[b])
+    if p[K_OBSACT] != 0.0:
+        no = obs.shape[1]
         for d in range(3):
-            force[d] = actuate(commands[b, d], t, p, d, info)
-        backup[:] = S[b, :3 * L]
-        ns = n_substeps(x, N, p)
-        info[I_NSUB] = ns
-        advance(x, v, F, t, p, force, g0, g1, gh0, gh1, ns)
-        st, amax = check_state(x, v, p[P_DIV])
-        if st != OK:
-            S[b, :3 * L] = backup
-            st2, amax = check_state(x, v, p[P_DIV])
-        else:
-            info[I_T] = t + p[P_DT_CTRL]
-            if amax > p[K_MAXD]:
-                st = UNSAFE
-        info[I_STATUS] = st
-        info[I_MAXD] = amax
-        for d in range(3):
-            info[I_TOP + d] = x[d, N]
-        observe(x, v, p, obs[b])
-        if p[K_OBSACT] != 0.0:
-            no = obs.shape[1]
-            for d in range(3):
-                a = commands[b, d] / p[A_BASE + N_ACT * d + A_SCALE]
-                obs[b, no - 3 + d] = min(1.0, max(-1.0, a))
-        reward_terms(x, commands[b], p, info)
-        info[I_ENERGY] = energy(x, v, p)
+            a = commands[b, d] / p[A_BASE + N_ACT * d + A_SCALE]
+            obs[b, no - 3 + d] = min(1.0, max(-1.0, a))
+    reward_terms(x, commands[b], p, info)
+    info[I_ENERGY] = energy(x, v, p)
+
+
+@njit
+def step_batch(S, P, commands, obs, scratch):
+    """Advance every env one control period (serial; the default). See :func:`step_env`."""
+    for b in range(S.shape[0]):
+        step_env(S, P, commands, obs, b, scratch)
+
+
+@njit(parallel=True)
+def step_batch_parallel(S, P, commands, obs, scratch):
+    """Same as :func:`step_batch` with the envs spread over numba threads (opt-in).
+
+    Each env gets its own scratch rows (allocated per call); results equal the serial kernel's.
+    """
+    B = S.shape[0]
+    for b in prange(B):
+        work = np.empty_like(scratch)
+        step_env(S, P, commands, obs, b, work)
