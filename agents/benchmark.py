@@ -1,6 +1,8 @@
 """Benchmark every controller over a scenario suite and several seeds.
 
-Controllers: ZeroControl, BoundaryPD, AdaptiveFTC ("tuned"), and the shipped PPO and SAC agents.
+Controllers: ZeroControl, BoundaryPD, AdaptiveFTC ("tuned"), the shipped PPO and SAC agents
+(trained on the paper scenario, control direction drawn per episode) and, as an ablation, a PPO
+agent trained with the direction known (omega = +1).
 Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +-20 % on the
 paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
@@ -37,8 +39,9 @@ SCENARIO_SUITE = {
     "heldout_M+20%": dict(scenario="paper", M=9.6e6 * 1.2),
     "heldout_M-20%": dict(scenario="paper", M=9.6e6 * 0.8),
 }
-CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac")
-LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC"}
+CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_known")
+LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
+          "ppo_known": "PPO, omega=+1 known (ablation)"}
 METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
            "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
 
@@ -55,7 +58,9 @@ class Job:
 def _make_policy(name: str, env):
     from baselines.controllers import make_controller
 
-    if name in ("ppo", "sac") or Path(name).is_dir():
+    from agents.policies import SHIPPED
+
+    if name in SHIPPED or Path(name).is_dir():
         from agents.policies import load_agent
 
         return load_agent(name)

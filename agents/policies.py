@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-SHIPPED = ("ppo", "sac")
+SHIPPED = ("ppo", "sac", "ppo_known")  # ppo_known: trained with omega = +1 known (ablation)
 
 
 def model_dir(name_or_path: str | Path) -> Path:

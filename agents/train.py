@@ -2,8 +2,10 @@
 
 Hyperparameters come from an rl-zoo3-format YAML (``agents/configs/{ppo,sac}.yml``); the env
 keyword arguments from ``agents/configs/env.yml`` (or ``--env-kwargs``). The run folder gets
-``model.zip``, ``vecnormalize.pkl``, ``config.json`` (everything needed to rebuild the run,
-with the wall time), ``evaluations.npz``, ``monitor.csv``, checkpoints and ``curve.png``.
+``model.zip``, ``vecnormalize.pkl`` (the final model), ``best/`` (the model and statistics at
+the best periodic evaluation, on eval seeds disjoint from the benchmark's), ``config.json``
+(everything needed to rebuild the run, with the wall time), ``evaluations.npz``,
+``monitor.csv``, checkpoints and ``curve.png``.
 
     riser-gym train --algo ppo --scenario paper --timesteps 2e6 --out runs/ppo
     riser-gym train --algo sac --resume runs/sac   # continue a run
@@ -120,7 +122,7 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     """Train and save a model; returns the run folder. ``timesteps`` overrides the YAML budget."""
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
 
     algos = {"ppo": PPO, "sac": SAC}
     if algo not in algos:
@@ -149,9 +151,20 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     else:
         model = cls("MlpPolicy", venv, seed=seed, verbose=verbose, device=device,
                     tensorboard_log=tensorboard, **hp)
+    class SaveBest(BaseCallback):
+        """On a new best evaluation: save the model and its VecNormalize statistics to out/best."""
+
+        def _on_step(self) -> bool:
+            (out / "best").mkdir(exist_ok=True)
+            self.model.save(str(out / "best" / "model.zip"))
+            if hasattr(venv, "save"):
+                venv.save(str(out / "best" / "vecnormalize.pkl"))
+            (out / "best" / "step.txt").write_text(str(self.model.num_timesteps))
+            return True
+
     callbacks = [EvalCallback(eval_env, n_eval_episodes=eval_episodes,
                               eval_freq=max(1, eval_freq // n_envs), log_path=str(out),
-                              best_model_save_path=None, deterministic=True, verbose=0)]
+                              callback_on_new_best=SaveBest(), deterministic=True, verbose=0)]
     if checkpoint_freq:
         callbacks.append(CheckpointCallback(max(1, checkpoint_freq // n_envs), str(out / "checkpoints"),
                                             name_prefix=algo, save_vecnormalize=True))
@@ -178,30 +191,31 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     return out
 
 
-def finalize_checkpoint(run: str | Path, steps: int, wall_time_s: float, algo: str,
-                        env_kwargs: dict, config: str | None = None, seed: int = 0,
-                        energy_shaping: float = 0.0) -> Path:
-    """Make ``run``'s model from its checkpoint at ``steps`` (a run stopped before its budget).
+def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
+    """Copy a run's model (``which``: "best" evaluation or "final") into ``dest`` with its files.
 
-    Copies ``checkpoints/<algo>_<steps>_steps.zip`` and its VecNormalize file to ``model.zip`` and
-    ``vecnormalize.pkl`` and writes ``config.json`` (``stopped_at_checkpoint: true``) and the curve.
+    ``dest`` gets model.zip, vecnormalize.pkl, config.json (plus ``selected``), curve.png,
+    evaluations.npz and monitor.csv: what the shipped models in agents/models hold.
     """
     import shutil
 
-    run = Path(run)
-    ck = run / "checkpoints"
-    shutil.copy(ck / f"{algo}_{steps}_steps.zip", run / "model.zip")
-    shutil.copy(ck / f"{algo}_vecnormalize_{steps}_steps.pkl", run / "vecnormalize.pkl")
-    hp_raw = load_hyperparams(algo, config)
-    _, n_envs, _, norm, frame_stack = split_hyperparams(hp_raw)
-    meta = {"algo": algo, "env_id": ENV_ID, "env_kwargs": env_kwargs, "hyperparams": hp_raw,
-            "n_envs": n_envs, "frame_stack": frame_stack, "normalize": norm, "seed": seed,
-            "energy_shaping": energy_shaping, "timesteps": int(steps), "wall_time_s": round(wall_time_s, 1),
-            "stopped_at_checkpoint": True,
-            "machine": "2 CPU cores, no GPU (torch CPU build, 1 torch thread)"}
-    (run / "config.json").write_text(json.dumps(meta, indent=1))
-    plot_curve(run)
-    return run
+    run, dest = Path(run), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    src = run / "best" if which == "best" else run
+    for f in ("model.zip", "vecnormalize.pkl"):
+        shutil.copy(src / f, dest / f)
+    meta = json.loads((run / "config.json").read_text())
+    if which == "best":
+        step = int((run / "best" / "step.txt").read_text())
+        meta["selected"] = (f"best of the periodic deterministic evaluations (eval env seed {meta['seed'] + 10_000}, "
+                            f"disjoint from the benchmark's seeds), at step {step} of {meta['timesteps']}")
+    else:
+        meta["selected"] = "final model"
+    (dest / "config.json").write_text(json.dumps(meta, indent=1))
+    for f in ("curve.png", "evaluations.npz", "monitor.csv"):
+        if (run / f).exists():
+            shutil.copy(run / f, dest / f)
+    return dest
 
 
 def plot_curve(run: str | Path) -> Path | None:

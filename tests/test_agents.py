@@ -68,7 +68,7 @@ def test_rl_zoo_format_hyperparams_parse():
         assert "policy_kwargs" in hp and "net_arch" in hp["policy_kwargs"]
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac"])
+@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known"])
 def test_shipped_models_load_and_run_in_the_env(name):
     import gymnasium as gym
 
@@ -87,12 +87,12 @@ def test_shipped_models_load_and_run_in_the_env(name):
 def test_benchmark_quick_writes_its_files(tmp_path):
     from agents.benchmark import benchmark
 
-    summary = benchmark(tmp_path, controllers=("zero", "pd", "ftc", "ppo", "sac"), quick=True,
-                        workers=1, progress=False)
+    summary = benchmark(tmp_path, controllers=("zero", "pd", "ftc", "ppo", "sac", "ppo_known"),
+                        quick=True, workers=1, progress=False)
     for f in ("episodes.csv", "results.json", "summary.md", "bars.png", "timeseries_paper.png"):
         assert (tmp_path / f).exists(), f
     assert "paper|ftc" in summary and summary["paper|zero"]["n"] == 1
     md = (tmp_path / "summary.md").read_text()
     assert "AdaptiveFTC" in md and "PPO" in md and "heldout_T+20%" in md
     res = json.loads((tmp_path / "results.json").read_text())
-    assert len(res["episodes"]) == 2 * 5
+    assert len(res["episodes"]) == 2 * 6

@@ -1,12 +1,9 @@
 # Env keyword arguments used to train the shipped models (gym.make("RiserVessel-v0", **env_kwargs)).
 # include_action appends the last action to the observation; with frame stacking the policy can
 # infer the (unknown, random-sign) control direction from its own commands and their effect.
-# Training episodes last 60 s (more episodes, so more sign identifications, per step budget);
-# the benchmark evaluates 200 s episodes.
 env_kwargs:
   scenario: paper
   include_action: true
-  episode_seconds: 60.0
 # Training-only settings (not env kwargs). energy_shaping: potential-based shaping coefficient
 # (agents.vec_adapter.EnergyShaping); the monitor, the evaluations and the benchmark use the
 # env's own reward.

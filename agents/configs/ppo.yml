@@ -2,7 +2,7 @@
 # Env settings (not part of the rl-zoo3 format) are in agents/configs/env.yml.
 RiserVessel-v0:
   n_envs: 16
-  n_timesteps: !!float 6e6
+  n_timesteps: !!float 4e6
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
   frame_stack: 8

@@ -2,7 +2,7 @@
 # Env settings (not part of the rl-zoo3 format) are in agents/configs/env.yml.
 RiserVessel-v0:
   n_envs: 4
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 1.5e5
   policy: 'MlpPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': False}"
   frame_stack: 8

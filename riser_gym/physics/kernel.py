@@ -88,12 +88,13 @@ from riser_gym.layout import (
 
 @njit
 def internal_forces(x, N, dz, T, EA, EI, F):
-    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp)."""
-    for d in range(3):
-        F[d, 0] = 0.0
-        for j in range(1, N + 1):
-            F[d, j] = 0.0
+    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp).
+
+    Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
+    F_j = q_j - q_{j-1} (F_N = -q_{N-1}); computed in one gather pass, then the bending terms.
+    """
     inv = 1.0 / dz
+    pf = pg = ph = 0.0
     for k in range(N):
         sf = (x[0, k + 1] - x[0, k]) * inv
         sg = (x[1, k + 1] - x[1, k]) * inv
@@ -101,12 +102,13 @@ def internal_forces(x, N, dz, T, EA, EI, F):
         n = EA * (sh + 0.5 * (sf * sf + sg * sg))
         qf = (T + n) * sf
         qg = (T + n) * sg
-        F[0, k] += qf
-        F[0, k + 1] -= qf
-        F[1, k] += qg
-        F[1, k + 1] -= qg
-        F[2, k] += n
-        F[2, k + 1] -= n
+        F[0, k] = qf - pf
+        F[1, k] = qg - pg
+        F[2, k] = n - ph
+        pf, pg, ph = qf, qg, n
+    F[0, N] = -pf
+    F[1, N] = -pg
+    F[2, N] = -ph
     # bending: b_i = w_i EI k_i / dz^2 ; node 0 has the ghost x_{-1} = x_1
     c = EI / (dz * dz * dz)
     for d in range(2):
