@@ -56,9 +56,8 @@ class Job:
 
 
 def _make_policy(name: str, env):
-    from baselines.controllers import make_controller
-
     from agents.policies import SHIPPED
+    from baselines.controllers import make_controller
 
     if name in SHIPPED or Path(name).is_dir():
         from agents.policies import load_agent

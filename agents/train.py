@@ -122,7 +122,12 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     """Train and save a model; returns the run folder. ``timesteps`` overrides the YAML budget."""
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import (
+        BaseCallback,
+        CallbackList,
+        CheckpointCallback,
+        EvalCallback,
+    )
 
     algos = {"ppo": PPO, "sac": SAC}
     if algo not in algos:

@@ -15,7 +15,6 @@ from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator
 
 
-
 @njit
 def _clip_scale(a, scale, out):
     """out = clip(a, -1, 1) * scale; False (out untouched) if any value is not finite."""

@@ -3,7 +3,8 @@
 Each env b owns one row of three arrays, so one kernel call takes few arguments:
 
 * ``P[b]`` (float64, ``N_PARAM``): parameters: physics, loads, task, actuators, fault schedules;
-* ``S[b]`` (float64, ``9 (N + 1) + N_INFO``): state x, v, F (each 3 x (N + 1)), then the info block;
+* ``S[b]`` (float64, ``11 (N + 1) + N_INFO``): state x, v, F (each 3 x (N + 1)), the cached
+  nodal loads G (2 x (N + 1): transverse, axial, at time ``info[I_LOADT]``), then the info block;
 * ``obs[b]`` (float32): the scaled observation.
 """
 
@@ -39,11 +40,12 @@ I_STATUS = 37
 I_NSUB = 38
 I_TOP = 39
 I_QCODE = 42
-N_INFO = 45
+I_LOADT = 45  # time of the cached loads G (NaN: recompute)
+N_INFO = 46
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2
 
 
 def state_width(n_cells: int) -> int:
-    return 9 * (n_cells + 1) + N_INFO
+    return 11 * (n_cells + 1) + N_INFO

@@ -109,8 +109,8 @@ class Simulator:
         self.P = np.zeros((B, Y.N_PARAM))
         self.S = np.zeros((B, Y.state_width(N)))
         self.obs = np.zeros((B, self.n_obs), np.float32)
-        self._scratch = np.zeros((5, 9 * n1))
-        L, oi = 3 * n1, 9 * n1
+        self._scratch = np.zeros((3, 11 * n1))
+        L, oi = 3 * n1, 11 * n1
         self.x = self.S[:, 0:L].reshape(B, 3, n1)
         self.v = self.S[:, L:2 * L].reshape(B, 3, n1)
         self.F = self.S[:, 2 * L:3 * L].reshape(B, 3, n1)
@@ -152,6 +152,7 @@ class Simulator:
             raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0"
                              " (set it explicitly when u_M is inf)")
         pack_params(self.P[b], riser, loads, self.numerics, self.task_settings, actuators, omega, scale)
+        self.info[b, Y.I_LOADT] = np.nan  # the load cache belongs to the old parameters
 
     def set_state(self, b: int, x, v, t: float = 0.0):
         """Set env b's displacement and velocity (3, n_cells + 1) and reset its actuator state.

@@ -32,6 +32,7 @@ from riser_gym.layout import (
     A_SCALE,
     DIVERGED,
     I_ENERGY,
+    I_LOADT,
     I_MAXD,
     I_NSUB,
     I_REW,
@@ -241,8 +242,9 @@ def distributed_loads(t, load, N, dz, l, g_fg, g_h):
 def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
     """Advance one env over one control period with the actuator force ``top_force[3]`` held.
 
-    ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output). ``g0/g1`` (``gh0/gh1``) are
-    scratch rows for the transverse (axial) loads at the start and the end of the period.
+    ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
+    ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
+    those at t + period (output), interpolated linearly in between.
     """
     N = x.shape[1] - 1
     dz = phys[P_DZ]
@@ -260,7 +262,6 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
     gam_top = 0.5 * c * dz / mu_top
     inv_mu = 1.0 / (m * dz)
     inv_top = 1.0 / mu_top
-    distributed_loads(t, phys, N, dz, l, g0, gh0)
     distributed_loads(t + period, phys, N, dz, l, g1, gh1)
     th_fg, th_h = vessel_disturbance(t, phys)
     fi = 0.5 * h * inv_mu
@@ -326,6 +327,50 @@ def check_state(x, v, bound):
 
 
 @njit
+def summarize(x, v, u_cmd, p, info):
+    """One pass over the nodes: max |x|, the reward terms and the kinetic energy into ``info``.
+
+    info[I_REW:I_REW + 4] = (reward, riser, top, effort), dimensionless (see the env docstring);
+    returns the kinetic energy [J].
+    """
+    N = x.shape[1] - 1
+    dz = p[P_DZ]
+    xs2 = p[K_XS] * p[K_XS]
+    half_m = 0.5 * p[P_M_LIN] * dz
+    riser = 0.0
+    kin = 0.0
+    amax = 0.0
+    for d in range(3):
+        for j in range(1, N):
+            xv = x[d, j]
+            riser += xv * xv
+            kin += v[d, j] * v[d, j]
+            a = abs(xv)
+            if a > amax:
+                amax = a
+        a = abs(x[d, N])
+        if a > amax:
+            amax = a
+    top = x[0, N] ** 2 + x[1, N] ** 2 + x[2, N] ** 2
+    riser = (dz * riser + 0.5 * dz * top) / (p[P_L] * xs2)
+    kin = half_m * kin + 0.5 * (half_m + p[P_M_VES]) * (v[0, N] ** 2 + v[1, N] ** 2 + v[2, N] ** 2)
+    top /= xs2
+    eff = 0.0
+    for d in range(3):
+        e = u_cmd[d] / p[A_BASE + N_ACT * d + A_SCALE]
+        eff += e * e
+    eff /= 3.0
+    info[I_MAXD] = amax
+    for d in range(3):
+        info[I_TOP + d] = x[d, N]
+    info[I_REW + 1] = riser
+    info[I_REW + 2] = top
+    info[I_REW + 3] = eff
+    info[I_REW] = -(p[K_WR] * riser + p[K_WT] * top + p[K_WE] * eff)
+    return kin
+
+
+@njit
 def observe(x, v, p, obs):
     """Scaled observation: the 12 top measurements, then (full mode) the whole state."""
     N = x.shape[1] - 1
@@ -349,39 +394,16 @@ def observe(x, v, p, obs):
 
 
 @njit
-def reward_terms(x, u_cmd, p, info):
-    """info[I_REW:I_REW + 4] = (reward, riser, top, effort): dimensionless, see the env docstring."""
-    N = x.shape[1] - 1
-    dz = p[P_DZ]
-    xs2 = p[K_XS] * p[K_XS]
-    riser = 0.0
-    for d in range(3):
-        for j in range(1, N + 1):
-            w = dz if j < N else 0.5 * dz
-            riser += w * x[d, j] * x[d, j]
-    riser /= p[P_L] * xs2
-    top = (x[0, N] ** 2 + x[1, N] ** 2 + x[2, N] ** 2) / xs2
-    eff = 0.0
-    for d in range(3):
-        a = u_cmd[d] / p[A_BASE + N_ACT * d + A_SCALE]
-        eff += a * a
-    eff /= 3.0
-    info[I_REW + 1] = riser
-    info[I_REW + 2] = top
-    info[I_REW + 3] = eff
-    info[I_REW] = -(p[K_WR] * riser + p[K_WT] * top + p[K_WE] * eff)
-
-
-@njit
 def views(S, b):
-    """x, v, F (3, N+1) and the info block of env b, as views into its S row."""
-    n1 = (S.shape[1] - N_INFO) // 9
+    """x, v, F (3, N+1), the load cache G (2, N+1) and the info block of env b (views of S[b])."""
+    n1 = (S.shape[1] - N_INFO) // 11
     L = 3 * n1
     x = S[b, 0:L].reshape((3, n1))
     v = S[b, L:2 * L].reshape((3, n1))
     F = S[b, 2 * L:3 * L].reshape((3, n1))
-    info = S[b, 3 * L:3 * L + N_INFO]
-    return x, v, F, info
+    G = S[b, 3 * L:3 * L + 2 * n1].reshape((2, n1))
+    info = S[b, 3 * L + 2 * n1:3 * L + 2 * n1 + N_INFO]
+    return x, v, F, G, info
 
 
 @njit
@@ -394,20 +416,20 @@ def energy(x, v, p):
 
 @njit
 def refresh(S, P, obs, b):
-    """Recompute env b's internal force, observation, energy and read-outs after a state change."""
-    x, v, F, info = views(S, b)
+    """Recompute env b's internal force, load cache, observation, energy and read-outs."""
+    x, v, F, G, info = views(S, b)
     p = P[b]
     N = x.shape[1] - 1
     internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F)
+    distributed_loads(info[I_T], p, N, p[P_DZ], p[P_L], G[0], G[1])
+    info[I_LOADT] = info[I_T]
     observe(x, v, p, obs[b])
     if p[K_OBSACT] != 0.0:
         for d in range(3):
             obs[b, obs.shape[1] - 3 + d] = 0.0
-    info[I_ENERGY] = energy(x, v, p)
-    st, amax = check_state(x, v, p[P_DIV])
-    info[I_MAXD] = amax
-    for d in range(3):
-        info[I_TOP + d] = x[d, N]
+    zero = np.zeros(3)
+    kin = summarize(x, v, zero, p, info)
+    info[I_ENERGY] = kin + potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
 
 
 @njit
@@ -418,41 +440,45 @@ def step_env(S, P, commands, obs, b, scratch):
     stability bound, the Verlet substeps, the divergence and safety checks (status), the
     observation, the reward terms and the energy. On divergence the state is restored to the
     start of the step (so every output stays finite) and the status says DIVERGED.
-    ``scratch``: (5, 9 (N + 1)) work rows.
+    ``scratch``: (3, 11 (N + 1)) work rows.
     """
-    n1 = (S.shape[1] - N_INFO) // 9
+    n1 = (S.shape[1] - N_INFO) // 11
     L = 3 * n1
     N = n1 - 1
     backup = scratch[0, :3 * L]
-    x, v, F, info = views(S, b)
+    x, v, F, G, info = views(S, b)
     p = P[b]
     t = info[I_T]
     force = (actuate(commands[b, 0], t, p, 0, info), actuate(commands[b, 1], t, p, 1, info),
              actuate(commands[b, 2], t, p, 2, info))
     backup[:] = S[b, :3 * L]
+    if info[I_LOADT] != t:  # cache invalid (NaN) or stale
+        distributed_loads(t, p, N, p[P_DZ], p[P_L], G[0], G[1])
     ns = n_substeps(x, N, p)
     info[I_NSUB] = ns
-    advance(x, v, F, t, p, force, scratch[1, :n1], scratch[2, :n1], scratch[3, :n1], scratch[4, :n1], ns)
+    g1 = scratch[1, :n1]
+    gh1 = scratch[2, :n1]
+    advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
     st, amax = check_state(x, v, p[P_DIV])
     if st != OK:
         S[b, :3 * L] = backup
-        st2, amax = check_state(x, v, p[P_DIV])
+        info[I_LOADT] = t
     else:
+        G[0, :] = g1
+        G[1, :] = gh1
         info[I_T] = t + p[P_DT_CTRL]
+        info[I_LOADT] = info[I_T]
         if amax > p[K_MAXD]:
             st = UNSAFE
     info[I_STATUS] = st
-    info[I_MAXD] = amax
-    for d in range(3):
-        info[I_TOP + d] = x[d, N]
     observe(x, v, p, obs[b])
     if p[K_OBSACT] != 0.0:
         no = obs.shape[1]
         for d in range(3):
             a = commands[b, d] / p[A_BASE + N_ACT * d + A_SCALE]
             obs[b, no - 3 + d] = min(1.0, max(-1.0, a))
-    reward_terms(x, commands[b], p, info)
-    info[I_ENERGY] = energy(x, v, p)
+    kin = summarize(x, v, commands[b], p, info)
+    info[I_ENERGY] = kin + potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
 
 
 @njit
