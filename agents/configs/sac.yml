@@ -4,7 +4,7 @@ RiserVessel-v0:
   n_envs: 4
   n_timesteps: !!float 1.5e5
   policy: 'MlpPolicy'
-  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
   frame_stack: 8
   learning_rate: !!float 3e-4
   buffer_size: 300000

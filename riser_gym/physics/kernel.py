@@ -88,41 +88,51 @@ from riser_gym.layout import (
 
 
 @njit
-def internal_forces(x, N, dz, T, EA, EI, F):
-    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp).
+def internal_forces(x, N, dz, T, EA, EI, F, want_energy=False):
+    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp); returns V_h [J] if asked (else 0).
 
     Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
     F_j = q_j - q_{j-1} (F_N = -q_{N-1}); computed in one gather pass, then the bending terms.
     """
     inv = 1.0 / dz
     pf = pg = ph = 0.0
+    V = 0.0
     for k in range(N):
         sf = (x[0, k + 1] - x[0, k]) * inv
         sg = (x[1, k + 1] - x[1, k]) * inv
         sh = (x[2, k + 1] - x[2, k]) * inv
-        n = EA * (sh + 0.5 * (sf * sf + sg * sg))
+        e = sh + 0.5 * (sf * sf + sg * sg)
+        n = EA * e
         qf = (T + n) * sf
         qg = (T + n) * sg
         F[0, k] = qf - pf
         F[1, k] = qg - pg
         F[2, k] = n - ph
         pf, pg, ph = qf, qg, n
+        if want_energy:
+            V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * n * e
     F[0, N] = -pf
     F[1, N] = -pg
     F[2, N] = -ph
+    V *= dz
     # bending: b_i = w_i EI k_i / dz^2 ; node 0 has the ghost x_{-1} = x_1
     c = EI / (dz * dz * dz)
     for d in range(2):
         b0 = 0.5 * c * 2.0 * (x[d, 1] - x[d, 0])  # w_0 = dz/2, k_0 = 2 (x_1 - x_0)/dz^2
         F[d, 1] -= 2.0 * b0
+        if want_energy:
+            V += b0 * (x[d, 1] - x[d, 0])  # (dz/2) EI/2 k_0^2
         for i in range(1, N):
             b = c * (x[d, i + 1] - 2.0 * x[d, i] + x[d, i - 1])
             F[d, i - 1] -= b
             F[d, i] += 2.0 * b
             F[d, i + 1] -= b
+            if want_energy:
+                V += 0.5 * b * (x[d, i + 1] - 2.0 * x[d, i] + x[d, i - 1])  # dz EI/2 k_i^2
     F[0, 0] = 0.0
     F[1, 0] = 0.0
     F[2, 0] = 0.0
+    return V
 
 
 @njit
@@ -242,6 +252,7 @@ def distributed_loads(t, load, N, dz, l, g_fg, g_h):
 def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
     """Advance one env over one control period with the actuator force ``top_force[3]`` held.
 
+    Returns the potential energy V_h [J] at the end (computed with the last force evaluation).
     ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
     ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
     those at t + period (output), interpolated linearly in between.
@@ -285,10 +296,10 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
                 x[d, j] += h * v[d, j]
         # new force; second half kick (damping explicit at the half step), fused with the next
         # substep's first half kick (same time, same loads) except after the last substep
-        internal_forces(x, N, dz, T, EA, EI, F)
+        last = s == nsub - 1
+        V = internal_forces(x, N, dz, T, EA, EI, F, last)
         w1 = (s + 1.0) / nsub
         th_fg, th_h = vessel_disturbance(t + (s + 1.0) * h, phys)
-        last = s == nsub - 1
         for j in range(1, N + 1):
             gf = g0[j] + w1 * (g1[j] - g0[j])
             gh = gh0[j] + w1 * (gh1[j] - gh0[j])
@@ -309,6 +320,7 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
             v[0, j] = v0
             v[1, j] = v1
             v[2, j] = v2
+    return V
 
 
 @njit
@@ -458,11 +470,12 @@ def step_env(S, P, commands, obs, b, scratch):
     info[I_NSUB] = ns
     g1 = scratch[1, :n1]
     gh1 = scratch[2, :n1]
-    advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
+    V = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
     st, amax = check_state(x, v, p[P_DIV])
     if st != OK:
         S[b, :3 * L] = backup
         info[I_LOADT] = t
+        V = potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
     else:
         G[0, :] = g1
         G[1, :] = gh1
@@ -477,8 +490,7 @@ def step_env(S, P, commands, obs, b, scratch):
         for d in range(3):
             a = commands[b, d] / p[A_BASE + N_ACT * d + A_SCALE]
             obs[b, no - 3 + d] = min(1.0, max(-1.0, a))
-    kin = summarize(x, v, commands[b], p, info)
-    info[I_ENERGY] = kin + potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
+    info[I_ENERGY] = summarize(x, v, commands[b], p, info) + V
 
 
 @njit
