@@ -152,6 +152,24 @@ def markdown(summary: dict, scenarios, controllers) -> str:
     return "\n".join(lines) + "\n"
 
 
+def compact_markdown(rows: list[dict], scenarios, controllers) -> str:
+    """Scenario x controller: mean transverse RMS (f, g) over the riser and t >= 100 s [m],
+    mean RMS h, and how many episodes terminated (their RMS counts only if they reached 100 s)."""
+    head = "| scenario | " + " | ".join(LABELS.get(c, c) for c in controllers) + " |"
+    lines = [head, "|---" * (len(controllers) + 1) + "|"]
+    for scen in scenarios:
+        cells = []
+        for c in controllers:
+            rs = [r for r in rows if r["scenario"] == scen and r["controller"] == c]
+            fg = [0.5 * (r["rms_f"] + r["rms_g"]) for r in rs if np.isfinite(r["rms_f"])]
+            hh = [r["rms_h"] for r in rs if np.isfinite(r["rms_h"])]
+            term = sum(bool(r["terminated"]) for r in rs)
+            txt = (f"{np.mean(fg):.2f} / {np.mean(hh):.2f}" if fg else "-") + (f" ({term}/{len(rs)} failed)" if term else "")
+            cells.append(txt)
+        lines.append(f"| {scen} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot_bars(summary, scenarios, controllers, path):
     import matplotlib
 
@@ -251,7 +269,12 @@ def benchmark(out: str | Path = "benchmark_results", controllers=CONTROLLERS, sc
     (out / "results.json").write_text(json.dumps({"meta": meta, "episodes": rows, "summary": summary},
                                                  indent=1, default=float))
     md = markdown(summary, scenarios, controllers)
-    (out / "summary.md").write_text(f"# Benchmark ({seeds} seeds, {episode_seconds:g} s episodes)\n" + md)
+    compact = compact_markdown(rows, scenarios, controllers)
+    (out / "summary.md").write_text(
+        f"# Benchmark ({seeds} seeds, {episode_seconds:g} s episodes)\n\n"
+        "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
+        "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
+        + compact + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n" + md)
     plot_bars(summary, scenarios, controllers, out / "bars.png")
     for scen in scenarios[:2] if quick else ("paper", "sign_flip", "intermittent_fault"):
         if scen in trajs:

@@ -30,8 +30,12 @@ def model_dir(name_or_path: str | Path) -> Path:
 class TrainedAgent:
     """A saved PPO/SAC model with its frame stack and observation normalisation."""
 
-    def __init__(self, run: str | Path):
+    def __init__(self, run: str | Path, torch_threads: int | None = 1):
+        import torch
         from stable_baselines3 import PPO, SAC
+
+        if torch_threads:
+            torch.set_num_threads(torch_threads)  # small MLPs: threads only oversubscribe the cores
 
         self.run = model_dir(run)
         cfg_path = self.run / "config.json"

@@ -42,9 +42,13 @@ def plot_episode(traj, path, title=""):
     for a in ax.flat[:3]:
         a.legend(fontsize=7)
     fig.suptitle(title)
+    return _save(fig, path)
+
+
+def _save(fig, path, dpi=110):
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.savefig(path, dpi=dpi)
+    _plt().close(fig)
     return path
 
 
@@ -55,10 +59,7 @@ def _surface(traj, d, title, path, stride=10):
     T, Z = np.meshgrid(traj.t[::stride], traj.z)
     ax.plot_surface(Z, T, traj.x[::stride, d, :].T, cmap="viridis", linewidth=0, antialiased=False)
     ax.set(xlabel="z [m]", ylabel="t [s]", zlabel=f"{DIRS[d]}(z, t) [m]", title=title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return _save(fig, path, dpi=100)
 
 
 def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
@@ -95,11 +96,7 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
         ax.plot(runs["ftc"].t, runs["ftc"].x[:, d, -1], lw=0.9, label="AdaptiveFTC (tuned)")
         ax.set(xlabel="t [s]", ylabel=f"{DIRS[d]}(l, t) [m]", title=f"Fig. {9 + d}: top displacement {DIRS[d]}_l")
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        p = out / f"fig{9 + d:02d}_{DIRS[d]}_top.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(_save(fig, out / f"fig{9 + d:02d}_{DIRS[d]}_top.png"))
     uM = runs["ftc"].u_M
     for d in range(3):
         fig, ax = plt.subplots(figsize=(6.4, 3.6))
@@ -114,9 +111,5 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
         lim = max(3 * uM[d], 1.2 * uM[d]) / 1e6
         ax.set_ylim(-lim, lim)
         ax.legend(fontsize=7)
-        fig.tight_layout()
-        p = out / f"fig{12 + d:02d}_u_{DIRS[d]}.png"
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(_save(fig, out / f"fig{12 + d:02d}_u_{DIRS[d]}.png"))
     return paths

@@ -18,8 +18,10 @@ import time
 
 
 def pin(threads: int):
-    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[k] = str(threads)
+    # numba threads only serve the opt-in parallel kernel (the serial kernel uses none)
+    os.environ["NUMBA_NUM_THREADS"] = str(max(threads, os.cpu_count() or 1))
 
 
 def rate(step, n_per_call, seconds):
@@ -59,11 +61,11 @@ def sync_vec(n, seconds, **kw):
     return rate(lambda: venv.step(a), n, seconds)
 
 
-def batched(n, seconds, **kw):
+def batched(n, seconds, parallel=False, **kw):
     import gymnasium as gym
     import numpy as np
 
-    venv = gym.make_vec("RiserVessel-v0", num_envs=n, **kw)
+    venv = gym.make_vec("RiserVessel-v0", num_envs=n, parallel=parallel, **kw)
     venv.reset(seed=0)
     a = np.zeros((n, 3), np.float32)
     return rate(lambda: venv.step(a), n, seconds)
@@ -111,12 +113,15 @@ def main():
         rows.append(("SyncVectorEnv of single envs", n_cells, 64, sync_vec(64, args.seconds, **kw)))
         for B in (1, 64, 256, 1024):
             rows.append(("batched (make_vec)", n_cells, B, batched(B, args.seconds, **kw)))
+        for B in (64, 1024):
+            rows.append((f"batched, parallel=True ({os.environ['NUMBA_NUM_THREADS']} thr)", n_cells, B,
+                         batched(B, args.seconds, parallel=True, **kw)))
         if not args.skip_sb3:
             rows.append(("SB3 VecEnv adapter", n_cells, 256, sb3(256, args.seconds, **kw)))
-    print(f"threads pinned to {args.threads}")
-    print(f"{'env':<32} {'n_cells':>7} {'envs':>5} {'env-steps/s':>13} {'vs CartPole':>12}")
+    print(f"BLAS/OpenMP threads pinned to {args.threads}; the serial kernel runs on one thread")
+    print(f"{'env':<34} {'n_cells':>7} {'envs':>5} {'env-steps/s':>13} {'vs CartPole':>12}")
     for name, n, b, r in rows:
-        print(f"{name:<32} {n!s:>7} {b:>5} {r:>13.4g} {r / cart:>11.2f}x")
+        print(f"{name:<34} {n!s:>7} {b:>5} {r:>13.4g} {r / cart:>11.2f}x")
     for k, v in compile_times().items():
         print(f"first make+reset+step in a fresh process, {k}: {v:.2f} s")
     print("targets: single (n_cells 20) >= CartPole; batched n_cells 20, B 1024 >= 1e6 env-steps/s")

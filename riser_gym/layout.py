@@ -41,7 +41,8 @@ I_NSUB = 38
 I_TOP = 39
 I_QCODE = 42
 I_LOADT = 45  # time of the cached loads G (NaN: recompute)
-N_INFO = 46
+I_W2 = 46  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
+N_INFO = 47
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2

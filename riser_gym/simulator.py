@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from riser_gym import actuators as A
@@ -110,6 +111,8 @@ class Simulator:
         self.S = np.zeros((B, Y.state_width(N)))
         self.obs = np.zeros((B, self.n_obs), np.float32)
         self._scratch = np.zeros((3, 11 * n1))
+        if parallel:  # one block of work rows per numba thread
+            self._scratch = np.zeros((numba.config.NUMBA_NUM_THREADS, 3, 11 * n1))
         L, oi = 3 * n1, 11 * n1
         self.x = self.S[:, 0:L].reshape(B, 3, n1)
         self.v = self.S[:, L:2 * L].reshape(B, 3, n1)

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import prange
+from numba import get_thread_id, prange
 
 from riser_gym._jit import njit
 from riser_gym.actuators import actuate
@@ -39,6 +39,7 @@ from riser_gym.layout import (
     I_STATUS,
     I_T,
     I_TOP,
+    I_W2,
     K_MAXD,
     K_OBSACT,
     K_OBSB,
@@ -88,8 +89,11 @@ from riser_gym.layout import (
 
 
 @njit
-def internal_forces(x, N, dz, T, EA, EI, F, want_energy=False):
-    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp); returns V_h [J] if asked (else 0).
+def internal_forces(x, N, dz, T, EA, EI, F, m, M, want_energy=False):
+    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp).
+
+    Returns (V_h [J], omega_max^2 bound [1/s^2], as in :func:`max_frequency`) when
+    ``want_energy``, else (0, 0).
 
     Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
     F_j = q_j - q_{j-1} (F_N = -q_{N-1}); computed in one gather pass, then the bending terms.
@@ -97,6 +101,9 @@ def internal_forces(x, N, dz, T, EA, EI, F, want_energy=False):
     inv = 1.0 / dz
     pf = pg = ph = 0.0
     V = 0.0
+    w2 = 0.0
+    r_prev = 0.0
+    bend = 16.0 * EI * inv * inv * inv
     for k in range(N):
         sf = (x[0, k + 1] - x[0, k]) * inv
         sg = (x[1, k + 1] - x[1, k]) * inv
@@ -111,6 +118,12 @@ def internal_forces(x, N, dz, T, EA, EI, F, want_energy=False):
         pf, pg, ph = qf, qg, n
         if want_energy:
             V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * n * e
+            r = _cell_row(sf, sg, e, T, EA)
+            if k >= 1:
+                w2 = max(w2, (2.0 * (r_prev + r) * inv + bend) / (m * dz))
+            r_prev = r
+    if want_energy:
+        w2 = max(w2, (2.0 * r_prev * inv + bend) / (0.5 * m * dz + M))
     F[0, N] = -pf
     F[1, N] = -pg
     F[2, N] = -ph
@@ -132,7 +145,7 @@ def internal_forces(x, N, dz, T, EA, EI, F, want_energy=False):
     F[0, 0] = 0.0
     F[1, 0] = 0.0
     F[2, 0] = 0.0
-    return V
+    return V, w2
 
 
 @njit
@@ -165,45 +178,50 @@ def kinetic_energy(v, N, dz, m, M):
     return K
 
 
+@njit(inline="always")
+def _cell_row(sf, sg, e, T, EA):
+    """Largest absolute row sum of the 3x3 Hessian of a cell's energy density in (sf, sg, sh)."""
+    rf = abs(T + EA * e + EA * sf * sf) + abs(EA * sf * sg) + abs(EA * sf)
+    rg = abs(EA * sf * sg) + abs(T + EA * e + EA * sg * sg) + abs(EA * sg)
+    rh = abs(EA * sf) + abs(EA * sg) + EA
+    return max(rf, rg, rh)
+
+
 @njit
 def max_frequency(x, N, dz, m, M, T, EA, EI):
     """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
 
-    Row sums of |Hessian of V_h| divided by the lumped mass; recomputed from the current
-    state at every control step so the substep count follows a stiffening state.
+    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state (the kernel
+    gets the same number from the last force evaluation of each control period).
     """
     inv = 1.0 / dz
     bend = 16.0 * EI * inv * inv * inv
     w2 = 0.0
     r_prev = 0.0
-    for k in range(N + 1):
-        if k < N:
-            sf = (x[0, k + 1] - x[0, k]) * inv
-            sg = (x[1, k + 1] - x[1, k]) * inv
-            sh = (x[2, k + 1] - x[2, k]) * inv
-            e = sh + 0.5 * (sf * sf + sg * sg)
-            # rows of the 3x3 Hessian of the cell energy density w.r.t. (sf, sg, sh)
-            rf = abs(T + EA * e + EA * sf * sf) + abs(EA * sf * sg) + abs(EA * sf)
-            rg = abs(EA * sf * sg) + abs(T + EA * e + EA * sg * sg) + abs(EA * sg)
-            rh = abs(EA * sf) + abs(EA * sg) + EA
-            r = max(rf, rg, rh)
-        else:
-            r = 0.0
+    for k in range(N):
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        r = _cell_row(sf, sg, sh + 0.5 * (sf * sf + sg * sg), T, EA)
         if k >= 1:
-            mass = m * dz if k < N else 0.5 * m * dz + M
-            row = 2.0 * (r_prev + r) * inv + bend
-            if row / mass > w2:
-                w2 = row / mass
+            w2 = max(w2, (2.0 * (r_prev + r) * inv + bend) / (m * dz))
         r_prev = r
+    w2 = max(w2, (2.0 * r_prev * inv + bend) / (0.5 * m * dz + M))
     return math.sqrt(w2)
 
 
 @njit
-def n_substeps(x, N, phys):
+def substeps_for(w, phys):
     """Substeps per control period from the stability bound dt < cfl * 2 / omega_max."""
-    w = max_frequency(x, N, phys[P_DZ], phys[P_M_LIN], phys[P_M_VES], phys[P_T], phys[P_EA], phys[P_EI])
     dt_max = phys[P_CFL] * 2.0 / w
     return max(1, int(math.ceil(phys[P_DT_CTRL] / dt_max)))
+
+
+@njit
+def n_substeps(x, N, phys):
+    """Substeps per control period for state x."""
+    return substeps_for(max_frequency(x, N, phys[P_DZ], phys[P_M_LIN], phys[P_M_VES], phys[P_T],
+                                      phys[P_EA], phys[P_EI]), phys)
 
 
 @njit
@@ -252,7 +270,8 @@ def distributed_loads(t, load, N, dz, l, g_fg, g_h):
 def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
     """Advance one env over one control period with the actuator force ``top_force[3]`` held.
 
-    Returns the potential energy V_h [J] at the end (computed with the last force evaluation).
+    Returns the potential energy V_h [J] and the omega_max^2 bound at the end (both from the last
+    force evaluation).
     ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
     ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
     those at t + period (output), interpolated linearly in between.
@@ -297,7 +316,7 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
         # new force; second half kick (damping explicit at the half step), fused with the next
         # substep's first half kick (same time, same loads) except after the last substep
         last = s == nsub - 1
-        V = internal_forces(x, N, dz, T, EA, EI, F, last)
+        V, w2 = internal_forces(x, N, dz, T, EA, EI, F, m, M, last)
         w1 = (s + 1.0) / nsub
         th_fg, th_h = vessel_disturbance(t + (s + 1.0) * h, phys)
         for j in range(1, N + 1):
@@ -320,7 +339,7 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
             v[0, j] = v0
             v[1, j] = v1
             v[2, j] = v2
-    return V
+    return V, w2
 
 
 @njit
@@ -432,16 +451,15 @@ def refresh(S, P, obs, b):
     x, v, F, G, info = views(S, b)
     p = P[b]
     N = x.shape[1] - 1
-    internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F)
+    V, w2 = internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F, p[P_M_LIN], p[P_M_VES], True)
+    info[I_W2] = w2
     distributed_loads(info[I_T], p, N, p[P_DZ], p[P_L], G[0], G[1])
     info[I_LOADT] = info[I_T]
     observe(x, v, p, obs[b])
     if p[K_OBSACT] != 0.0:
         for d in range(3):
             obs[b, obs.shape[1] - 3 + d] = 0.0
-    zero = np.zeros(3)
-    kin = summarize(x, v, zero, p, info)
-    info[I_ENERGY] = kin + potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
+    info[I_ENERGY] = summarize(x, v, np.zeros(3), p, info) + V
 
 
 @njit
@@ -466,16 +484,18 @@ def step_env(S, P, commands, obs, b, scratch):
     backup[:] = S[b, :3 * L]
     if info[I_LOADT] != t:  # cache invalid (NaN) or stale
         distributed_loads(t, p, N, p[P_DZ], p[P_L], G[0], G[1])
-    ns = n_substeps(x, N, p)
+    ns = substeps_for(math.sqrt(info[I_W2]), p)  # bound of the current state (end of last step)
     info[I_NSUB] = ns
     g1 = scratch[1, :n1]
     gh1 = scratch[2, :n1]
-    V = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
+    V, w2 = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
+    info[I_W2] = w2
     st, amax = check_state(x, v, p[P_DIV])
     if st != OK:
         S[b, :3 * L] = backup
         info[I_LOADT] = t
         V = potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
+        info[I_W2] = max_frequency(x, N, p[P_DZ], p[P_M_LIN], p[P_M_VES], p[P_T], p[P_EA], p[P_EI]) ** 2
     else:
         G[0, :] = g1
         G[1, :] = gh1
@@ -504,9 +524,8 @@ def step_batch(S, P, commands, obs, scratch):
 def step_batch_parallel(S, P, commands, obs, scratch):
     """Same as :func:`step_batch` with the envs spread over numba threads (opt-in).
 
-    Each env gets its own scratch rows (allocated per call); results equal the serial kernel's.
+    ``scratch`` has one block of work rows per thread (``scratch[thread]``); results equal the
+    serial kernel's.
     """
-    B = S.shape[0]
-    for b in prange(B):
-        work = np.empty_like(scratch)
-        step_env(S, P, commands, obs, b, work)
+    for b in prange(S.shape[0]):
+        step_env(S, P, commands, obs, b, scratch[get_thread_id()])
