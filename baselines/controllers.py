@@ -137,6 +137,7 @@ class FTCGains:
         k_cap: safeguard: N(k) = e^min(k, k_cap) cos(pi k / 2), so the gain stays finite while the
             sign search (the cosine) goes on; inf: the literal law (e^k overflows past k = 709.78).
         use_tanh: command u_M tanh(u_d / u_M) (the paper's saturation design) instead of u_d.
+        k0: initial Nussbaum argument k(0) (the paper leaves it open; N(k0) is the initial gain).
     """
 
     beta: float = 4.9e-4
@@ -148,6 +149,7 @@ class FTCGains:
     sigma_rate: float = 0.01
     k_cap: float = math.inf
     use_tanh: bool = True
+    k0: float = 0.0
     notes: str = field(default="", compare=False)
 
 
@@ -199,15 +201,16 @@ class AdaptiveFTC(Controller):
     def reset(self, n_envs: int | None = None):
         super().reset(n_envs)
         n = self.n
-        self.k = np.zeros((n, 3))
+        self.k = np.full((n, 3), self.gains.k0)
         self.D = np.zeros((n, 3))
         self.t = np.zeros((n, 1))
         self.prev_slope = np.full((n, 3), np.nan)
         self.k_history_max = np.zeros((n, 3))
 
     def _reset_envs(self, mask):
-        for a in (self.k, self.D, self.t, self.k_history_max):
+        for a in (self.D, self.t, self.k_history_max):
             a[mask] = 0.0
+        self.k[mask] = self.gains.k0
         self.prev_slope[mask] = np.nan
 
     def command(self, obs):
