@@ -78,33 +78,31 @@ def info_arrays(sim: Simulator) -> dict[str, np.ndarray]:
     }
 
 
+# slices of the info block, bound once (make_info runs every step)
+_TOP = slice(Y.I_TOP, Y.I_TOP + 3)
+_CMD, _SAT, _QNT, _APP = (slice(Y.I_LAST + 3 * k, Y.I_LAST + 3 * k + 3) for k in range(4))
+_COUNTS = slice(Y.I_EVENTS, Y.I_SATN + 3)
+_FLAGS = slice(Y.I_FAULT, Y.I_FAULT + 6)
+_OMEGA = slice(Y.I_FAULT + 6, Y.I_FAULT + 9)
+_T, _E, _MAXD, _RR, _RT, _RE, _NSUB, _STATUS = (Y.I_T, Y.I_ENERGY, Y.I_MAXD, Y.I_REW + 1, Y.I_REW + 2,
+                                                Y.I_REW + 3, Y.I_NSUB, Y.I_STATUS)
+_DIVERGED, _UNSAFE = float(Y.DIVERGED), float(Y.UNSAFE)
+
+
 def make_info(sim: Simulator, b: int) -> dict[str, Any]:
-    """The info dict of env b (see the env docstring): scalars as Python numbers."""
+    """The info dict of env b (see the env docstring): scalars as Python numbers, fresh arrays."""
     c = sim.info[b].copy()
     s = c.tolist()
-    n = c[Y.I_EVENTS:Y.I_SATN + 3].astype(np.int64)
-    on = c[Y.I_FAULT:Y.I_FAULT + 6] > 0
-    st = s[Y.I_STATUS]
+    n = c[_COUNTS].astype(np.int64)
+    on = c[_FLAGS] > 0
+    st = s[_STATUS]
     return {
-        "t": s[Y.I_T],
-        "energy": s[Y.I_ENERGY],
-        "top": c[Y.I_TOP:Y.I_TOP + 3],
-        "max_deflection": s[Y.I_MAXD],
-        "u_command": c[Y.I_LAST:Y.I_LAST + 3],
-        "u_saturated": c[Y.I_LAST + 3:Y.I_LAST + 6],
-        "u_quantized": c[Y.I_LAST + 6:Y.I_LAST + 9],
-        "u_applied": c[Y.I_LAST + 9:Y.I_LAST + 12],
-        "quantizer_events": n[:3],
-        "saturated_samples": n[3:],
-        "fault_u_h_active": on[:3],
-        "fault_u_f_active": on[3:],
-        "omega": c[Y.I_FAULT + 6:Y.I_FAULT + 9],
-        "reward_riser": s[Y.I_REW + 1],
-        "reward_top": s[Y.I_REW + 2],
-        "reward_effort": s[Y.I_REW + 3],
-        "substeps": int(s[Y.I_NSUB]),
-        "diverged": st == Y.DIVERGED,
-        "unsafe": st == Y.UNSAFE,
+        "t": s[_T], "energy": s[_E], "top": c[_TOP], "max_deflection": s[_MAXD],
+        "u_command": c[_CMD], "u_saturated": c[_SAT], "u_quantized": c[_QNT], "u_applied": c[_APP],
+        "quantizer_events": n[:3], "saturated_samples": n[3:],
+        "fault_u_h_active": on[:3], "fault_u_f_active": on[3:], "omega": c[_OMEGA],
+        "reward_riser": s[_RR], "reward_top": s[_RT], "reward_effort": s[_RE],
+        "substeps": int(s[_NSUB]), "diverged": st == _DIVERGED, "unsafe": st == _UNSAFE,
     }
 
 

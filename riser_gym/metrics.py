@@ -75,7 +75,6 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
                       saturated=info["saturated_samples"], z=sim.z(0), u_M=np.asarray(cfg.actuators.u_M),
                       control_period=cfg.numerics.control_period, terminated=bool(terminated),
                       diverged=bool(diverged), omega=np.asarray(env.unwrapped.episode_params["omega"]))
-    traj.n_steps = step
     if own:
         env.close()
     return traj

@@ -95,10 +95,6 @@ class EnvConfig:
     def max_episode_steps(self) -> int:
         return int(round(self.episode_seconds / self.numerics.control_period))
 
-    @property
-    def omega_random(self) -> bool:
-        return self.actuators.omega is None
-
 
 _OWNERS = [(RiserParams, "riser"), (LoadParams, "loads"), (ActuatorParams, "actuators"),
            (NumericsParams, "numerics"), (TaskSettings, "task")]
