@@ -23,9 +23,6 @@ import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ENV_ID = "RiserVessel-v0"
-ZOO_SPECIAL = ("n_envs", "n_timesteps", "policy", "normalize", "frame_stack")
-# training-only env settings read from env.yml next to env_kwargs (not passed to the env)
-TRAINING_KEYS = ("energy_shaping",)
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
