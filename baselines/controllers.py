@@ -137,7 +137,8 @@ class FTCGains:
         k_cap: safeguard: N(k) = e^min(k, k_cap) cos(pi k / 2), so the gain stays finite while the
             sign search (the cosine) goes on; inf: the literal law (e^k overflows past k = 709.78).
         use_tanh: command u_M tanh(u_d / u_M) (the paper's saturation design) instead of u_d.
-        k0: initial Nussbaum argument k(0) (the paper leaves it open; N(k0) is the initial gain).
+        k0: initial Nussbaum argument k(0), scalar or per direction (the paper leaves it open;
+            N(k0) is the initial gain).
     """
 
     beta: float = 4.9e-4
@@ -149,7 +150,7 @@ class FTCGains:
     sigma_rate: float = 0.01
     k_cap: float = math.inf
     use_tanh: bool = True
-    k0: float = 0.0
+    k0: float | tuple = 0.0
     notes: str = field(default="", compare=False)
 
 
@@ -157,8 +158,9 @@ class FTCGains:
 #: (found by ``python -m baselines.tune``; procedure and evidence in the README).
 FTC_PARAMS = {
     "table1": FTCGains(notes="paper Table I, literal"),
-    "tuned": FTCGains(beta=1.0e-3, k1=(1.0e7, 1.0e7, 1.0e8), k2=(1.0e5, 1.0e5, 1.0e6),
-                      kappa=(1.0, 1.0, 1.0), gamma=(3.0e-6, 3.0e-6, 3.0e-7), k_cap=12.0,
+    "tuned": FTCGains(beta=4.9e-4, k1=(1.0e7, 1.0e7, 3.0e7), k2=(1.0e6, 1.0e6, 1.0e5),
+                      kappa=(1.0, 1.0, 1.0), gamma=(3.0e-6, 3.0e-6, 1.0e-6), k_cap=12.0,
+                      k0=(-1.0, -1.0, 2.0),
                       notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
                             "omega = +-1): f, g from the best score, h from the best score_h"),
 }
@@ -210,7 +212,7 @@ class AdaptiveFTC(Controller):
     def _reset_envs(self, mask):
         for a in (self.D, self.t, self.k_history_max):
             a[mask] = 0.0
-        self.k[mask] = self.gains.k0
+        self.k[mask] = np.broadcast_to(np.asarray(self.gains.k0, dtype=float), (3,))
         self.prev_slope[mask] = np.nan
 
     def command(self, obs):

@@ -30,26 +30,28 @@ from riser_gym.metrics import episode_metrics, rollout
 
 # Earlier passes (3 seeds): k1 in 1e6..1e7, k2 in 1e4..1e5, beta up to 4.9e-3, gamma 1e-6..1e-5,
 # k_cap 8 or 12 put the best f/g gains at the k1 = 1e7 edge, beta = 4.9e-4, k_cap = 12 mattering
-# little; a second pass (k1 up to 5e7, k2 up to 1e6) favoured k1 = 1e7, k2 = 1e6, gamma = 1e-6,
-# but the outcome of the Nussbaum sign search is erratic from episode to episode, so this last
-# pass uses 6 seeds and adds smaller gammas (slower sign search: with omega = +1, k must stay
-# below 1 for the whole episode, since k only grows while the disturbances keep s away from 0).
+# little; a second pass (k1 up to 5e7, k2 up to 1e6) favoured k1 = 1e7, k2 = 1e6, gamma = 1e-6;
+# a third (6 seeds, gamma down to 1e-8) picked k1 = 1e7, k2 = 1e5, beta = 1e-3, gamma = 3e-6
+# with k(0) = 0, whose outcome depends on the branch where the sign search ends. This last pass
+# adds the initial argument k0 (the paper leaves k(0) open) to the grid.
 GRID = {
-    "k1": [1e7, 3e7, 1e8],
+    "k1": [1e7, 3e7],
     "k2": [1e5, 1e6],
     "beta": [4.9e-4, 1e-3],
-    "gamma": [1e-8, 3e-8, 1e-7, 3e-7, 1e-6, 3e-6],
+    "gamma": [1e-6, 3e-6, 1e-5],
     "kappa": [1.0],
     "k_cap": [12.0],
+    "k0": [-1.0, 0.0, 1.0, 2.0],
 }
-QUICK_GRID = {"k1": [2e6], "k2": [1e4], "beta": [4.9e-4], "gamma": [3e-6], "kappa": [1.0], "k_cap": [8.0, 12.0]}
+QUICK_GRID = {"k1": [1e7], "k2": [1e5], "beta": [1e-3], "gamma": [3e-6], "kappa": [1.0], "k_cap": [12.0],
+              "k0": [-1.0, 0.0]}
 TUNING_SEEDS = (100, 101, 102, 103, 104, 105)
 OMEGAS = ((1.0, 1.0, 1.0), (-1.0, -1.0, -1.0))
 
 
 def gains_of(c: dict) -> FTCGains:
     return FTCGains(beta=c["beta"], k1=(c["k1"],) * 3, k2=(c["k2"],) * 3, kappa=(c["kappa"],) * 3,
-                    gamma=(c["gamma"],) * 3, k_cap=c["k_cap"])
+                    gamma=(c["gamma"],) * 3, k_cap=c["k_cap"], k0=c.get("k0", 0.0))
 
 
 CASES = [(seed, om) for seed in TUNING_SEEDS for om in OMEGAS]
