@@ -158,9 +158,9 @@ class FTCGains:
 #: (found by ``python -m baselines.tune``; procedure and evidence in the README).
 FTC_PARAMS = {
     "table1": FTCGains(notes="paper Table I, literal"),
-    "tuned": FTCGains(beta=4.9e-4, k1=(1.0e7, 1.0e7, 3.0e7), k2=(1.0e6, 1.0e6, 1.0e5),
-                      kappa=(1.0, 1.0, 1.0), gamma=(3.0e-6, 3.0e-6, 1.0e-6), k_cap=12.0,
-                      k0=(-1.0, -1.0, 2.0),
+    "tuned": FTCGains(beta=4.9e-4, k1=(2.0e7, 2.0e7, 2.0e7), k2=(1.0e6, 1.0e6, 1.0e5),
+                      kappa=(1.0, 1.0, 1.0), gamma=(2.0e-6, 2.0e-6, 2.0e-6), k_cap=12.0,
+                      k0=(-1.5, -1.5, 2.0),
                       notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
                             "omega = +-1): f, g from the best score, h from the best score_h"),
 }

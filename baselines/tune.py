@@ -32,16 +32,19 @@ from riser_gym.metrics import episode_metrics, rollout
 # k_cap 8 or 12 put the best f/g gains at the k1 = 1e7 edge, beta = 4.9e-4, k_cap = 12 mattering
 # little; a second pass (k1 up to 5e7, k2 up to 1e6) favoured k1 = 1e7, k2 = 1e6, gamma = 1e-6;
 # a third (6 seeds, gamma down to 1e-8) picked k1 = 1e7, k2 = 1e5, beta = 1e-3, gamma = 3e-6
-# with k(0) = 0, whose outcome depends on the branch where the sign search ends. This last pass
-# adds the initial argument k0 (the paper leaves k(0) open) to the grid.
+# with k(0) = 0, whose outcome depends on the branch where the sign search ends; a fourth added
+# the initial argument k0 (the paper leaves k(0) open: -1, 0, 1, 2 with k1 1e7/3e7, k2 1e5/1e6,
+# beta 4.9e-4/1e-3, gamma 1e-6..1e-5) and picked k1 = 1e7, k2 = 1e6, beta = 4.9e-4,
+# gamma = 3e-6, k0 = -1 (h: k1 = 3e7, k2 = 1e5, gamma = 1e-6, k0 = 2). This last pass refines
+# around that pick (adopted: the tuned set).
 GRID = {
-    "k1": [1e7, 3e7],
-    "k2": [1e5, 1e6],
-    "beta": [4.9e-4, 1e-3],
-    "gamma": [1e-6, 3e-6, 1e-5],
+    "k1": [5e6, 1e7, 2e7, 3e7],
+    "k2": [1e5, 3e5, 1e6, 3e6],
+    "beta": [4.9e-4],
+    "gamma": [1e-6, 2e-6, 3e-6, 5e-6],
     "kappa": [1.0],
     "k_cap": [12.0],
-    "k0": [-1.0, 0.0, 1.0, 2.0],
+    "k0": [-1.5, -1.0, -0.5, 2.0],
 }
 QUICK_GRID = {"k1": [1e7], "k2": [1e5], "beta": [1e-3], "gamma": [3e-6], "kappa": [1.0], "k_cap": [12.0],
               "k0": [-1.0, 0.0]}

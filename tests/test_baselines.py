@@ -86,13 +86,7 @@ def test_tuned_ftc_suppresses_vibration_inside_the_bounds(om, zero_runs):
         assert m[f"vib_rms_{d}"] <= 0.2 * z[f"vib_rms_{d}"]
 
 
-XFAIL_MINUS = pytest.mark.xfail(strict=True, reason=(
-    "measured: with omega = -1 the tuned law cuts the total RMS of f, g by 77 %, short of 80 % "
-    "(86 % with omega = +1; vibration about the mean -91 % in both): the Nussbaum argument k "
-    "keeps growing under the persistent loads. See the README."))
-
-
-@pytest.mark.parametrize("om", [1, pytest.param(-1, marks=XFAIL_MINUS)])
+@pytest.mark.parametrize("om", [1, -1])
 def test_tuned_ftc_cuts_total_rms_by_80_percent(om, zero_runs):
     env = env_for((om,) * 3)
     m = episode_metrics(rollout(AdaptiveFTC(PlantInfo.from_env(env), "tuned"), env, seed=0))
