@@ -52,33 +52,7 @@ def termination_cost(task) -> float:
     return float((task.w_riser + task.w_top) * ratio * ratio)
 
 
-def info_arrays(sim: Simulator) -> dict[str, np.ndarray]:
-    """The info of all envs of a simulator as arrays with a leading env axis (fresh copies)."""
-    c = sim.info.copy()
-    return {
-        "t": c[:, Y.I_T],
-        "energy": c[:, Y.I_ENERGY],
-        "top": c[:, Y.I_TOP:Y.I_TOP + 3],
-        "max_deflection": c[:, Y.I_MAXD],
-        "u_command": c[:, Y.I_LAST:Y.I_LAST + 3],
-        "u_saturated": c[:, Y.I_LAST + 3:Y.I_LAST + 6],
-        "u_quantized": c[:, Y.I_LAST + 6:Y.I_LAST + 9],
-        "u_applied": c[:, Y.I_LAST + 9:Y.I_LAST + 12],
-        "quantizer_events": c[:, Y.I_EVENTS:Y.I_EVENTS + 3].astype(np.int64),
-        "saturated_samples": c[:, Y.I_SATN:Y.I_SATN + 3].astype(np.int64),
-        "fault_u_h_active": c[:, Y.I_FAULT:Y.I_FAULT + 3] > 0,
-        "fault_u_f_active": c[:, Y.I_FAULT + 3:Y.I_FAULT + 6] > 0,
-        "omega": c[:, Y.I_FAULT + 6:Y.I_FAULT + 9],
-        "reward_riser": c[:, Y.I_REW + 1],
-        "reward_top": c[:, Y.I_REW + 2],
-        "reward_effort": c[:, Y.I_REW + 3],
-        "substeps": c[:, Y.I_NSUB].astype(np.int64),
-        "diverged": c[:, Y.I_STATUS] == Y.DIVERGED,
-        "unsafe": c[:, Y.I_STATUS] == Y.UNSAFE,
-    }
-
-
-# slices of the info block, bound once (make_info runs every step)
+# positions in the info block (layout.py), shared by info_arrays and make_info
 _TOP = slice(Y.I_TOP, Y.I_TOP + 3)
 _CMD, _SAT, _QNT, _APP = (slice(Y.I_LAST + 3 * k, Y.I_LAST + 3 * k + 3) for k in range(4))
 _COUNTS = slice(Y.I_EVENTS, Y.I_SATN + 3)
@@ -87,6 +61,22 @@ _OMEGA = slice(Y.I_FAULT + 6, Y.I_FAULT + 9)
 _T, _E, _MAXD, _RR, _RT, _RE, _NSUB, _STATUS = (Y.I_T, Y.I_ENERGY, Y.I_MAXD, Y.I_REW + 1, Y.I_REW + 2,
                                                 Y.I_REW + 3, Y.I_NSUB, Y.I_STATUS)
 _DIVERGED, _UNSAFE = float(Y.DIVERGED), float(Y.UNSAFE)
+
+
+def info_arrays(sim: Simulator) -> dict[str, np.ndarray]:
+    """The info of all envs of a simulator as arrays with a leading env axis (fresh copies)."""
+    c = sim.info.copy()
+    n = c[:, _COUNTS].astype(np.int64)
+    on = c[:, _FLAGS] > 0
+    st = c[:, _STATUS]
+    return {
+        "t": c[:, _T], "energy": c[:, _E], "top": c[:, _TOP], "max_deflection": c[:, _MAXD],
+        "u_command": c[:, _CMD], "u_saturated": c[:, _SAT], "u_quantized": c[:, _QNT],
+        "u_applied": c[:, _APP], "quantizer_events": n[:, :3], "saturated_samples": n[:, 3:],
+        "fault_u_h_active": on[:, :3], "fault_u_f_active": on[:, 3:], "omega": c[:, _OMEGA],
+        "reward_riser": c[:, _RR], "reward_top": c[:, _RT], "reward_effort": c[:, _RE],
+        "substeps": c[:, _NSUB].astype(np.int64), "diverged": st == _DIVERGED, "unsafe": st == _UNSAFE,
+    }
 
 
 def make_info(sim: Simulator, b: int) -> dict[str, Any]:

@@ -204,7 +204,8 @@ class Simulator:
 
     # ---- read-outs --------------------------------------------------------------------
     def energy_of(self, b: int = 0) -> float:
-        return float(K.energy(self.x[b], self.v[b], self.P[b]))
+        """Total mechanical energy V_h + K_h [J] of env b's current state."""
+        return float(self.energy[b])
 
     def substeps(self, b: int = 0) -> int:
         return int(K.n_substeps(self.x[b], self.n_cells, self.P[b]))

@@ -9,10 +9,6 @@ from riser_gym.simulator import SimulationDiverged, Simulator, fundamental_perio
 from riser_gym.verification import energy_history, free_simulator, measured_period, static_top
 
 
-def make_sim(n_cells=20, riser=None, cfl=0.9, **num):
-    return free_simulator(n_cells, riser, cfl, **num)
-
-
 def test_energy_conserved_without_loads_and_damping():
     rel = energy_history(100_000)
     assert np.abs(rel).max() < 1e-5
@@ -58,7 +54,7 @@ def test_static_transverse_deflection():
 
 def test_static_transverse_shape_is_straight():
     r, F = RiserParams(c=3.2e3), 1e4
-    sim = make_sim(riser=r)
+    sim = free_simulator(riser=r)
     sim.set_state(0, *initial_state("rest", 0.0, 20, r.l))
     sim.run(np.array([[F, 0.0, 0.0]]), 20000)
     np.testing.assert_allclose(sim.x[0, 0], F * sim.z() / r.T, rtol=1e-4, atol=1e-9)
@@ -87,15 +83,15 @@ def test_swapping_f_and_g_swaps_the_solution_exactly():
 
 
 def test_rest_stays_at_rest():
-    sim = make_sim()
+    sim = free_simulator()
     sim.set_state(0, *initial_state("rest", 0.0, 20, 1000.0))
     sim.run(np.zeros((1, 3)), 1000)
     assert np.all(sim.x[0] == 0.0) and np.all(sim.v[0] == 0.0)
 
 
 def test_stiffer_system_stays_stable_without_manual_change():
-    base = make_sim(20)
-    stiff = make_sim(100, RiserParams(T=1.1e9, c=0.0))
+    base = free_simulator(20)
+    stiff = free_simulator(100, RiserParams(T=1.1e9, c=0.0))
     assert stiff.substeps() > 4 * base.substeps()
     x0, v0 = initial_state("paper", 4.0, 100, 1000.0)
     stiff.set_state(0, x0, v0)
@@ -105,7 +101,7 @@ def test_stiffer_system_stays_stable_without_manual_change():
 
 
 def test_substeps_follow_a_stiffening_state():
-    sim = make_sim(20, control_period=0.6)
+    sim = free_simulator(20, control_period=0.6)
     sim.set_state(0, *initial_state("rest", 0.0, 20, 1000.0))
     n0 = sim.substeps()
     x = np.zeros((3, 21))
@@ -115,7 +111,7 @@ def test_substeps_follow_a_stiffening_state():
 
 
 def test_divergence_is_detected_and_state_is_finite():
-    sim = make_sim(20, divergence_bound=5.0)
+    sim = free_simulator(20, divergence_bound=5.0)
     sim.set_state(0, *initial_state("rest", 0.0, 20, 1000.0))
     with pytest.raises(SimulationDiverged, match="diverged"):
         sim.run(np.array([[5e8, 0.0, 0.0]]), 100)

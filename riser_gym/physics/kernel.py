@@ -148,36 +148,6 @@ def internal_forces(x, N, dz, T, EA, EI, F, m, M, want_energy=False):
     return V, w2
 
 
-@njit
-def potential_energy(x, N, dz, T, EA, EI):
-    """V_h [J]."""
-    inv = 1.0 / dz
-    V = 0.0
-    for k in range(N):
-        sf = (x[0, k + 1] - x[0, k]) * inv
-        sg = (x[1, k + 1] - x[1, k]) * inv
-        sh = (x[2, k + 1] - x[2, k]) * inv
-        e = sh + 0.5 * (sf * sf + sg * sg)
-        V += dz * (0.5 * T * (sf * sf + sg * sg) + 0.5 * EA * e * e)
-    for d in range(2):
-        k0 = 2.0 * (x[d, 1] - x[d, 0]) * inv * inv
-        V += 0.5 * dz * 0.5 * EI * k0 * k0
-        for i in range(1, N):
-            ki = (x[d, i + 1] - 2.0 * x[d, i] + x[d, i - 1]) * inv * inv
-            V += dz * 0.5 * EI * ki * ki
-    return V
-
-
-@njit
-def kinetic_energy(v, N, dz, m, M):
-    K = 0.0
-    for d in range(3):
-        for j in range(1, N):
-            K += 0.5 * m * dz * v[d, j] * v[d, j]
-        K += 0.5 * (0.5 * m * dz + M) * v[d, N] * v[d, N]
-    return K
-
-
 @njit(inline="always")
 def _cell_row(sf, sg, e, T, EA):
     """Largest absolute row sum of the 3x3 Hessian of a cell's energy density in (sf, sg, sh)."""
@@ -191,22 +161,10 @@ def _cell_row(sf, sg, e, T, EA):
 def max_frequency(x, N, dz, m, M, T, EA, EI):
     """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
 
-    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state (the kernel
-    gets the same number from the last force evaluation of each control period).
+    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state; the kernel
+    gets it with the last force evaluation of each control period (:func:`internal_forces`).
     """
-    inv = 1.0 / dz
-    bend = 16.0 * EI * inv * inv * inv
-    w2 = 0.0
-    r_prev = 0.0
-    for k in range(N):
-        sf = (x[0, k + 1] - x[0, k]) * inv
-        sg = (x[1, k + 1] - x[1, k]) * inv
-        sh = (x[2, k + 1] - x[2, k]) * inv
-        r = _cell_row(sf, sg, sh + 0.5 * (sf * sf + sg * sg), T, EA)
-        if k >= 1:
-            w2 = max(w2, (2.0 * (r_prev + r) * inv + bend) / (m * dz))
-        r_prev = r
-    w2 = max(w2, (2.0 * r_prev * inv + bend) / (0.5 * m * dz + M))
+    _, w2 = internal_forces(x, N, dz, T, EA, EI, np.empty_like(x), m, M, True)
     return math.sqrt(w2)
 
 
@@ -438,14 +396,6 @@ def views(S, b):
 
 
 @njit
-def energy(x, v, p):
-    """Total mechanical energy V_h + K_h [J] of one env."""
-    N = x.shape[1] - 1
-    return (potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
-            + kinetic_energy(v, N, p[P_DZ], p[P_M_LIN], p[P_M_VES]))
-
-
-@njit
 def refresh(S, P, obs, b):
     """Recompute env b's internal force, load cache, observation, energy and read-outs."""
     x, v, F, G, info = views(S, b)
@@ -494,8 +444,8 @@ def step_env(S, P, commands, obs, b, scratch):
     if st != OK:
         S[b, :3 * L] = backup
         info[I_LOADT] = t
-        V = potential_energy(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI])
-        info[I_W2] = max_frequency(x, N, p[P_DZ], p[P_M_LIN], p[P_M_VES], p[P_T], p[P_EA], p[P_EI]) ** 2
+        V, info[I_W2] = internal_forces(x, N, p[P_DZ], p[P_T], p[P_EA], p[P_EI], F, p[P_M_LIN],
+                                        p[P_M_VES], True)
     else:
         G[0, :] = g1
         G[1, :] = gh1
