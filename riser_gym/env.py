@@ -2,98 +2,46 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from riser_gym import layout as Y
-from riser_gym._jit import njit
+from riser_gym.info import info_and_reward
 from riser_gym.initial import initial_state
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator
 
-
-@njit
-def _clip_scale(a, scale, out):
-    """out = clip(a, -1, 1) * scale; False (out untouched) if any value is not finite."""
-    for i in range(a.shape[0]):
-        for d in range(3):
-            if not np.isfinite(a[i, d]):
-                return False
-    for i in range(a.shape[0]):
-        for d in range(3):
-            out[i, d] = min(1.0, max(-1.0, a[i, d])) * scale[d]
-    return True
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
-def scale_actions(action, shape, scale, out) -> None:
-    """Write the command [N] for ``action`` into ``out`` (n, 3): clip to [-1, 1], times ``scale``.
+def checked_actions(action, shape) -> np.ndarray:
+    """``action`` as a C-contiguous float array of ``shape``; ValueError naming what is allowed.
 
-    ValueError for a wrong shape, a non-numeric or a non-finite value; ``out`` is then unchanged.
+    Finiteness is checked by the kernel (:func:`~riser_gym.physics.kernel.act_batch`), which
+    then leaves the state untouched; :func:`not_finite` builds that error.
     """
     a = action
-    if type(a) is not np.ndarray or a.dtype not in (np.float32, np.float64):
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action={action!r} is not numeric; allowed: an array of shape {shape} "
-                             "in [-1, 1]") from None
+    if type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == shape and a.flags.c_contiguous:
+        return a
+    try:
+        a = np.ascontiguousarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"action={action!r} is not numeric; allowed: an array of shape {shape} "
+                         "in [-1, 1]") from None
     if a.shape != shape:
         raise ValueError(f"action has shape {a.shape}; allowed: shape {shape} with values in [-1, 1]")
-    if not _clip_scale(a.reshape(-1, 3), scale, out):
-        raise ValueError(f"action={a.tolist()} contains NaN or inf; allowed: finite values in [-1, 1]")
+    return a
+
+
+def not_finite(action) -> ValueError:
+    return ValueError(f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite "
+                      "values in [-1, 1]")
 
 
 def termination_cost(task) -> float:
     """Per-step cost charged for every step left when an episode terminates early."""
     ratio = task.max_displacement / task.x_scale
     return float((task.w_riser + task.w_top) * ratio * ratio)
-
-
-# positions in the info block (layout.py), shared by info_arrays and make_info
-_TOP = slice(Y.I_TOP, Y.I_TOP + 3)
-_CMD, _SAT, _QNT, _APP = (slice(Y.I_LAST + 3 * k, Y.I_LAST + 3 * k + 3) for k in range(4))
-_COUNTS = slice(Y.I_EVENTS, Y.I_SATN + 3)
-_FLAGS = slice(Y.I_FAULT, Y.I_FAULT + 6)
-_OMEGA = slice(Y.I_FAULT + 6, Y.I_FAULT + 9)
-_T, _E, _MAXD, _RR, _RT, _RE, _NSUB, _STATUS = (Y.I_T, Y.I_ENERGY, Y.I_MAXD, Y.I_REW + 1, Y.I_REW + 2,
-                                                Y.I_REW + 3, Y.I_NSUB, Y.I_STATUS)
-_DIVERGED, _UNSAFE = float(Y.DIVERGED), float(Y.UNSAFE)
-
-
-def info_arrays(sim: Simulator) -> dict[str, np.ndarray]:
-    """The info of all envs of a simulator as arrays with a leading env axis (fresh copies)."""
-    c = sim.info.copy()
-    n = c[:, _COUNTS].astype(np.int64)
-    on = c[:, _FLAGS] > 0
-    st = c[:, _STATUS]
-    return {
-        "t": c[:, _T], "energy": c[:, _E], "top": c[:, _TOP], "max_deflection": c[:, _MAXD],
-        "u_command": c[:, _CMD], "u_saturated": c[:, _SAT], "u_quantized": c[:, _QNT],
-        "u_applied": c[:, _APP], "quantizer_events": n[:, :3], "saturated_samples": n[:, 3:],
-        "fault_u_h_active": on[:, :3], "fault_u_f_active": on[:, 3:], "omega": c[:, _OMEGA],
-        "reward_riser": c[:, _RR], "reward_top": c[:, _RT], "reward_effort": c[:, _RE],
-        "substeps": c[:, _NSUB].astype(np.int64), "diverged": st == _DIVERGED, "unsafe": st == _UNSAFE,
-    }
-
-
-def make_info(sim: Simulator, b: int) -> dict[str, Any]:
-    """The info dict of env b (see the env docstring): scalars as Python numbers, fresh arrays."""
-    c = sim.info[b].copy()
-    s = c.tolist()
-    n = c[_COUNTS].astype(np.int64)
-    on = c[_FLAGS] > 0
-    st = s[_STATUS]
-    return {
-        "t": s[_T], "energy": s[_E], "top": c[_TOP], "max_deflection": s[_MAXD],
-        "u_command": c[_CMD], "u_saturated": c[_SAT], "u_quantized": c[_QNT], "u_applied": c[_APP],
-        "quantizer_events": n[:3], "saturated_samples": n[3:],
-        "fault_u_h_active": on[:3], "fault_u_f_active": on[3:], "omega": c[_OMEGA],
-        "reward_riser": s[_RR], "reward_top": s[_RT], "reward_effort": s[_RE],
-        "substeps": int(s[_NSUB]), "diverged": st == _DIVERGED, "unsafe": st == _UNSAFE,
-    }
 
 
 def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator) -> dict:
@@ -193,8 +141,6 @@ class RiserVesselEnv(gym.Env):
         self.render_mode = render_mode
         cfg = self.config
         self.sim = Simulator(1, cfg.numerics, cfg.task)
-        self._scale = np.asarray(cfg.action_scale, dtype=np.float64)
-        self._cmd = np.zeros((1, 3))
         self._term_cost = termination_cost(cfg.task)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         b = cfg.task.obs_bound
@@ -208,20 +154,20 @@ class RiserVesselEnv(gym.Env):
         super().reset(seed=seed)
         self.episode_params = reset_slot(self.sim, 0, self.config, self.np_random)
         self._steps = 0
-        return self.sim.obs[0].copy(), make_info(self.sim, 0)
+        return self.sim.obs[0].copy(), info_and_reward(self.sim.info[0])[0]
 
     def step(self, action):
-        scale_actions(action, (3,), self._scale, self._cmd)
-        self.sim.step(self._cmd)
+        sim = self.sim
+        if not sim.act(checked_actions(action, (3,))):
+            raise not_finite(action)
         self._steps += 1
-        info = self.sim.info[0]
-        reward = float(info[Y.I_REW])
-        terminated = info[Y.I_STATUS] != Y.OK
+        info, reward = info_and_reward(sim.info[0])
+        terminated = info["diverged"] or info["unsafe"]
         if terminated:
             reward -= self._term_cost * max(0, self.config.max_episode_steps - self._steps)
         if self.render_mode == "human":
             self.render()
-        return self.sim.obs[0].copy(), reward, bool(terminated), False, make_info(self.sim, 0)
+        return sim.obs[0].copy(), reward, terminated, False, info
 
     def render(self):
         if self.render_mode is None:

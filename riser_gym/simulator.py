@@ -105,7 +105,8 @@ class Simulator:
         self.task_settings = task or TaskSettings()
         B, N = int(n_envs), self.numerics.n_cells
         self.n_envs, self.n_cells = B, N
-        self.n_obs = 12 + (6 * N if self.task_settings.full else 0) + (3 if self.task_settings.include_action else 0)
+        ts = self.task_settings
+        self.n_obs = 12 + 6 * N * ts.full + 3 * ts.include_action
         n1 = N + 1
         self.P = np.zeros((B, Y.N_PARAM))
         self.S = np.zeros((B, Y.state_width(N)))
@@ -121,6 +122,8 @@ class Simulator:
         assert np.shares_memory(self.x, self.S) and np.shares_memory(self.F, self.S)
         self._oi = oi
         self._kernel = K.step_batch_parallel if parallel else K.step_batch
+        self._act = K.act_batch_parallel if parallel else K.act_batch
+        self._cmd = np.zeros((B, 3))
         for b in range(B):
             self.configure(b)
 
@@ -191,6 +194,12 @@ class Simulator:
     def step(self, commands) -> None:
         """Advance all envs one control period under ``commands`` (n_envs, 3) [N], finite."""
         self._kernel(self.S, self.P, commands, self.obs, self._scratch)
+
+    def act(self, actions) -> bool:
+        """One env step from normalised actions (n_envs, 3) (or (3,) for one env), C-contiguous
+        float: clip to [-1, 1], times each env's action scale, then :meth:`step`. Returns False,
+        with nothing changed, if an action is not finite."""
+        return self._act(self.S, self.P, actions, self._cmd, self.obs, self._scratch)
 
     def run(self, commands, n_steps: int) -> None:
         """Step ``n_steps`` times with constant commands; raise SimulationDiverged on divergence."""

@@ -8,7 +8,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from riser_gym.env import info_arrays, reset_slot, scale_actions, termination_cost
+from riser_gym.env import checked_actions, not_finite, reset_slot, termination_cost
+from riser_gym.info import info_arrays
 from riser_gym.layout import I_REW, I_STATUS, OK
 from riser_gym.scenarios import build_config
 from riser_gym.simulator import Simulator
@@ -41,7 +42,6 @@ class RiserVesselVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
         self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel)
-        self._scale = np.asarray(self.config.action_scale, dtype=np.float64)
         self._term_cost = termination_cost(self.config.task)
         b = self.config.task.obs_bound
         self.single_observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
@@ -50,7 +50,6 @@ class RiserVesselVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._steps = np.zeros(self.num_envs, np.int64)
-        self._cmd = np.zeros((self.num_envs, 3))
         self._renderer = None
 
     def _masked(self, info: dict, mask: np.ndarray) -> dict:
@@ -75,12 +74,12 @@ class RiserVesselVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             reset_slot(self.sim, i, self.config, self._rngs[i])
             self._steps[i] = 0
-        return self.sim.obs.copy(), self._masked(info_arrays(self.sim), mask)
+        return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info), mask)
 
     def step(self, actions):
-        scale_actions(actions, (self.num_envs, 3), self._scale, self._cmd)
         sim = self.sim
-        sim.step(self._cmd)
+        if not sim.act(checked_actions(actions, (self.num_envs, 3))):
+            raise not_finite(actions)
         self._steps += 1
         terminated = sim.info[:, I_STATUS] != OK
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
@@ -89,7 +88,7 @@ class RiserVesselVectorEnv(VectorEnv):
             left = np.maximum(0, self.max_episode_steps - self._steps)
             rewards -= np.where(terminated, self._term_cost * left, 0.0)
         obs = sim.obs.copy()
-        infos = info_arrays(sim)
+        infos = info_arrays(sim.info)
         done = terminated | truncated
         if done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -97,7 +96,7 @@ class RiserVesselVectorEnv(VectorEnv):
             for i in idx:
                 final_obs[i] = obs[i].copy()
             infos = self._masked(infos, np.ones(self.num_envs, bool))
-            infos["final_info"] = self._masked({k: v.copy() for k, v in info_arrays(sim).items()}, done)
+            infos["final_info"] = self._masked({k: v.copy() for k, v in info_arrays(sim.info).items()}, done)
             infos["final_obs"] = final_obs
             infos["_final_obs"] = done
             infos["_final_info"] = done
@@ -105,7 +104,7 @@ class RiserVesselVectorEnv(VectorEnv):
                 reset_slot(sim, i, self.config, self._rngs[i])
                 self._steps[i] = 0
             obs[idx] = sim.obs[idx]
-            fresh = info_arrays(sim)
+            fresh = info_arrays(sim.info)
             for k, v in fresh.items():
                 infos[k][idx] = v[idx]
             return obs, rewards, terminated, truncated, infos

@@ -215,3 +215,18 @@ def test_render_rgb_array():
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
     assert img.std() > 10  # a picture, not a blank canvas
     env.close()
+
+
+def test_step_infos_are_fresh_and_strided_actions_accepted():
+    from gymnasium.utils.passive_env_checker import data_shares_objects
+
+    env = gym.make("RiserVessel-v0")
+    obs0, info0 = env.reset(seed=0)
+    wide = np.zeros((3, 2), np.float32)
+    wide[:, 0] = [0.5, -0.5, 0.2]
+    obs1, _, _, _, info1 = env.step(wide[:, 0])  # a non-contiguous view
+    obs2, _, _, _, info2 = env.step(np.array([0.5, -0.5, 0.2], np.float32))
+    assert not data_shares_objects(info1, info2) and not data_shares_objects(info0, info1)
+    assert not data_shares_objects(obs1, obs2)
+    np.testing.assert_allclose(info1["u_command"], [1e6, -1e6, 4e5])
+    assert info2["quantizer_events"].dtype.kind == "i" and info2["fault_u_h_active"].dtype == bool

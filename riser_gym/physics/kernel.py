@@ -479,3 +479,39 @@ def step_batch_parallel(S, P, commands, obs, scratch):
     """
     for b in prange(S.shape[0]):
         step_env(S, P, commands, obs, b, scratch[get_thread_id()])
+
+
+@njit
+def commands_from_actions(actions, P, cmd):
+    """cmd[b] = clip(actions[b], -1, 1) * action scale of env b [N]; actions (B, 3) or (3,) for B = 1.
+
+    False, with ``cmd`` untouched, if any action is not finite.
+    """
+    a = actions.reshape((-1, 3))
+    for b in range(a.shape[0]):
+        for d in range(3):
+            if not np.isfinite(a[b, d]):
+                return False
+    for b in range(a.shape[0]):
+        for d in range(3):
+            cmd[b, d] = min(1.0, max(-1.0, a[b, d])) * P[b, A_BASE + N_ACT * d + A_SCALE]
+    return True
+
+
+@njit
+def act_batch(S, P, actions, cmd, obs, scratch):
+    """The env step: actions in [-1, 1] to commands (:func:`commands_from_actions`), then
+    :func:`step_batch`. False, with nothing changed, if an action is not finite."""
+    if not commands_from_actions(actions, P, cmd):
+        return False
+    step_batch(S, P, cmd, obs, scratch)
+    return True
+
+
+@njit
+def act_batch_parallel(S, P, actions, cmd, obs, scratch):
+    """:func:`act_batch` with :func:`step_batch_parallel` (opt-in)."""
+    if not commands_from_actions(actions, P, cmd):
+        return False
+    step_batch_parallel(S, P, cmd, obs, scratch)
+    return True
