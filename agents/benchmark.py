@@ -39,9 +39,9 @@ SCENARIO_SUITE = {
     "heldout_M+20%": dict(scenario="paper", M=9.6e6 * 1.2),
     "heldout_M-20%": dict(scenario="paper", M=9.6e6 * 0.8),
 }
-CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_known")
+CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "ppo_known")
 LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
-          "ppo_known": "PPO, omega=+1 known (ablation)"}
+          "ppo_sign": "PPO + learned sign estimator", "ppo_known": "PPO, omega=+1 known (ablation)"}
 METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
            "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
 
@@ -77,8 +77,11 @@ def run_job(job: Job) -> tuple[dict, object]:
 
     kw = dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
+    from agents.policies import SHIPPED
+
     key = job.controller
-    if key not in _POLICIES or not hasattr(_POLICIES[key], "model"):
+    learned = key in SHIPPED or Path(key).is_dir()  # loaded once per process; baselines per job
+    if key not in _POLICIES or not learned:
         _POLICIES[key] = _make_policy(job.controller, env)
     policy = _POLICIES[key]
     if hasattr(policy, "plant"):

@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-SHIPPED = ("ppo", "sac", "ppo_known")  # ppo_known: trained with omega = +1 known (ablation)
+# ppo_known: trained with omega = +1 known (ablation); ppo_sign: ppo_known lifted to any sign by a
+# learned sign estimator (agents/sign_adaptive.py)
+SHIPPED = ("ppo", "sac", "ppo_known", "ppo_sign")
 
 
 def model_dir(name_or_path: str | Path) -> Path:
@@ -81,5 +83,11 @@ class TrainedAgent:
         return (action[0] if single else action), state
 
 
-def load_agent(name_or_path: str | Path) -> TrainedAgent:
+def load_agent(name_or_path: str | Path):
+    """A shipped agent by name or a run folder: :class:`TrainedAgent`, or
+    :class:`~agents.sign_adaptive.SignAdaptiveAgent` for a folder with a sign estimator."""
+    if (model_dir(name_or_path) / "estimator.pt").exists():
+        from agents.sign_adaptive import SignAdaptiveAgent
+
+        return SignAdaptiveAgent(name_or_path)
     return TrainedAgent(name_or_path)

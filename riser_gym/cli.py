@@ -97,6 +97,13 @@ def cmd_train(a):
     print(f"saved {out}/model.zip, vecnormalize.pkl, config.json, curve.png")
 
 
+def cmd_train_sign(a):
+    from agents.sign_adaptive import train
+
+    out = train(a.out, base=a.base, window=a.window, iterations=a.iterations, n_envs=a.n_envs)
+    print(f"saved {out}/estimator.pt, config.json")
+
+
 def cmd_tune(a):
     from baselines.tune import main as tune_main
 
@@ -147,6 +154,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--set", nargs="*", help="env keyword overrides")
     t.add_argument("--no-progress", action="store_true")
     t.set_defaults(fn=cmd_train)
+
+    e = sub.add_parser("train-sign", help="train the sign estimator that lifts a known-direction policy "
+                                          "(DAgger; agents/sign_adaptive.py)")
+    e.add_argument("--base", default="ppo_known", help="known-direction agent (shipped name or run folder)")
+    e.add_argument("--out", default="runs/sign_adaptive")
+    e.add_argument("--iterations", type=int, default=4)
+    e.add_argument("--n-envs", type=int, default=64)
+    e.add_argument("--window", type=int, default=32)
+    e.set_defaults(fn=cmd_train_sign)
 
     u = sub.add_parser("tune", help="rerun the AdaptiveFTC gain search")
     u.add_argument("--out", default="tune_results.json")
