@@ -20,7 +20,7 @@ iterations. Only the paper scenario is used for training (seeds from 10_000 on, 
 the benchmark's); flips of omega in time (``sign_flip``) are not in the training data. This is
 the adaptation-module idea of RMA (Kumar et al. 2021) applied to the sign of the control gain.
 
-    riser-gym train-sign --out runs/sign_adaptive      # ~2 min on 2 cores
+    riser-gym train-sign --out runs/sign_adaptive      # about 2 min on 2 cores
 """
 
 from __future__ import annotations
