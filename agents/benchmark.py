@@ -1,9 +1,9 @@
 """Benchmark every controller over a scenario suite and several seeds.
 
 Controllers: ZeroControl, BoundaryPD, AdaptiveFTC ("tuned"), the shipped PPO and SAC agents
-(trained on the paper scenario, control direction drawn per episode), the known-direction PPO
-lifted to any direction by a learned sign estimator (``ppo_sign``, agents/sign_adaptive.py) and,
-as an ablation, that PPO agent alone (trained with omega = +1).
+(trained on the paper scenario, control direction drawn per episode), the known-direction PPO and
+SAC lifted to any direction by a learned sign estimator (``ppo_sign``, ``sac_sign``,
+agents/sign_adaptive.py) and, as an ablation, that PPO agent alone (trained with omega = +1).
 Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +-20 % on the
 paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
@@ -40,9 +40,10 @@ SCENARIO_SUITE = {
     "heldout_M+20%": dict(scenario="paper", M=9.6e6 * 1.2),
     "heldout_M-20%": dict(scenario="paper", M=9.6e6 * 0.8),
 }
-CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "ppo_known")
+CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
 LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
-          "ppo_sign": "PPO + learned sign estimator", "ppo_known": "PPO, omega=+1 known (ablation)"}
+          "ppo_sign": "PPO + learned sign estimator", "sac_sign": "SAC + learned sign estimator",
+          "ppo_known": "PPO, omega=+1 known (ablation)"}
 METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
            "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
 

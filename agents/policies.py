@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
-# ppo_known: trained with omega = +1 known (ablation); ppo_sign: ppo_known lifted to any sign by a
-# learned sign estimator (agents/sign_adaptive.py)
-SHIPPED = ("ppo", "sac", "ppo_known", "ppo_sign")
+# ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
+# by a learned sign estimator (agents/sign_adaptive.py)
+SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign")
 
 
 def model_dir(name_or_path: str | Path) -> Path:

@@ -4,21 +4,23 @@ The plant is symmetric in the control direction: the force reaching the vessel u
 omega_d and command a_d equals the force under +1 and command omega_d a_d (saturation and the
 hysteresis quantizer are odd, u_h scales), except for the bias fault u_f, whose sign the gain
 flips too (100 N in the paper scenario, 5e-5 u_M; with u_f = 0 the two trajectories are
-bitwise equal, ``tests/test_sign_adaptive.py``). So a policy trained with the
-direction known (``ppo_known``, omega = +1) controls any direction s once its commands are
-multiplied by s and the actions in its observation (``include_action``) are multiplied by s
-too. The riser is also symmetric in f and g (same loads and stiffness in both transverse
-directions), and the shipped known-direction policy controls f better than g (0.17 m vs
-0.50 m RMS), so with ``mirror_fg`` the g command is the policy's f command for the f/g-swapped
-observation (a second frame stack). What is left is to know s. :class:`SignEstimator` learns it from the recent history of
-the observations (12 boundary values and the last action): for every transition of the last
-``window`` steps a shared MLP embeds (obs_{t-1}, obs_t - obs_{t-1}), the embeddings are averaged, and an
-MLP gives one logit per direction for omega_d = +1. It is trained by supervised
-learning with DAgger (Ross et al. 2011): rollouts of the lifted policy driven by the current
-estimate (plus random wrong-sign segments), labelled with the true omega, aggregated over
-iterations. Only the paper scenario is used for training (seeds from 10_000 on, disjoint from
-the benchmark's); flips of omega in time (``sign_flip``) are not in the training data. This is
-the adaptation-module idea of RMA (Kumar et al. 2021) applied to the sign of the control gain.
+bitwise equal, ``tests/test_sign_adaptive.py``). So a policy trained with the direction known
+(``ppo_known``, omega = +1) controls any direction s once its commands are multiplied by s and
+the actions in its observation (``include_action``) are multiplied by s too. The riser is also
+symmetric in f and g (same loads and stiffness in both transverse directions), and the shipped
+known-direction policy controls f better than g (0.17 m vs 0.50 m RMS), so with ``mirror_fg``
+the g command is the policy's f command for the f/g-swapped observation (a second frame stack).
+
+What is left is to know s. The estimator (:func:`make_estimator`) learns it from the recent
+history of the observations (12 boundary values and the last action): for each transition of
+the last ``window`` steps a shared MLP embeds (obs_{t-1}, obs_t - obs_{t-1}, a_{t-1}), the
+embeddings are averaged over the window and an MLP gives one logit per direction for
+omega_d = +1. It is trained by supervised learning with DAgger (Ross et al. 2011): rollouts of
+the lifted policy driven by the current estimate (plus random wrong-sign segments), labelled
+with the true omega, aggregated over iterations. Only the paper scenario is used for training
+(seeds from 10_000 on, disjoint from the benchmark's); flips of omega in time (``sign_flip``)
+are not in the training data. This is the adaptation-module idea of RMA (Kumar et al. 2021)
+applied to the sign of the control gain.
 
     riser-gym train-sign --out runs/sign_adaptive      # about 2 min on 2 cores
 """
@@ -95,7 +97,7 @@ class SignAdaptiveAgent:
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
-        self.name = "ppo_sign"
+        self.name = f"{self.base.name}_sign"
         self.sign_override = None
         self.mirror = bool(self.config.get("mirror_fg", False))
         self.reset()
@@ -118,7 +120,7 @@ class SignAdaptiveAgent:
         valid = np.arange(self.window)[None, :] >= (self.window - k)[:, None]
         with torch.no_grad():
             logits = self.estimator(torch.from_numpy(self._trans), torch.from_numpy(valid)).numpy()
-        return np.where(logits >= 0.0, 1.0, -1.0).astype(np.float32)
+        return np.where((logits >= 0.0) | (k == 0)[:, None], 1.0, -1.0).astype(np.float32)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         obs = np.asarray(obs, dtype=np.float32)

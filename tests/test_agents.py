@@ -68,7 +68,7 @@ def test_rl_zoo_format_hyperparams_parse():
         assert "policy_kwargs" in hp and "net_arch" in hp["policy_kwargs"]
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known"])
+@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign"])
 def test_shipped_models_load_and_run_in_the_env(name):
     import gymnasium as gym
 
@@ -76,7 +76,7 @@ def test_shipped_models_load_and_run_in_the_env(name):
     from agents.policies import MODELS_DIR, load_agent
     from riser_gym.metrics import episode_metrics, rollout
 
-    if not (MODELS_DIR / name / "model.zip").exists():
+    if not any((MODELS_DIR / name / f).exists() for f in ("model.zip", "estimator.pt")):
         pytest.fail(f"shipped model {name} is missing")
     agent = load_agent(name)
     env = gym.make("RiserVessel-v0", **{**agent.env_kwargs, "episode_seconds": 20.0})
@@ -87,7 +87,7 @@ def test_shipped_models_load_and_run_in_the_env(name):
 def test_benchmark_quick_writes_its_files(tmp_path):
     from agents.benchmark import benchmark
 
-    summary = benchmark(tmp_path, controllers=("zero", "pd", "ftc", "ppo", "sac", "ppo_known"),
+    summary = benchmark(tmp_path, controllers=("zero", "pd", "ftc", "ppo", "sac", "ppo_sign"),
                         quick=True, workers=1, progress=False)
     for f in ("episodes.csv", "results.json", "summary.md", "bars.png", "timeseries_paper.png"):
         assert (tmp_path / f).exists(), f
@@ -95,4 +95,4 @@ def test_benchmark_quick_writes_its_files(tmp_path):
     md = (tmp_path / "summary.md").read_text()
     assert "AdaptiveFTC" in md and "PPO" in md and "heldout_T+20%" in md
     res = json.loads((tmp_path / "results.json").read_text())
-    assert len(res["episodes"]) == 2 * 6
+    assert len(res["episodes"]) == 2 * 6 and "paper|ppo_sign" in summary
