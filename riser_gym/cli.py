@@ -35,7 +35,9 @@ def cmd_simulate(a):
     from riser_gym.metrics import episode_metrics, rollout
 
     env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
-    if a.controller in ("ppo", "sac", "ppo_known") or Path(a.controller).is_dir():
+    from agents.policies import SHIPPED
+
+    if a.controller in SHIPPED or Path(a.controller).is_dir():
         from agents.policies import load_agent
 
         policy = load_agent(a.controller)
@@ -116,7 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="run one episode with a controller, print a summary, write a figure")
     s.add_argument("--scenario", default="paper")
-    s.add_argument("--controller", default="ftc", help="zero, pd, ftc, ftc-table1, ppo, sac, ppo_known or a run folder")
+    s.add_argument("--controller", default="ftc", help="zero, pd, ftc, ftc-table1, a shipped agent (ppo, sac, ppo_sign, sac_sign, "
+                        "ppo_known, sac_known) or a run folder")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--seconds", type=float, default=200.0)
     s.add_argument("--out", default="simulation.png", help="figure path ('' for none)")
@@ -130,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("benchmark", help="learned vs Nussbaum control over the scenario suite")
     b.add_argument("--out", default="benchmark_results")
-    b.add_argument("--controllers", default=None, help="comma list (default: zero,pd,ftc,ppo,sac,ppo_known)")
+    b.add_argument("--controllers", default=None, help="comma list (default: zero,pd,ftc,ppo,sac,ppo_sign,sac_sign,ppo_known)")
     b.add_argument("--scenarios", default=None, help="comma list (default: the whole suite)")
     b.add_argument("--seeds", type=int, default=5)
     b.add_argument("--seconds", type=float, default=200.0)
