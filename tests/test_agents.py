@@ -96,3 +96,17 @@ def test_benchmark_quick_writes_its_files(tmp_path):
     assert "AdaptiveFTC" in md and "PPO" in md and "heldout_T+20%" in md
     res = json.loads((tmp_path / "results.json").read_text())
     assert len(res["episodes"]) == 2 * 6 and "paper|ppo_sign" in summary
+
+
+def test_package_data_ships_every_model_file():
+    """A non-editable install must carry the shipped models (pyproject package-data globs)."""
+    import fnmatch
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["agents"]
+    files = [p.relative_to(root / "agents").as_posix() for p in (root / "agents" / "models").rglob("*") if p.is_file()]
+    assert files
+    missing = [f for f in files if not any(fnmatch.fnmatch(f, g) and f.count("/") == g.count("/") for g in globs)]
+    assert not missing, missing
