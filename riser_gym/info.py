@@ -38,8 +38,8 @@ def info_arrays(info: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-_POS = (_TOP, _CMD, _SAT, _QNT, _APP, _COUNTS, _FLAGS, _OMEGA,
-        _T, _E, _MAXD, _REW, _RR, _RT, _RE, _NSUB, _STATUS, _DIVERGED, _UNSAFE)
+_POS = (_TOP, _CMD, _SAT, _QNT, _APP, _COUNTS, _FLAGS, _OMEGA, _NSUB, _STATUS, _DIVERGED, _UNSAFE)
+assert (_T, _E, _MAXD, _REW, _RR, _RT, _RE) == tuple(range(7))  # the leading scalars, read in one go
 
 
 def info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
@@ -48,19 +48,20 @@ def info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
 
     Scalars are Python numbers; the arrays are fresh every call (views of one new copy of the
     block, never of the simulator's state), as Gymnasium asks. This runs once per env step, so
-    it binds the positions locally and uses the cheapest conversions.
+    it binds the positions locally and allocates as little as it can (one copy, two dtype
+    conversions, the views, nine Python scalars).
     """
-    TOP, CMD, SAT, QNT, APP, COUNTS, FLAGS, OMEGA, T, E, MAXD, REW, RR, RT, RE, NSUB, STATUS, DIV, UNSAFE = _POS
+    TOP, CMD, SAT, QNT, APP, COUNTS, FLAGS, OMEGA, NSUB, STATUS, DIV, UNSAFE = _POS
     c = info_row.copy()
-    s = c.tolist()
+    t, energy, maxd, reward, r_riser, r_top, r_effort = c[:7].tolist()
+    st = c.item(STATUS)
     n = c[COUNTS].astype(int)
     on = c[FLAGS].astype(bool)  # the flags are exactly 0.0 or 1.0
-    st = s[STATUS]
     return {
-        "t": s[T], "energy": s[E], "top": c[TOP], "max_deflection": s[MAXD],
+        "t": t, "energy": energy, "top": c[TOP], "max_deflection": maxd,
         "u_command": c[CMD], "u_saturated": c[SAT], "u_quantized": c[QNT], "u_applied": c[APP],
         "quantizer_events": n[:3], "saturated_samples": n[3:],
         "fault_u_h_active": on[:3], "fault_u_f_active": on[3:], "omega": c[OMEGA],
-        "reward_riser": s[RR], "reward_top": s[RT], "reward_effort": s[RE],
-        "substeps": int(s[NSUB]), "diverged": st == DIV, "unsafe": st == UNSAFE,
-    }, s[REW]
+        "reward_riser": r_riser, "reward_top": r_top, "reward_effort": r_effort,
+        "substeps": int(c.item(NSUB)), "diverged": st == DIV, "unsafe": st == UNSAFE,
+    }, reward
