@@ -194,9 +194,9 @@ def plot_bars(summary, scenarios, controllers, path):
                    label=LABELS.get(c, c))
         ax.set_ylabel(label, fontsize=8)
         ax.set_yscale("log")
-    axes[0].legend(fontsize=7, ncol=len(controllers))
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=4, fontsize=8)
     axes[1].set_xticks(x, scenarios, rotation=30, ha="right", fontsize=8)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.92))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
