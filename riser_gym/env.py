@@ -34,6 +34,7 @@ def checked_actions(action, shape) -> np.ndarray:
 
 
 def not_finite(action) -> ValueError:
+    """The error for an action the kernel refused (NaN or inf); the state was left untouched."""
     return ValueError(f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite "
                       "values in [-1, 1]")
 

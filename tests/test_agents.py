@@ -101,8 +101,9 @@ def test_benchmark_quick_writes_its_files(tmp_path):
 def test_package_data_ships_every_model_file():
     """A non-editable install must carry the shipped models (pyproject package-data globs)."""
     import fnmatch
-    import tomllib
     from pathlib import Path
+
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
 
     root = Path(__file__).resolve().parents[1]
     globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["agents"]
