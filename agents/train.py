@@ -142,6 +142,7 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     torch.manual_seed(seed)
     np.random.seed(seed)
     resume_model = out / "model.zip" if resume else None
+    history = _previous_history(out) if resume else None  # the run's evaluations and episodes so far
     venv = make_vec_env(n_envs, ekw, frame_stack, norm, seed, monitor_file=str(out / "monitor.csv"),
                         vecnormalize_path=(out / "vecnormalize.pkl") if resume else None,
                         energy_shaping=energy_shaping, gamma=float(hp.get("gamma", 0.99)))
@@ -164,9 +165,12 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
             (out / "best" / "step.txt").write_text(str(self.model.num_timesteps))
             return True
 
-    callbacks = [EvalCallback(eval_env, n_eval_episodes=eval_episodes,
-                              eval_freq=max(1, eval_freq // n_envs), log_path=str(out),
-                              callback_on_new_best=SaveBest(), deterministic=True, verbose=0)]
+    evaluation = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
+                              log_path=str(out), callback_on_new_best=SaveBest(), deterministic=True,
+                              verbose=0)
+    if history and history["evaluations"] is not None:  # a resumed run keeps its best so far
+        evaluation.best_mean_reward = float(history["evaluations"]["results"].mean(axis=1).max())
+    callbacks = [evaluation]
     if checkpoint_freq:
         callbacks.append(CheckpointCallback(max(1, checkpoint_freq // n_envs), str(out / "checkpoints"),
                                             name_prefix=algo, save_vecnormalize=True))
@@ -174,6 +178,8 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     model.learn(total, callback=CallbackList(callbacks), progress_bar=progress,
                 reset_num_timesteps=not resume, tb_log_name=algo)
     wall = time.time() - t0
+    if history:
+        _merge_history(out, history, evaluated=bool(evaluation.evaluations_timesteps))
     model.save(str(out / "model.zip"))
     if hasattr(venv, "save"):
         venv.save(str(out / "vecnormalize.pkl"))
@@ -191,6 +197,36 @@ def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | No
     venv.close()
     eval_env.close()
     return out
+
+
+def _previous_history(out: Path) -> dict:
+    """A run's evaluations.npz (arrays) and monitor.csv (episode lines) before it is resumed."""
+    ev = out / "evaluations.npz"
+    mon = out / "monitor.csv"
+    evals = dict(np.load(ev)) if ev.exists() else None
+    lines = mon.read_text().splitlines()[2:] if mon.exists() else []  # without the two header lines
+    return {"evaluations": evals, "monitor": lines}
+
+
+def _merge_history(out: Path, history: dict, evaluated: bool) -> None:
+    """Prepend the pre-resume evaluations and episodes to the files the resumed run wrote."""
+    ev = out / "evaluations.npz"
+    old = history["evaluations"]
+    if old is not None and evaluated:
+        new = dict(np.load(ev))
+        merged = {}
+        for k in new:
+            if k not in old:
+                continue
+            a, b = old[k], new[k]
+            if a.ndim == 2 and a.shape[1] != b.shape[1]:  # another number of eval episodes: keep means
+                a, b = a.mean(axis=1, keepdims=True), b.mean(axis=1, keepdims=True)
+            merged[k] = np.concatenate([a, b])
+        np.savez(ev, **merged)
+    mon = out / "monitor.csv"
+    if history["monitor"] and mon.exists():
+        lines = mon.read_text().splitlines()
+        mon.write_text("\n".join(lines[:2] + history["monitor"] + lines[2:]) + "\n")
 
 
 def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
@@ -244,7 +280,8 @@ def plot_curve(run: str | Path) -> Path | None:
         d = np.load(ev)
         ax.plot(d["timesteps"], d["results"].mean(axis=1), "-o", ms=3, label="evaluation (deterministic)")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return")
+    ax.set_ylabel("episode return (symlog)")
+    ax.set_yscale("symlog", linthresh=100.0)  # early failures cost 1e5, good policies ~ -500
     ax.set_title(run.name)
     ax.legend(fontsize=8)
     fig.tight_layout()

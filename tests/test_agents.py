@@ -53,10 +53,15 @@ def test_training_smoke_and_reload(algo, tmp_path):
     agent = load_agent(out)
     a, _ = agent.predict(np.zeros(15, np.float32))
     assert a.shape == (3,) and np.all(np.abs(a) <= 1)
-    # resume continues the step count
-    train(algo, out=out, timesteps=200, n_envs=2, eval_freq=10_000, checkpoint_freq=0, progress=False,
+    # resume continues the step count, the evaluation history and the episode log
+    before = np.load(out / "evaluations.npz")["timesteps"]
+    episodes = len((out / "monitor.csv").read_text().splitlines())
+    train(algo, out=out, timesteps=400, n_envs=2, eval_freq=200, checkpoint_freq=0, progress=False,
           resume=True, env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0})
-    assert json.loads((out / "config.json").read_text())["timesteps"] >= 800
+    assert json.loads((out / "config.json").read_text())["timesteps"] >= 1000
+    after = np.load(out / "evaluations.npz")["timesteps"]
+    assert len(after) > len(before) and np.array_equal(after[:len(before)], before) and np.all(np.diff(after) > 0)
+    assert len((out / "monitor.csv").read_text().splitlines()) > episodes
 
 
 def test_rl_zoo_format_hyperparams_parse():
