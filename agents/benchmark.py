@@ -58,14 +58,10 @@ class Job:
 
 
 def _make_policy(name: str, env):
-    from agents.policies import SHIPPED
+    from agents.policies import is_agent, load_agent
     from baselines.controllers import make_controller
 
-    if name in SHIPPED or Path(name).is_dir():
-        from agents.policies import load_agent
-
-        return load_agent(name)
-    return make_controller(name, env)
+    return load_agent(name) if is_agent(name) else make_controller(name, env)
 
 
 _POLICIES: dict = {}
@@ -79,11 +75,10 @@ def run_job(job: Job) -> tuple[dict, object]:
 
     kw = dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
-    from agents.policies import SHIPPED
+    from agents.policies import is_agent
 
     key = job.controller
-    learned = key in SHIPPED or Path(key).is_dir()  # loaded once per process; baselines per job
-    if key not in _POLICIES or not learned:
+    if key not in _POLICIES or not is_agent(key):  # agents load once per process; baselines per job
         _POLICIES[key] = _make_policy(job.controller, env)
     policy = _POLICIES[key]
     if hasattr(policy, "plant"):

@@ -83,10 +83,17 @@ class TrainedAgent:
         return (action[0] if single else action), state
 
 
+def is_agent(name_or_path: str | Path) -> bool:
+    """A shipped agent's name or a run folder (anything else names a baseline controller)."""
+    return str(name_or_path) in SHIPPED or Path(name_or_path).is_dir()
+
+
 def load_agent(name_or_path: str | Path):
     """A shipped agent by name or a run folder: :class:`TrainedAgent`, or
-    :class:`~agents.sign_adaptive.SignAdaptiveAgent` for a folder with a sign estimator."""
-    if (model_dir(name_or_path) / "estimator.pt").exists():
+    :class:`~agents.sign_adaptive.SignAdaptiveAgent` for a lift of a base agent (its config
+    names a ``base``)."""
+    config = json.loads((model_dir(name_or_path) / "config.json").read_text())
+    if "base" in config:
         from agents.sign_adaptive import SignAdaptiveAgent
 
         return SignAdaptiveAgent(name_or_path)

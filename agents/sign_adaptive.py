@@ -93,7 +93,8 @@ class SignAdaptiveAgent:
         self.window = int(self.config["window"])
         self.base = TrainedAgent(self.config["base"], torch_threads=torch_threads)
         self.estimator = make_estimator(int(self.config["hidden"]))
-        self.estimator.load_state_dict(torch.load(self.run / "estimator.pt", map_location="cpu"))
+        source = model_dir(self.config["estimator"]) if "estimator" in self.config else self.run
+        self.estimator.load_state_dict(torch.load(source / "estimator.pt", map_location="cpu"))
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
@@ -134,15 +135,13 @@ class SignAdaptiveAgent:
             self._start(n)
             episode_start = np.ones(n, bool)
         start = np.zeros(n, bool) if episode_start is None else np.broadcast_to(np.asarray(episode_start, bool), (n,))
-        if self._prev is None:
-            self._prev = batch.copy()
-        self._prev[start] = batch[start]
         self._trans[start] = 0.0
         self._count[start] = 0
-        moved = ~start
-        self._trans[moved, :-1] = self._trans[moved, 1:]
-        self._trans[moved, -1] = transitions(self._prev[moved], batch[moved])
-        self._count[moved] += 1
+        moved = ~start  # none on the first call, so self._prev exists when used
+        if moved.any():
+            self._trans[moved, :-1] = self._trans[moved, 1:]
+            self._trans[moved, -1] = transitions(self._prev[moved], batch[moved])
+            self._count[moved] += 1
         self._prev = batch.copy()
         est = self.estimate()
         s = est if self.sign_override is None else np.asarray(self.sign_override(est), np.float32)

@@ -35,10 +35,9 @@ def cmd_simulate(a):
     from riser_gym.metrics import episode_metrics, rollout
 
     env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
-    from agents.policies import SHIPPED
+    from agents.policies import is_agent, load_agent
 
-    if a.controller in SHIPPED or Path(a.controller).is_dir():
-        from agents.policies import load_agent
+    if is_agent(a.controller):
 
         policy = load_agent(a.controller)
         env = gym.make("RiserVessel-v0", **{**policy.env_kwargs, "scenario": a.scenario,

@@ -95,18 +95,13 @@ class RiserVesselVectorEnv(VectorEnv):
             idx = np.flatnonzero(done)
             for i in idx:
                 final_obs[i] = obs[i].copy()
-            infos = self._masked(infos, np.ones(self.num_envs, bool))
-            infos["final_info"] = self._masked({k: v.copy() for k, v in info_arrays(sim.info).items()}, done)
-            infos["final_obs"] = final_obs
-            infos["_final_obs"] = done
-            infos["_final_info"] = done
-            for i in idx:
+            final_info = self._masked(infos, done)  # the finished episodes' last info
+            for i in idx:  # a reset touches only its own env's rows
                 reset_slot(sim, i, self.config, self._rngs[i])
                 self._steps[i] = 0
             obs[idx] = sim.obs[idx]
-            fresh = info_arrays(sim.info)
-            for k, v in fresh.items():
-                infos[k][idx] = v[idx]
+            infos = self._masked(info_arrays(sim.info), np.ones(self.num_envs, bool))
+            infos.update(final_info=final_info, final_obs=final_obs, _final_obs=done, _final_info=done)
             return obs, rewards, terminated, truncated, infos
         return obs, rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))
 

@@ -81,7 +81,7 @@ def test_shipped_models_load_and_run_in_the_env(name):
     from agents.policies import MODELS_DIR, load_agent
     from riser_gym.metrics import episode_metrics, rollout
 
-    if not any((MODELS_DIR / name / f).exists() for f in ("model.zip", "estimator.pt")):
+    if not (MODELS_DIR / name / "config.json").exists():
         pytest.fail(f"shipped model {name} is missing")
     agent = load_agent(name)
     env = gym.make("RiserVessel-v0", **{**agent.env_kwargs, "episode_seconds": 20.0})
