@@ -4,7 +4,12 @@ BLAS, OpenMP and numba threads are pinned before numpy is imported (default 1; `
 Prints env-steps/s (zero actions, autoreset included) for n_cells 20 and 100, the ratios, and
 the first-call compile time of the kernel in a fresh process (no cache) and with the cache.
 
-    python benchmarks/env_throughput.py [--seconds 1.5] [--threads 1]
+The single-env target (RiserVessel-v0 at n_cells 20 vs CartPole-v1) is measured in ``--rounds``
+interleaved pairs of short bursts (CartPole, riser, CartPole, ...), so that a slow spell of a
+shared machine hits both; it prints the median rates and the median, min and max of the
+per-round ratios. The table's other rows are one burst of ``--seconds`` each.
+
+    python benchmarks/env_throughput.py [--seconds 1.5] [--threads 1] [--rounds 15]
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ def rate(step, n_per_call, seconds):
     return calls * n_per_call / (time.perf_counter() - t0)
 
 
-def single(env_id, seconds, **kw):
+def single_stepper(env_id, **kw):
+    """One ``gym.make`` env step (zero action; reset when done) as a function."""
     import gymnasium as gym
 
     env = gym.make(env_id, **kw)
@@ -48,7 +54,23 @@ def single(env_id, seconds, **kw):
         if te or tr:
             env.reset()
 
-    return rate(step, 1, seconds)
+    return step
+
+
+def single(env_id, seconds, **kw):
+    return rate(single_stepper(env_id, **kw), 1, seconds)
+
+
+def paired(step_a, step_b, rounds, seconds):
+    """Median rates of a and b and the per-round ratios b / a over interleaved bursts."""
+    import numpy as np
+
+    ra, rb = [], []
+    for _ in range(rounds):
+        ra.append(rate(step_a, 1, seconds))
+        rb.append(rate(step_b, 1, seconds))
+    ratios = np.array(rb) / np.array(ra)
+    return float(np.median(ra)), float(np.median(rb)), ratios
 
 
 def sync_vec(n, seconds, **kw):
@@ -99,11 +121,19 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=1.5)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=15, help="interleaved pairs for the single-env ratio")
     ap.add_argument("--skip-sb3", action="store_true")
     args = ap.parse_args()
     pin(args.threads)
+    import numpy as np
+
     import riser_gym  # noqa: F401
 
+    burst = 0.2
+    cart_med, riser_med, ratios = paired(single_stepper("CartPole-v1"), single_stepper("RiserVessel-v0"),
+                                         args.rounds, burst)
+    _, full_med, full_ratios = paired(single_stepper("CartPole-v1"),
+                                      single_stepper("RiserVessel-v0", info="full"), args.rounds, burst)
     rows = []
     cart = single("CartPole-v1", args.seconds)
     rows.append(("CartPole-v1 gym.make", "-", 1, cart))
@@ -122,6 +152,12 @@ def main():
     print(f"{'env':<34} {'n_cells':>7} {'envs':>5} {'env-steps/s':>13} {'vs CartPole':>12}")
     for name, n, b, r in rows:
         print(f"{name:<34} {n!s:>7} {b:>5} {r:>13.4g} {r / cart:>11.2f}x")
+    print(f"\nsingle env, n_cells 20, {args.rounds} interleaved pairs of {burst} s bursts:")
+    print(f"  CartPole-v1 median {cart_med:.4g} steps/s; RiserVessel-v0 median {riser_med:.4g} steps/s")
+    print(f"  ratio riser / CartPole: median {np.median(ratios):.2f}x (min {ratios.min():.2f}x, "
+          f"max {ratios.max():.2f}x)")
+    print(f"  with info='full': median {full_med:.4g} steps/s, ratio median {np.median(full_ratios):.2f}x "
+          f"(min {full_ratios.min():.2f}x, max {full_ratios.max():.2f}x)")
     for k, v in compile_times().items():
         print(f"first make+reset+step in a fresh process, {k}: {v:.2f} s")
     print("targets: single (n_cells 20) >= CartPole; batched n_cells 20, B 1024 >= 1e6 env-steps/s")

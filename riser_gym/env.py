@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from riser_gym.info import info_and_reward
+from riser_gym.info import full_info_and_reward, info_and_reward
 from riser_gym.initial import initial_state
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator
@@ -111,18 +111,22 @@ class RiserVesselEnv(gym.Env):
     ## Arguments
 
     ``gym.make("RiserVessel-v0", scenario="paper", n_cells=20, control_period=0.06,
-    episode_seconds=200, observation="boundary", render_mode=None, randomize=False, ...)``
+    episode_seconds=200, observation="boundary", info="standard", render_mode=None,
+    randomize=False, ...)``
     plus any model, load, actuator, numerics or task parameter by name (``T=8.11e7``, ``c=0.0``,
     ``u_M=1e6``, ``rho=0.8``, ``omega=(-1, 1, 1)``, ``x_scale=...``). ``randomize=True`` (or a
     dict name -> relative range) draws parameters and fault timing at each reset from ``np_random``.
 
     ## Info
 
-    ``t`` [s], ``energy`` [J], ``top`` (f_l, g_l, h_l) [m], ``max_deflection`` [m], ``u_command``,
-    ``u_saturated``, ``u_quantized``, ``u_applied`` (actuator force reaching the vessel, without
-    disturbances) [N], ``quantizer_events`` and ``saturated_samples`` (counts per direction),
-    ``fault_u_h_active``, ``fault_u_f_active``, ``omega`` (the true gain, for logging only), the
-    reward components, ``substeps``, ``diverged``, ``unsafe``.
+    ``info="standard"`` (default): ``t`` [s], ``energy`` [J], ``top`` (f_l, g_l, h_l) [m],
+    ``max_deflection`` [m], ``u_command`` (the clipped action times ``action_scale``) and
+    ``u_applied`` (the actuator force reaching the vessel, without disturbances) [N],
+    ``quantizer_events`` (counts per direction), ``fault_u_h_active``, ``fault_u_f_active``,
+    ``omega`` (the true gain, for logging only), the reward components ``reward_riser``,
+    ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``. ``info="full"`` adds
+    ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts) and ``substeps`` (a step
+    about 1 us slower).
 
     ## Version History
 
@@ -149,26 +153,31 @@ class RiserVesselEnv(gym.Env):
         self.episode_params = None
         self._steps = 0
         self._renderer = None
+        self._info = full_info_and_reward if cfg.info == "full" else info_and_reward
+        self._bind_rows()
+
+    def _bind_rows(self):
+        # bound once: the step reads env 0's rows of the simulator's arrays (never reallocated)
+        self._info_row, self._obs_row = self.sim.info[0], self.sim.obs[0]
 
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.episode_params = reset_slot(self.sim, 0, self.config, self.np_random)
         self._steps = 0
-        return self.sim.obs[0].copy(), info_and_reward(self.sim.info[0])[0]
+        return self._obs_row.copy(), self._info(self._info_row)[0]
 
     def step(self, action):
-        sim = self.sim
-        if not sim.act(checked_actions(action, (3,))):
+        if not self.sim.act(checked_actions(action, (3,))):
             raise not_finite(action)
         self._steps += 1
-        info, reward = info_and_reward(sim.info[0])
+        info, reward = self._info(self._info_row)
         terminated = info["diverged"] or info["unsafe"]
         if terminated:
             reward -= self._term_cost * max(0, self.config.max_episode_steps - self._steps)
         if self.render_mode == "human":
             self.render()
-        return sim.obs[0].copy(), reward, terminated, False, info
+        return self._obs_row.copy(), reward, terminated, False, info
 
     def render(self):
         if self.render_mode is None:
@@ -188,4 +197,9 @@ class RiserVesselEnv(gym.Env):
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None
+        del state["_info_row"], state["_obs_row"]  # views; rebound on the unpickled simulator
         return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_rows()

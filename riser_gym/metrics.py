@@ -62,17 +62,18 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
         if step % record_every == 0 or terminated or truncated:
             rec["t"].append(info["t"])
             rec["x"].append(sim.x[0].copy())
-            for k in ("u_command", "u_saturated", "u_quantized", "u_applied"):
-                rec[k].append(info[k])
+            chain = sim.last[0]  # commanded, saturated, quantized, applied, force [N]
+            for k, row in (("u_command", 0), ("u_saturated", 1), ("u_quantized", 2), ("u_applied", 3)):
+                rec[k].append(chain[row].copy())
             desired = getattr(policy, "last_command", None)
-            rec["u_desired"].append(info["u_command"] if desired is None else np.reshape(desired, -1)[:3])
+            rec["u_desired"].append(chain[0].copy() if desired is None else np.reshape(desired, -1)[:3])
             rec["reward"].append(r)
         if terminated or truncated:
             diverged = info["diverged"]
             break
     cfg = env.unwrapped.config
-    traj = Trajectory(**{k: np.asarray(v) for k, v in rec.items()}, events=info["quantizer_events"],
-                      saturated=info["saturated_samples"], z=sim.z(0), u_M=np.asarray(cfg.actuators.u_M),
+    traj = Trajectory(**{k: np.asarray(v) for k, v in rec.items()}, events=sim.events[0],
+                      saturated=sim.saturated[0], z=sim.z(0), u_M=np.asarray(cfg.actuators.u_M),
                       control_period=cfg.numerics.control_period, terminated=bool(terminated),
                       diverged=bool(diverged), omega=np.asarray(env.unwrapped.episode_params["omega"]))
     if own:

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from riser_gym.info import INFO_LEVELS
 from riser_gym.initial import INITIAL_SHAPES
 from riser_gym.params import (
     ActuatorParams,
@@ -71,7 +72,7 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
 DEFAULT_RANDOMIZATION = {"T": 0.2, "M": 0.2, "m": 0.1, "EA": 0.1, "c": 0.5, "U_bar": 0.25,
                          "Theta_fg_mean": 0.5, "Theta_h_mean": 0.5, "u_h": 0.2, "fault_delay": 20.0}
 
-ENV_OPTIONS = ("scenario", "n_cells", "control_period", "episode_seconds", "observation",
+ENV_OPTIONS = ("scenario", "n_cells", "control_period", "episode_seconds", "observation", "info",
                "render_mode", "randomize", "initial_shape", "initial_amplitude", "action_scale")
 
 
@@ -90,6 +91,7 @@ class EnvConfig:
     initial_amplitude: Any
     action_scale: Any
     randomize: dict
+    info: str = "standard"
 
     @property
     def max_episode_steps(self) -> int:
@@ -101,20 +103,22 @@ _OWNERS = [(RiserParams, "riser"), (LoadParams, "loads"), (ActuatorParams, "actu
 
 
 def allowed_names() -> list[str]:
-    names = [n for n in ENV_OPTIONS if n not in ("scenario", "render_mode", "observation")]
+    names = [n for n in ENV_OPTIONS if n not in ("scenario", "render_mode", "observation", "info")]
     for cls, _ in _OWNERS:
         names += record_fields(cls)
     return sorted(set(names) - {"full"})  # "full" is set by observation=
 
 
-def build_config(scenario: str = "paper", *, observation: str = "boundary", episode_seconds: float = 200.0,
-                 initial_shape: str = "paper", initial_amplitude=4.0, randomize=False,
-                 action_scale=None, **overrides) -> EnvConfig:
+def build_config(scenario: str = "paper", *, observation: str = "boundary", info: str = "standard",
+                 episode_seconds: float = 200.0, initial_shape: str = "paper", initial_amplitude=4.0,
+                 randomize=False, action_scale=None, **overrides) -> EnvConfig:
     """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
     if scenario not in SCENARIOS:
         raise ValueError(f"scenario={scenario!r} is unknown; allowed: {sorted(SCENARIOS)}")
     if observation not in ("boundary", "full"):
         raise ValueError(f"observation={observation!r} is unknown; allowed: ['boundary', 'full']")
+    if info not in INFO_LEVELS:
+        raise ValueError(f"info={info!r} is unknown; allowed: {list(INFO_LEVELS)}")
     if initial_shape not in INITIAL_SHAPES:
         raise ValueError(f"initial_shape={initial_shape!r} is unknown; allowed: {list(INITIAL_SHAPES)}")
     amp = np.broadcast_to(np.asarray(initial_amplitude, dtype=float), (3,))
@@ -151,7 +155,7 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", epis
     rand = _randomization(randomize)
     cfg = EnvConfig(scenario=scenario, episode_seconds=episode_seconds, initial_shape=initial_shape,
                     initial_amplitude=tuple(amp.tolist()), action_scale=tuple(scale.tolist()),
-                    randomize=rand, **parts)
+                    randomize=rand, info=info, **parts)
     if cfg.max_episode_steps < 1:
         raise ValueError(f"episode_seconds={episode_seconds} is shorter than one control period")
     return cfg

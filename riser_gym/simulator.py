@@ -114,18 +114,31 @@ class Simulator:
         self._scratch = np.zeros((3, 11 * n1))
         if parallel:  # one block of work rows per numba thread
             self._scratch = np.zeros((numba.config.NUMBA_NUM_THREADS, 3, 11 * n1))
+        self._bind_views()
+        self._kernel = K.step_batch_parallel if parallel else K.step_batch
+        self._act = K.act_batch_parallel if parallel else K.act_batch
+        self._cmd = np.zeros((B, 3))
+        for b in range(B):
+            self.configure(b)
+
+    _VIEWS = ("x", "v", "F", "info")
+
+    def _bind_views(self):
+        B, n1 = self.n_envs, self.n_cells + 1
         L, oi = 3 * n1, 11 * n1
         self.x = self.S[:, 0:L].reshape(B, 3, n1)
         self.v = self.S[:, L:2 * L].reshape(B, 3, n1)
         self.F = self.S[:, 2 * L:3 * L].reshape(B, 3, n1)
         self.info = self.S[:, oi:oi + Y.N_INFO]
         assert np.shares_memory(self.x, self.S) and np.shares_memory(self.F, self.S)
-        self._oi = oi
-        self._kernel = K.step_batch_parallel if parallel else K.step_batch
-        self._act = K.act_batch_parallel if parallel else K.act_batch
-        self._cmd = np.zeros((B, 3))
-        for b in range(B):
-            self.configure(b)
+
+    # pickling copies every array on its own, so the views are rebuilt on S after unpickling
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_views()
 
     # views into the info block
     def _col(self, i, n=None):

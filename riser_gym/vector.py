@@ -74,7 +74,7 @@ class RiserVesselVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             reset_slot(self.sim, i, self.config, self._rngs[i])
             self._steps[i] = 0
-        return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info), mask)
+        return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info, self.config.info), mask)
 
     def step(self, actions):
         sim = self.sim
@@ -88,7 +88,7 @@ class RiserVesselVectorEnv(VectorEnv):
             left = np.maximum(0, self.max_episode_steps - self._steps)
             rewards -= np.where(terminated, self._term_cost * left, 0.0)
         obs = sim.obs.copy()
-        infos = info_arrays(sim.info)
+        infos = info_arrays(sim.info, self.config.info)
         done = terminated | truncated
         if done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -100,7 +100,7 @@ class RiserVesselVectorEnv(VectorEnv):
                 reset_slot(sim, i, self.config, self._rngs[i])
                 self._steps[i] = 0
             obs[idx] = sim.obs[idx]
-            infos = self._masked(info_arrays(sim.info), np.ones(self.num_envs, bool))
+            infos = self._masked(info_arrays(sim.info, self.config.info), np.ones(self.num_envs, bool))
             infos.update(final_info=final_info, final_obs=final_obs, _final_obs=done, _final_info=done)
             return obs, rewards, terminated, truncated, infos
         return obs, rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))

@@ -107,14 +107,40 @@ def test_every_scenario_runs_a_full_episode(scenario):
     assert tr and not te and steps == 3333
 
 
+STANDARD_INFO = {"t", "energy", "top", "max_deflection", "u_command", "u_applied", "quantizer_events",
+                 "fault_u_h_active", "fault_u_f_active", "omega", "reward_riser", "reward_top",
+                 "reward_effort", "diverged", "unsafe"}
+
+
+def test_info_levels_standard_and_full():
+    from gymnasium.utils.env_checker import data_equivalence
+
+    from riser_gym.info import FULL_ONLY
+
+    envs = {lvl: gym.make("RiserVessel-v0", info=lvl) for lvl in ("standard", "full")}
+    out = {}
+    for lvl, env in envs.items():
+        _, info0 = env.reset(seed=2)
+        for _ in range(5):
+            _, _, _, _, info = env.step(np.array([0.9, -0.4, 1.0], np.float32))
+        out[lvl] = (info0, info)
+    for k in (0, 1):
+        std, full = out["standard"][k], out["full"][k]
+        assert set(std) == STANDARD_INFO
+        assert set(full) == STANDARD_INFO | set(FULL_ONLY)
+        assert data_equivalence(std, {key: full[key] for key in std}, exact=True)
+    full = out["full"][1]
+    assert full["substeps"] >= 1 and full["saturated_samples"].dtype.kind == "i"
+    assert np.all(np.abs(full["u_saturated"]) <= 2e6)
+    with pytest.raises(ValueError, match="info='verbose' is unknown; allowed: \\['standard', 'full'\\]"):
+        gym.make("RiserVessel-v0", info="verbose")
+
+
 def test_info_contents():
-    env = gym.make("RiserVessel-v0", scenario="paper", omega=(1, 1, 1))
+    env = gym.make("RiserVessel-v0", scenario="paper", omega=(1, 1, 1), info="full")
     env.reset(seed=0)
     _, r, _, _, info = env.step(np.array([0.5, -1.5, 0.0], np.float32))
-    for key in ("t", "energy", "top", "u_command", "u_applied", "max_deflection", "quantizer_events",
-                "fault_u_h_active", "fault_u_f_active", "omega", "reward_riser", "reward_top",
-                "reward_effort", "diverged", "unsafe", "saturated_samples"):
-        assert key in info
+    assert STANDARD_INFO <= set(info)
     assert info["t"] == pytest.approx(0.06)
     np.testing.assert_allclose(info["u_command"], [1e6, -2e6, 0.0])  # clipped to [-1, 1] first
     q = riser_gym.actuators.HysteresisQuantizer()
@@ -202,9 +228,13 @@ def test_pickle_roundtrip_continues_identically():
     for _ in range(10):
         env.step(np.full(3, 0.3, np.float32))
     clone = pickle.loads(pickle.dumps(env))
-    a = env.step(np.full(3, -0.2, np.float32))[0]
-    b = clone.step(np.full(3, -0.2, np.float32))[0]
-    assert np.array_equal(a, b)
+    for k in range(5):  # the clone's views (info, obs, sim.x) follow its own simulator state
+        a = env.step(np.full(3, -0.2 * k, np.float32))
+        b = clone.step(np.full(3, -0.2 * k, np.float32))
+        assert np.array_equal(a[0], b[0]) and a[1] == b[1] and a[4]["t"] == b[4]["t"] == pytest.approx(0.06 * (11 + k))
+        np.testing.assert_array_equal(a[4]["top"], b[4]["top"])
+        np.testing.assert_array_equal(env.unwrapped.sim.x, clone.unwrapped.sim.x)
+    assert np.array_equal(clone.unwrapped.sim.x[0, :, -1], b[4]["top"])
 
 
 def test_render_rgb_array():

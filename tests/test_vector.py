@@ -89,3 +89,17 @@ def test_parallel_kernel_matches_serial_bitwise():
         np.testing.assert_array_equal(ra[0], rb[0])
         np.testing.assert_array_equal(ra[1], rb[1])
     assert np.array_equal(a.sim.S, b.sim.S)
+
+
+@pytest.mark.parametrize("level", ["standard", "full"])
+def test_vector_info_keys_and_values_match_single(level):
+    venv = RiserVesselVectorEnv(num_envs=2, info=level)
+    single = gym.make("RiserVessel-v0", info=level)
+    venv.reset(seed=3)
+    single.reset(seed=3)
+    a = np.array([[0.7, -0.3, 1.0], [0.0, 0.0, 0.0]], np.float32)
+    _, _, _, _, vinfo = venv.step(a)
+    _, _, _, _, info = single.step(a[0])
+    assert {k for k in vinfo if not k.startswith("_")} == set(info)
+    for k, val in info.items():
+        np.testing.assert_array_equal(vinfo[k][0], val, err_msg=k)

@@ -386,13 +386,8 @@ def observe(x, v, p, obs):
 def views(S, b):
     """x, v, F (3, N+1), the load cache G (2, N+1) and the info block of env b (views of S[b])."""
     n1 = (S.shape[1] - N_INFO) // 11
-    L = 3 * n1
-    x = S[b, 0:L].reshape((3, n1))
-    v = S[b, L:2 * L].reshape((3, n1))
-    F = S[b, 2 * L:3 * L].reshape((3, n1))
-    G = S[b, 3 * L:3 * L + 2 * n1].reshape((2, n1))
-    info = S[b, 3 * L + 2 * n1:3 * L + 2 * n1 + N_INFO]
-    return x, v, F, G, info
+    X = S[b, :11 * n1].reshape((11, n1))  # one reshape; row slices of it are cheap
+    return X[0:3], X[3:6], X[6:9], X[9:11], S[b, 11 * n1:11 * n1 + N_INFO]
 
 
 @njit
