@@ -158,7 +158,9 @@ class RiserVesselEnv(gym.Env):
 
     def _bind_rows(self):
         # bound once: the step reads env 0's rows of the simulator's arrays (never reallocated)
+        # and calls the kernel compiled for its action dtype directly (bound on first use)
         self._info_row, self._obs_row = self.sim.info[0], self.sim.obs[0]
+        self._acts = {}
 
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -168,7 +170,11 @@ class RiserVesselEnv(gym.Env):
         return self._obs_row.copy(), self._info(self._info_row)[0]
 
     def step(self, action):
-        if not self.sim.act(checked_actions(action, (3,))):
+        a = checked_actions(action, (3,))
+        act = self._acts.get(a.dtype)
+        if act is None:
+            act = self._acts[a.dtype] = self.sim.compiled_act(a)
+        if not act(a):
             raise not_finite(action)
         self._steps += 1
         info, reward = self._info(self._info_row)
@@ -197,7 +203,7 @@ class RiserVesselEnv(gym.Env):
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None
-        del state["_info_row"], state["_obs_row"]  # views; rebound on the unpickled simulator
+        del state["_info_row"], state["_obs_row"], state["_acts"]  # rebound after unpickling
         return state
 
     def __setstate__(self, state):

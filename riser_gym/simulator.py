@@ -7,6 +7,7 @@ call into :func:`riser_gym.physics.kernel.step_batch`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -212,7 +213,17 @@ class Simulator:
         """One env step from normalised actions (n_envs, 3) (or (3,) for one env), C-contiguous
         float: clip to [-1, 1], times each env's action scale, then :meth:`step`. Returns False,
         with nothing changed, if an action is not finite."""
-        return self._act(self.S, self.P, actions, self._cmd, self.obs, self._scratch)
+        return self._act(self.S, self.P, self._cmd, self.obs, self._scratch, actions)
+
+    def compiled_act(self, actions: np.ndarray):
+        """:meth:`act` for actions of the exact numba type of ``actions`` (dtype, ndim, C layout),
+        calling the compiled kernel without numba's per-call type dispatch (~0.2 us of a ~6 us env
+        step). The returned function does not check the layout: pass it only C-contiguous arrays
+        of that dtype and ndim (the single env does, after :func:`~riser_gym.env.checked_actions`).
+        """
+        args = (self.S, self.P, self._cmd, self.obs, self._scratch)
+        entry = self._act.compile(tuple(numba.typeof(a) for a in (*args, actions)))
+        return functools.partial(entry, *args)
 
     def run(self, commands, n_steps: int) -> None:
         """Step ``n_steps`` times with constant commands; raise SimulationDiverged on divergence."""

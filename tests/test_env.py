@@ -260,3 +260,20 @@ def test_step_infos_are_fresh_and_strided_actions_accepted():
     assert not data_shares_objects(obs1, obs2)
     np.testing.assert_allclose(info1["u_command"], [1e6, -1e6, 4e5])
     assert info2["quantizer_events"].dtype.kind == "i" and info2["fault_u_h_active"].dtype == bool
+
+
+def test_compiled_kernel_path_equals_dispatcher_for_both_dtypes():
+    # the env calls the kernel compiled for its action dtype directly (Simulator.compiled_act);
+    # it must advance exactly like the dispatched kernel (Simulator.act), for float32 and float64
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1.3, 1.3, (40, 3))
+    for dtype in (np.float32, np.float64):
+        env, ref = gym.make("RiserVessel-v0"), gym.make("RiserVessel-v0")
+        env.reset(seed=9)
+        ref.reset(seed=9)
+        for a in actions.astype(dtype):
+            env.step(a)
+            assert ref.unwrapped.sim.act(a)
+        assert np.array_equal(env.unwrapped.sim.S, ref.unwrapped.sim.S)
+        assert np.array_equal(env.unwrapped.sim.obs, ref.unwrapped.sim.obs)
+        assert set(env.unwrapped._acts) == {np.dtype(dtype)}

@@ -494,9 +494,10 @@ def commands_from_actions(actions, P, cmd):
 
 
 @njit
-def act_batch(S, P, actions, cmd, obs, scratch):
+def act_batch(S, P, cmd, obs, scratch, actions):
     """The env step: actions in [-1, 1] to commands (:func:`commands_from_actions`), then
-    :func:`step_batch`. False, with nothing changed, if an action is not finite."""
+    :func:`step_batch`. False, with nothing changed, if an action is not finite.
+    (``actions`` last, so that the other arguments can be bound once.)"""
     if not commands_from_actions(actions, P, cmd):
         return False
     step_batch(S, P, cmd, obs, scratch)
@@ -504,7 +505,7 @@ def act_batch(S, P, actions, cmd, obs, scratch):
 
 
 @njit
-def act_batch_parallel(S, P, actions, cmd, obs, scratch):
+def act_batch_parallel(S, P, cmd, obs, scratch, actions):
     """:func:`act_batch` with :func:`step_batch_parallel` (opt-in)."""
     if not commands_from_actions(actions, P, cmd):
         return False
