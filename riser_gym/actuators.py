@@ -35,6 +35,7 @@ from riser_gym.layout import (
     A_UMIN,
     I_EVENTS,
     I_FAULT,
+    I_FAULTV,
     I_LAST,
     I_QCODE,
     I_SATN,
@@ -178,20 +179,33 @@ def actuate(u_d, t, p, d, info):
         u_q = mag if code > 0 else -mag
     else:
         u_q = u_s
-    uh_on = schedule_active(t, p, W_BASE + W_SIZE * d)
-    uf_on = schedule_active(t, p, W_BASE + W_SIZE * (3 + d))
-    u_a = (p[a0 + A_UH] if uh_on else 1.0) * u_q + (p[a0 + A_UF] if uf_on else 0.0)
-    om = gain_at(t, p[a0 + A_OMEGA], p[a0 + A_FLIP])
+    u_h, u_f, om = fault_state(t, p, d, info)
+    u_a = u_h * u_q + u_f
     force = om * u_a
     info[I_LAST + 3 * LAST_CMD + d] = u_d
     info[I_LAST + 3 * LAST_SAT + d] = u_s
     info[I_LAST + 3 * LAST_QUANT + d] = u_q
     info[I_LAST + 3 * LAST_APPLIED + d] = u_a
     info[I_LAST + 3 * LAST_FORCE + d] = force
+    return force
+
+
+@njit
+def fault_state(t, p, d, info):
+    """Direction d's faults and gain at time t: (u_h(t), u_f(t) [N], omega(t)), also written to
+    ``info`` (the active flags, the values, omega)."""
+    a0 = A_BASE + N_ACT * d
+    uh_on = schedule_active(t, p, W_BASE + W_SIZE * d)
+    uf_on = schedule_active(t, p, W_BASE + W_SIZE * (3 + d))
+    u_h = p[a0 + A_UH] if uh_on else 1.0
+    u_f = p[a0 + A_UF] if uf_on else 0.0
+    om = gain_at(t, p[a0 + A_OMEGA], p[a0 + A_FLIP])
     info[I_FAULT + d] = 1.0 if uh_on else 0.0
     info[I_FAULT + 3 + d] = 1.0 if uf_on else 0.0
     info[I_FAULT + 6 + d] = om
-    return force
+    info[I_FAULTV + d] = u_h
+    info[I_FAULTV + 3 + d] = u_f
+    return u_h, u_f, om
 
 
 @njit

@@ -122,11 +122,13 @@ class RiserVesselEnv(gym.Env):
     ``info="standard"`` (default): ``t`` [s], ``energy`` [J], ``top`` (f_l, g_l, h_l) [m],
     ``max_deflection`` [m], ``u_command`` (the clipped action times ``action_scale``) and
     ``u_applied`` (the actuator force reaching the vessel, without disturbances) [N],
-    ``quantizer_events`` (counts per direction), ``fault_u_h_active``, ``fault_u_f_active``,
-    ``omega`` (the true gain, for logging only), the reward components ``reward_riser``,
-    ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``. ``info="full"`` adds
-    ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts) and ``substeps`` (a step
-    about 1 us slower).
+    ``quantizer_events`` (counts per direction), the fault state during the last step:
+    ``fault_u_h`` (actuator effectiveness u_h(t), 1 = healthy), ``fault_u_f`` (bias u_f(t) [N],
+    0 = healthy) and ``omega`` (the true gain; for logging only), the reward components
+    ``reward_riser``, ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``.
+    ``info="full"`` adds ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts),
+    ``fault_u_h_active``, ``fault_u_f_active`` (the fault schedules' on/off flags) and ``substeps``
+    (a step about 1 us slower).
 
     ## Version History
 

@@ -42,7 +42,8 @@ I_TOP = 39
 I_QCODE = 42
 I_LOADT = 45  # time of the cached loads G (NaN: recompute)
 I_W2 = 46  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
-N_INFO = 47
+I_FAULTV = 47  # 2 x 3: effectiveness u_h(t) (1: healthy), bias u_f(t) [N] (0: healthy)
+N_INFO = 53
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2

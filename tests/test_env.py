@@ -108,7 +108,7 @@ def test_every_scenario_runs_a_full_episode(scenario):
 
 
 STANDARD_INFO = {"t", "energy", "top", "max_deflection", "u_command", "u_applied", "quantizer_events",
-                 "fault_u_h_active", "fault_u_f_active", "omega", "reward_riser", "reward_top",
+                 "fault_u_h", "fault_u_f", "omega", "reward_riser", "reward_top",
                  "reward_effort", "diverged", "unsafe"}
 
 
@@ -134,6 +134,29 @@ def test_info_levels_standard_and_full():
     assert np.all(np.abs(full["u_saturated"]) <= 2e6)
     with pytest.raises(ValueError, match="info='verbose' is unknown; allowed: \\['standard', 'full'\\]"):
         gym.make("RiserVessel-v0", info="verbose")
+
+
+def test_info_fault_state_follows_the_schedules_from_reset_on():
+    # paper: u_h = 0.7 and u_f = 100 N from t = 0 (already in the reset info); intermittent_fault:
+    # u_h = 0.3 on for 10 s in every 20 s; "full" adds the on/off flags
+    env = gym.make("RiserVessel-v0", scenario="paper", omega=(-1, 1, 1), info="full")
+    _, info = env.reset(seed=0)
+    for _ in range(3):
+        np.testing.assert_array_equal(info["fault_u_h"], [0.7] * 3)
+        np.testing.assert_array_equal(info["fault_u_f"], [100.0] * 3)
+        assert info["fault_u_h_active"].all() and info["fault_u_f_active"].all()
+        np.testing.assert_array_equal(info["omega"], [-1, 1, 1])
+        _, _, _, _, info = env.step(np.zeros(3, np.float32))
+    env = gym.make("RiserVessel-v0", scenario="intermittent_fault", info="full")
+    _, info = env.reset(seed=0)
+    seen = set()
+    for _ in range(int(25 / 0.06)):
+        _, _, _, _, info = env.step(np.zeros(3, np.float32))
+        on = info["fault_u_h_active"]
+        np.testing.assert_array_equal(info["fault_u_h"], np.where(on, 0.3, 1.0))
+        np.testing.assert_allclose(info["u_applied"], info["fault_u_h"] * info["u_quantized"] + info["fault_u_f"])
+        seen.add(bool(on[0]))
+    assert seen == {True, False}
 
 
 def test_info_contents():
@@ -259,7 +282,7 @@ def test_step_infos_are_fresh_and_strided_actions_accepted():
     assert not data_shares_objects(info1, info2) and not data_shares_objects(info0, info1)
     assert not data_shares_objects(obs1, obs2)
     np.testing.assert_allclose(info1["u_command"], [1e6, -1e6, 4e5])
-    assert info2["quantizer_events"].dtype.kind == "i" and info2["fault_u_h_active"].dtype == bool
+    assert info2["quantizer_events"].dtype.kind == "i" and info2["fault_u_h"].dtype == np.float64
 
 
 def test_compiled_kernel_path_equals_dispatcher_for_both_dtypes():

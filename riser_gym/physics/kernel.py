@@ -26,7 +26,7 @@ import numpy as np
 from numba import get_thread_id, prange
 
 from riser_gym._jit import njit
-from riser_gym.actuators import actuate
+from riser_gym.actuators import actuate, fault_state
 from riser_gym.layout import (
     A_BASE,
     A_SCALE,
@@ -400,6 +400,8 @@ def refresh(S, P, obs, b):
     info[I_W2] = w2
     distributed_loads(info[I_T], p, N, p[P_DZ], p[P_L], G[0], G[1])
     info[I_LOADT] = info[I_T]
+    for d in range(3):
+        fault_state(info[I_T], p, d, info)
     observe(x, v, p, obs[b])
     if p[K_OBSACT] != 0.0:
         for d in range(3):
