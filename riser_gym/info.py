@@ -9,7 +9,8 @@ Two levels (the env's ``info=`` argument):
   schedules' on/off flags and the substeps.
 
 The single env builds a dict every step, and each entry costs time (the standard info is about
-2 us of a 6 us step), so the diagnostics that only a study of the actuator chain needs are opt-in.
+1.7 us of a 5.3 us step, the full one 3.3 us), so the diagnostics that only a study of the
+actuator chain needs are opt-in.
 :func:`info_arrays` gives the info of all envs of a simulator as arrays with a leading env axis
 (the vector env); :func:`info_and_reward` one env's dict (the single env).
 """
@@ -71,8 +72,11 @@ def info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
     block, never of the simulator's state), as Gymnasium asks. This runs once per env step, so
     it binds the positions locally and allocates as little as it can.
     """
+    return _standard(info_row.copy())
+
+
+def _standard(c: np.ndarray) -> tuple[dict[str, Any], float]:
     TOP, CMD, APP, EVENTS, UH, UF, OMEGA, STATUS, DIV, UNSAFE = _POS
-    c = info_row.copy()
     t, energy, maxd, reward, r_riser, r_top, r_effort = c[:7].tolist()
     st = c.item(STATUS)
     return {
@@ -86,8 +90,8 @@ def info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
 
 def full_info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
     """:func:`info_and_reward` plus the keys in :data:`FULL_ONLY` (``info="full"``)."""
-    info, reward = info_and_reward(info_row)
     c = info_row.copy()
+    info, reward = _standard(c)
     on = c[_FLAGS].astype(bool)  # the flags are exactly 0.0 or 1.0
     info.update(u_saturated=c[_SAT], u_quantized=c[_QNT], saturated_samples=c[_SATN].astype(int),
                 fault_u_h_active=on[:3], fault_u_f_active=on[3:], substeps=int(c.item(_NSUB)))
