@@ -128,7 +128,7 @@ class RiserVesselEnv(gym.Env):
     ``reward_riser``, ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``.
     ``info="full"`` adds ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts),
     ``fault_u_h_active``, ``fault_u_f_active`` (the fault schedules' on/off flags) and ``substeps``
-    (a step about 1 us slower).
+    (a step about 1.5 us slower).
 
     ## Version History
 
