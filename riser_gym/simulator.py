@@ -95,7 +95,6 @@ class Simulator:
         events, saturated: (n_envs, 3) quantizer output changes, samples at saturation
         last: (n_envs, 5, 3) commanded, saturated, quantized, applied, force [N]
         fault_on: (n_envs, 3, 3) u_h active, u_f active, omega(t)
-        fault_values: (n_envs, 2, 3) effectiveness u_h(t), bias u_f(t) [N]
 
     ``parallel=True`` spreads the envs over numba threads (opt-in; on 2 cores the serial kernel
     is the default, see the README's speed section).
@@ -152,7 +151,6 @@ class Simulator:
     rew = property(lambda self: self._col(Y.I_REW, 4))
     last = property(lambda self: self._col(Y.I_LAST, 15).reshape(self.n_envs, 5, 3))
     fault_on = property(lambda self: self._col(Y.I_FAULT, 9).reshape(self.n_envs, 3, 3))
-    fault_values = property(lambda self: self._col(Y.I_FAULTV, 6).reshape(self.n_envs, 2, 3))
     events = property(lambda self: self._col(Y.I_EVENTS, 3).astype(np.int64))
     saturated = property(lambda self: self._col(Y.I_SATN, 3).astype(np.int64))
     status = property(lambda self: self._col(Y.I_STATUS).astype(np.int64))
