@@ -1,19 +1,27 @@
-"""numba ``njit`` with an on-disk cache that is keyed on the package sources and falls back cleanly.
+"""numba ``njit`` with an on-disk cache in a folder only the current user can write.
 
-numba's cache is keyed on each function's own source file, not on the module-level constants it
-imports (the column layout) nor on jit flags, and ``cache=True`` raises at import when no cache
-directory is writable (a read-only site-packages). So riser_gym never caches next to its sources:
-it caches in ``$XDG_CACHE_HOME/riser_gym/numba/<hash of the package sources>`` (else a folder in
-the temp dir), which a source change invalidates as a whole; if no folder is writable, caching is
-off. ``NUMBA_CACHE_DIR`` set by the user is respected; ``RISER_GYM_NO_CACHE=1`` disables caching.
-Note: this sets ``numba.config.CACHE_DIR`` for the process.
+numba unpickles the index files it finds in its cache folder, so a folder another user can write
+would let them run code in this process. The cache therefore goes only to a folder that is owned
+by the current user and writable by nobody else (created 0700), never relative to the working
+directory:
+
+* ``NUMBA_CACHE_DIR`` if the user set it (checked the same way);
+* else ``$XDG_CACHE_HOME/riser_gym/numba/<tag>`` (``XDG_CACHE_HOME`` only if absolute, else
+  ``~/.cache``), else ``$TMPDIR/riser_gym_numba_<uid>/<tag>``.
+
+``<tag>`` hashes the package sources, the numba version and the numba flags that change the
+generated code (``NUMBA_BOUNDSCHECK``, fastmath, debug), which numba's own cache key leaves out.
+If no folder qualifies, caching is off, with one warning. ``RISER_GYM_NO_CACHE=1`` turns it off
+silently. The chosen folder is set as ``numba.config.CACHE_DIR`` for the process.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import stat
 import tempfile
+import warnings
 from pathlib import Path
 
 import numba
@@ -21,36 +29,71 @@ import numba
 _PKG = Path(__file__).resolve().parent
 
 
-def _writable(path: Path) -> bool:
+def private_dir(path: Path) -> str | None:
+    """Create ``path`` (mode 0700) if missing; None if it is usable as a private cache folder,
+    else the reason it is not (not owned by this user, writable by others, not a folder...)."""
     try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path):
-            pass
-        return True
-    except OSError:
-        return False
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        st = os.stat(path)  # follows a symlink: the target is what numba would read
+    except OSError as e:
+        return f"cannot create it ({e.strerror})"
+    if not stat.S_ISDIR(st.st_mode):
+        return "not a folder"
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        return f"owned by uid {st.st_uid}, not by this user (uid {os.getuid()})"
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return f"writable by other users (mode {stat.S_IMODE(st.st_mode):o})"
+    if not os.access(path, os.W_OK | os.X_OK):
+        return "not writable"
+    return None
+
+
+def code_flags() -> str:
+    """The numba settings that change the compiled code but not numba's cache key."""
+    c = numba.config
+    return f"boundscheck={c.BOUNDSCHECK} debug={c.DEBUGINFO_DEFAULT} opt={c.OPT}"
 
 
 def source_hash() -> str:
-    h = hashlib.sha1(numba.__version__.encode())
+    h = hashlib.sha1(f"{numba.__version__} {code_flags()}".encode())
     for f in sorted(_PKG.rglob("*.py")):
         h.update(f.relative_to(_PKG).as_posix().encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
 
+def _candidates() -> list[list[Path]]:
+    """Each candidate: the folders that must be private, outermost first; the last is the cache."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        d = Path(os.environ["NUMBA_CACHE_DIR"]).expanduser()
+        return [[d]] if d.is_absolute() else []
+    tag = source_hash()
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
+    out = [[base / "riser_gym", base / "riser_gym" / "numba", base / "riser_gym" / "numba" / tag]]
+    if hasattr(os, "getuid"):
+        tmp = Path(tempfile.gettempdir()) / f"riser_gym_numba_{os.getuid()}"
+        out.append([tmp, tmp / tag])
+    return [c for c in out if c[0].is_absolute()]
+
+
 def _cache_dir() -> str | None:
     if os.environ.get("RISER_GYM_NO_CACHE"):
         return None
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        d = Path(os.environ["NUMBA_CACHE_DIR"])
-        return str(d) if _writable(d) else None
-    tag = source_hash()
-    roots = [Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "riser_gym" / "numba",
-             Path(tempfile.gettempdir()) / f"riser_gym_numba_{os.getuid()}"]
-    for root in roots:
-        if _writable(root / tag):
-            return str(root / tag)
+    reasons = []
+    for chain in _candidates():
+        for d in chain:  # outermost first: nothing is created inside a folder that failed
+            why = private_dir(d)
+            if why:
+                reasons.append(f"{d}: {why}")
+                break
+        else:
+            return str(chain[-1])
+    if not reasons:
+        reasons.append(f"NUMBA_CACHE_DIR={os.environ.get('NUMBA_CACHE_DIR')!r} is not an absolute path")
+    warnings.warn("riser_gym: numba caching is off (every new process compiles the kernel again); no "
+                  f"private cache folder: {'; '.join(reasons)}. Set NUMBA_CACHE_DIR to an absolute "
+                  "folder that only you can write.", RuntimeWarning, stacklevel=2)
     return None
 
 

@@ -6,37 +6,70 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from riser_gym import layout as Y
 from riser_gym.info import full_info_and_reward, info_and_reward
 from riser_gym.initial import initial_state
+from riser_gym.params import InvalidArgument, choice
+from riser_gym.physics import kernel as K
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
-from riser_gym.simulator import Simulator
+from riser_gym.simulator import Simulator, pack_params
 
 _FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
 
 def checked_actions(action, shape) -> np.ndarray:
-    """``action`` as a C-contiguous float array of ``shape``; ValueError naming what is allowed.
+    """``action`` as a C-contiguous float array of ``shape``; InvalidArgument naming what is allowed.
 
-    Finiteness is checked by the kernel (:func:`~riser_gym.physics.kernel.act_batch`), which
-    then leaves the state untouched; :func:`not_finite` builds that error.
+    Real numbers only (integer or floating dtypes; bool, complex, datetime, strings and objects
+    are refused). Finiteness is checked by the kernel (:func:`~riser_gym.physics.kernel.act_batch`),
+    which then leaves the state untouched; :func:`not_finite` builds that error.
     """
     a = action
     if type(a) is np.ndarray and a.dtype in _FLOATS and a.shape == shape and a.flags.c_contiguous:
         return a
+    allowed = f"an array of real numbers of shape {shape} in [-1, 1]"
     try:
-        a = np.ascontiguousarray(action, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"action={action!r} is not numeric; allowed: an array of shape {shape} "
-                         "in [-1, 1]") from None
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError
+        a = np.ascontiguousarray(raw, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidArgument(f"action={action!r} is not {allowed}") from None
     if a.shape != shape:
-        raise ValueError(f"action has shape {a.shape}; allowed: shape {shape} with values in [-1, 1]")
+        raise InvalidArgument(f"action has shape {a.shape}; allowed: {allowed}")
     return a
 
 
 def not_finite(action) -> ValueError:
     """The error for an action the kernel refused (NaN or inf); the state was left untouched."""
-    return ValueError(f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite "
-                      "values in [-1, 1]")
+    return InvalidArgument(f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite "
+                           "values in [-1, 1]")
+
+
+def checked_seed(seed, name: str = "seed"):
+    """``seed`` if it is None or an int >= 0 (Python or numpy, not bool); InvalidArgument otherwise."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InvalidArgument(f"{name}={seed!r} is invalid; allowed: None or an integer >= 0")
+    return int(seed)
+
+
+def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
+    """InvalidArgument if the initial state needs more substeps per control period than the cap
+    ``max_substeps`` (the episode could not take a single step)."""
+    row = np.zeros(Y.N_PARAM)
+    pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
+    w = K.max_frequency(x0, cfg.numerics.n_cells, row[Y.P_DZ], row[Y.P_M_LIN], row[Y.P_M_VES], row[Y.P_T],
+                        row[Y.P_EA], row[Y.P_EI])
+    if K.substeps_for(w, row) < 0:
+        n = cfg.numerics
+        need = w * n.control_period / (2.0 * n.cfl_safety)
+        raise InvalidArgument(
+            f"the initial state needs {need:.3g} Verlet substeps per control period (stability bound "
+            f"omega_max = {w:.3g} rad/s from T={riser.T:g}, EA={riser.EA:g}, EI={riser.EI:g}, m={riser.m:g}, "
+            f"M={riser.M:g}, n_cells={n.n_cells}); allowed: at most max_substeps={n.max_substeps} (lower "
+            "the stiffness, n_cells or control_period, or raise max_substeps up to 100000)")
 
 
 def termination_cost(task) -> float:
@@ -45,11 +78,25 @@ def termination_cost(task) -> float:
     return float((task.w_riser + task.w_top) * ratio * ratio)
 
 
-def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator) -> dict:
-    """Draw env b's episode from ``rng`` and set its parameters and initial state."""
-    riser, loads, act, omega = sample_episode(cfg, rng)
+def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator,
+               check_only: bool = False) -> dict | None:
+    """Draw env b's episode from ``rng`` and set its parameters and initial state.
+
+    Everything is drawn and checked before env b changes: on an error (a randomised draw outside
+    the accepted ranges or too stiff to integrate) env b and ``rng`` are as they were.
+    ``check_only``: draw and check, change nothing but ``rng``.
+    """
+    saved = rng.bit_generator.state
+    try:
+        riser, loads, act, omega = sample_episode(cfg, rng)
+        x0, v0 = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, riser.l)
+        check_integrable(cfg, riser, loads, act, omega, x0)
+    except BaseException:
+        rng.bit_generator.state = saved
+        raise
+    if check_only:
+        return None
     sim.configure(b, riser, loads, act, omega=omega, action_scale=cfg.action_scale)
-    x0, v0 = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, riser.l)
     sim.set_state(b, x0, v0)
     return {"riser": riser, "loads": loads, "actuators": act, "omega": omega}
 
@@ -140,8 +187,8 @@ class RiserVesselEnv(gym.Env):
     def __init__(self, scenario: str = "paper", n_cells: int = 20, control_period: float = 0.06,
                  episode_seconds: float = 200.0, observation: str = "boundary",
                  render_mode: str | None = None, **kwargs):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r} is unknown; allowed: {self.metadata['render_modes']}")
+        if render_mode is not None:
+            choice("render_mode", render_mode, self.metadata["render_modes"])
         self.config: EnvConfig = build_config(scenario, observation=observation,
                                               episode_seconds=episode_seconds, n_cells=n_cells,
                                               control_period=control_period, **kwargs)
@@ -157,6 +204,9 @@ class RiserVesselEnv(gym.Env):
         self._renderer = None
         self._info = full_info_and_reward if cfg.info == "full" else info_and_reward
         self._bind_rows()
+        # refuse a nominal plant too stiff to integrate now rather than at reset
+        x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
+        check_integrable(cfg, cfg.riser, cfg.loads, cfg.actuators, (1.0, 1.0, 1.0), x0)
 
     def _bind_rows(self):
         # bound once: the step reads env 0's rows of the simulator's arrays (never reallocated)
@@ -166,8 +216,14 @@ class RiserVesselEnv(gym.Env):
 
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        checked_seed(seed)
+        before = (self._np_random, self._np_random_seed)
         super().reset(seed=seed)
-        self.episode_params = reset_slot(self.sim, 0, self.config, self.np_random)
+        try:
+            self.episode_params = reset_slot(self.sim, 0, self.config, self.np_random)
+        except BaseException:
+            self._np_random, self._np_random_seed = before
+            raise
         self._steps = 0
         return self._obs_row.copy(), self._info(self._info_row)[0]
 

@@ -26,7 +26,9 @@ N_ACT = 9
 MAX_WINDOWS = 8
 W_BASE = A_BASE + 3 * N_ACT
 W_SIZE = 2 * MAX_WINDOWS + 4  # windows (t_on, t_off)..., n_windows, period, on_time, start
-N_PARAM = W_BASE + 6 * W_SIZE
+# ---- P: numerics appended after the schedules
+P_MAXSUB = W_BASE + 6 * W_SIZE  # most substeps per control period (beyond: diverged)
+N_PARAM = P_MAXSUB + 1
 
 # ---- S: info block (offsets inside it)
 I_T, I_ENERGY, I_MAXD = 0, 1, 2

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 __all__ = [
+    "InvalidArgument",
     "Record",
     "RiserParams",
     "LoadParams",
@@ -26,36 +28,87 @@ __all__ = [
 ]
 
 
-def _check_number(name: str, value: Any, allowed: str, ok) -> float:
+class InvalidArgument(ValueError, TypeError):
+    """A rejected input: the message names the parameter, the value and what is allowed.
+
+    Both a ``ValueError`` and a ``TypeError`` (wrong values and wrong types alike), as numpy's
+    ``AxisError`` is both a ValueError and an IndexError.
+    """
+
+
+def _interval(lo, hi, lo_open, hi_open) -> str:
+    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+
+def real_number(name: str, value: Any) -> float:
+    """``value`` as a float if it is a real number (int, float, numpy real; not bool, str or
+    complex) that fits a float; InvalidArgument otherwise."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise InvalidArgument(f"{name}={value!r} is not a real number (got {type(value).__name__})")
     try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a number; allowed: {allowed}") from None
+        return float(value)
+    except OverflowError:
+        raise InvalidArgument(f"{name}={value!r} is too large for a float") from None
+
+
+def _check_number(name: str, value: Any, allowed: str, ok) -> float:
+    x = real_number(name, value) if not isinstance(value, float) else value
     if math.isnan(x) or not ok(x):
-        raise ValueError(f"{name}={value!r} is invalid; allowed: {allowed}")
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: {allowed}")
     return x
 
 
-def _positive(name, value):
-    return _check_number(name, value, "a finite number > 0", lambda x: 0 < x < math.inf)
+def bounded(name: str, value: Any, lo: float, hi: float, lo_open=False, hi_open=False, unit="") -> float:
+    """A real number in the interval [lo, hi] (ends open as asked); InvalidArgument otherwise."""
+    allowed = f"a real number in {_interval(lo, hi, lo_open, hi_open)}{' ' + unit if unit else ''}"
+    return _check_number(name, value, allowed, lambda x: (lo < x if lo_open else lo <= x)
+                         and (x < hi if hi_open else x <= hi))
 
 
-def _nonneg(name, value):
-    return _check_number(name, value, "a finite number >= 0", lambda x: 0 <= x < math.inf)
+def integer(name: str, value: Any, lo: int, hi: int) -> int:
+    """An int (Python or numpy, not bool) in [lo, hi]; InvalidArgument otherwise."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: an integer in [{lo}, {hi}]")
+    return int(value)
 
 
-def _finite(name, value):
-    return _check_number(name, value, "a finite number", math.isfinite)
+def flag(name: str, value: Any) -> bool:
+    """True or False (Python or numpy bool); InvalidArgument otherwise."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: True or False")
+    return bool(value)
 
 
-def _triple(name, value, check):
+def choice(name: str, value: Any, allowed) -> str:
+    """One of the strings ``allowed``; InvalidArgument otherwise (arrays and other types included)."""
+    if not isinstance(value, str) or value not in allowed:
+        raise InvalidArgument(f"{name}={value!r} is unknown; allowed: {list(allowed)}")
+    return value
+
+
+def triple(name: str, value: Any, check) -> tuple:
     """Broadcast a scalar or a 3-sequence (directions f, g, h) and check each entry."""
+    if isinstance(value, str) or not (np.ndim(value) == 0 or np.ndim(value) == 1):
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: a real number or 3 of them (f, g, h)")
     if np.ndim(value) == 0:
         value = (value, value, value)
     value = tuple(value)
     if len(value) != 3:
-        raise ValueError(f"{name}={value!r} must be a scalar or 3 values (f, g, h)")
+        raise InvalidArgument(f"{name}={value!r} has {len(value)} entries; allowed: a real number or 3 of "
+                              "them (f, g, h)")
     return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
+
+
+def _set(obj, name, value):
+    object.__setattr__(obj, name, value)
+
+
+def _bounds(obj, table: dict) -> None:
+    """Check and convert the fields named in ``table``: name -> (lo, hi[, lo_open, hi_open])."""
+    for name, spec in table.items():
+        _set(obj, name, bounded(name, getattr(obj, name), *spec))
 
 
 class Record:
@@ -104,9 +157,12 @@ class RiserParams(Record):
     c: float = 1.0
 
     def __post_init__(self):
-        for name in ("l", "m", "M", "T", "EI", "EA"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        object.__setattr__(self, "c", _nonneg("c", self.c))
+        _bounds(self, self.LIMITS)
+
+    #: accepted ranges (lo, hi[, lo_open, hi_open]): physical riser-vessel systems the kernel can
+    #: integrate; combinations too stiff for the substep cap are refused at reset
+    LIMITS = {"l": (1.0, 1e5), "m": (1e-2, 1e6), "M": (1e-3, 1e12), "T": (1e-3, 1e12),
+              "EI": (1e-3, 1e13), "EA": (1e-3, 1e13), "c": (0.0, 1e8)}
 
 
 @dataclass(frozen=True)
@@ -162,16 +218,16 @@ class LoadParams(Record):
     vessel: bool = True
 
     def __post_init__(self):
-        for name in ("rho_s", "D", "St"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        for name in ("C_D", "C_L", "U_bar", "U_amp", "omega_c", "A_D_ratio"):
-            object.__setattr__(self, name, _nonneg(name, getattr(self, name)))
-        for name in ("alpha0", "beta0", "Theta_fg_mean", "Theta_fg_amp", "Theta_fg_freq",
-                     "Theta_h_mean", "Theta_h_amp", "Theta_h_freq"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        _bounds(self, self.LIMITS)
         for name in ("distributed", "vessel"):
-            if not isinstance(getattr(self, name), (bool, np.bool_)):
-                raise ValueError(f"{name}={getattr(self, name)!r} must be True or False")
+            _set(self, name, flag(name, getattr(self, name)))
+
+    #: accepted ranges (lo, hi[, lo_open, hi_open]) [SI units]
+    LIMITS = {"rho_s": (1e-3, 1e5), "C_D": (0.0, 100.0), "C_L": (0.0, 100.0), "D": (1e-3, 100.0),
+              "U_bar": (0.0, 100.0), "U_amp": (0.0, 100.0), "omega_c": (0.0, 1e4), "St": (1e-3, 10.0),
+              "A_D_ratio": (0.0, 100.0), "alpha0": (-1e6, 1e6), "beta0": (-1e6, 1e6),
+              "Theta_fg_mean": (-1e12, 1e12), "Theta_fg_amp": (-1e12, 1e12), "Theta_fg_freq": (-1e4, 1e4),
+              "Theta_h_mean": (-1e12, 1e12), "Theta_h_amp": (-1e12, 1e12), "Theta_h_freq": (-1e4, 1e4)}
 
     @classmethod
     def none(cls) -> LoadParams:
@@ -188,22 +244,24 @@ class NumericsParams(Record):
         control_period: zero-order-hold period of the top force [s] (the paper's 0.06 s).
         cfl_safety: fraction (0, 1) of the Verlet stability limit 2/omega_max used per substep.
         divergence_bound: |displacement| [m] beyond which the simulation is declared diverged.
+        max_substeps: most Verlet substeps in one control period; a state whose stability bound
+            needs more is declared diverged (so every step's cost is bounded).
     """
 
     n_cells: int = 20
     control_period: float = 0.06
     cfl_safety: float = 0.9
     divergence_bound: float = 1.0e3
+    max_substeps: int = 2000
 
     def __post_init__(self):
-        n = self.n_cells
-        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 4:
-            raise ValueError(f"n_cells={n!r} is invalid; allowed: an integer >= 4")
-        object.__setattr__(self, "n_cells", int(n))
-        object.__setattr__(self, "control_period", _positive("control_period", self.control_period))
-        object.__setattr__(self, "cfl_safety", _check_number(
-            "cfl_safety", self.cfl_safety, "a number in (0, 1)", lambda x: 0 < x < 1))
-        object.__setattr__(self, "divergence_bound", _positive("divergence_bound", self.divergence_bound))
+        _set(self, "n_cells", integer("n_cells", self.n_cells, 4, self.MAX_CELLS))
+        _set(self, "max_substeps", integer("max_substeps", self.max_substeps, 1, 100_000))
+        _bounds(self, self.LIMITS)
+
+    MAX_CELLS = 1000
+    LIMITS = {"control_period": (1e-4, 10.0), "cfl_safety": (0.0, 1.0, True, True),
+              "divergence_bound": (1e-3, 1e6)}
 
 
 @dataclass(frozen=True)
@@ -230,25 +288,26 @@ class FaultSchedule(Record):
 
     def __post_init__(self):
         try:
-            wins = tuple((float(a), float(b)) for a, b in self.windows)
+            wins = tuple((real_number("windows t_on", a), real_number("windows t_off", b))
+                         for a, b in self.windows)
         except (TypeError, ValueError):
-            raise ValueError(f"windows={self.windows!r} must be a sequence of (t_on, t_off) pairs") from None
+            raise InvalidArgument(f"windows={self.windows!r} is invalid; allowed: a sequence of "
+                                  "(t_on, t_off) pairs of real numbers") from None
         if len(wins) > self.MAX_WINDOWS:
             raise ValueError(f"windows has {len(wins)} entries; allowed: at most {self.MAX_WINDOWS}")
         wins = tuple(sorted(wins))
         for i, (a, b) in enumerate(wins):
-            if math.isnan(a) or math.isnan(b) or a < 0 or not a < b or math.isinf(a):
+            if not (0 <= a <= 1e9) or not a < b or math.isnan(b):
                 raise ValueError(f"windows[{i}]=({a}, {b}) is invalid; allowed: 0 <= t_on < t_off")
             if i and a < wins[i - 1][1]:
                 raise ValueError(
                     f"windows {wins[i - 1]} and {(a, b)} overlap; allowed: non-overlapping windows")
         object.__setattr__(self, "windows", wins)
-        object.__setattr__(self, "period", _nonneg("period", self.period))
-        object.__setattr__(self, "start", _nonneg("start", self.start))
+        _set(self, "period", bounded("period", self.period, 0.0, 1e9))
+        _set(self, "start", bounded("start", self.start, 0.0, 1e9))
+        _set(self, "on_time", bounded("on_time", self.on_time, 0.0, 1e9))
         if self.period > 0:
-            object.__setattr__(self, "on_time", _check_number(
-                "on_time", self.on_time, f"a number in (0, period={self.period})",
-                lambda x: 0 < x < self.period))
+            _set(self, "on_time", bounded("on_time", self.on_time, 0.0, self.period, True, True))
 
     @classmethod
     def always(cls):
@@ -276,9 +335,11 @@ class FaultSchedule(Record):
 def _schedules(name, value):
     if isinstance(value, FaultSchedule):
         return (value, value, value)
+    if isinstance(value, str) or not isinstance(value, (tuple, list)):
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: a FaultSchedule or 3 of them (f, g, h)")
     value = tuple(value)
     if len(value) != 3 or not all(isinstance(v, FaultSchedule) for v in value):
-        raise ValueError(f"{name} must be a FaultSchedule or 3 of them (f, g, h)")
+        raise InvalidArgument(f"{name}={value!r} is invalid; allowed: a FaultSchedule or 3 of them (f, g, h)")
     return value
 
 
@@ -312,24 +373,20 @@ class ActuatorParams(Record):
     omega_flip_time: Any = math.inf
 
     def __post_init__(self):
-        object.__setattr__(self, "u_M", _triple("u_M", self.u_M, lambda n, v: _check_number(
-            n, v, "a number > 0 (inf allowed)", lambda x: x > 0)))
-        if not isinstance(self.quantize, (bool, np.bool_)):
-            raise ValueError(f"quantize={self.quantize!r} must be True or False")
-        object.__setattr__(self, "rho", _check_number("rho", self.rho, "a number in (0, 1)",
-                                                      lambda x: 0 < x < 1))
-        object.__setattr__(self, "u_min", _positive("u_min", self.u_min))
-        object.__setattr__(self, "u_h", _triple("u_h", self.u_h, lambda n, v: _check_number(
-            n, v, "a number in [0, 1]", lambda x: 0 <= x <= 1)))
-        object.__setattr__(self, "u_f", _triple("u_f", self.u_f, _finite))
-        object.__setattr__(self, "u_h_schedule", _schedules("u_h_schedule", self.u_h_schedule))
-        object.__setattr__(self, "u_f_schedule", _schedules("u_f_schedule", self.u_f_schedule))
+        _set(self, "u_M", triple("u_M", self.u_M, lambda n, v: _check_number(
+            n, v, "a real number in (0, 1e12] or inf (no saturation)", lambda x: 0 < x <= 1e12 or x == math.inf)))
+        _set(self, "quantize", flag("quantize", self.quantize))
+        _set(self, "rho", bounded("rho", self.rho, 1e-3, 0.999))
+        _set(self, "u_min", bounded("u_min", self.u_min, 1e-3, 1e12, unit="N"))
+        _set(self, "u_h", triple("u_h", self.u_h, lambda n, v: bounded(n, v, 0.0, 1.0)))
+        _set(self, "u_f", triple("u_f", self.u_f, lambda n, v: bounded(n, v, -1e12, 1e12, unit="N")))
+        _set(self, "u_h_schedule", _schedules("u_h_schedule", self.u_h_schedule))
+        _set(self, "u_f_schedule", _schedules("u_f_schedule", self.u_f_schedule))
         if self.omega is not None:
-            object.__setattr__(self, "omega", _triple("omega", self.omega, lambda n, v: _check_number(
-                n, v, "a finite nonzero number", lambda x: math.isfinite(x) and x != 0)))
-        object.__setattr__(self, "omega_flip_time", _triple(
-            "omega_flip_time", self.omega_flip_time,
-            lambda n, v: _check_number(n, v, "a number >= 0 (inf: never)", lambda x: x >= 0)))
+            _set(self, "omega", triple("omega", self.omega, lambda n, v: _check_number(
+                n, v, "a nonzero real number with 1e-6 <= |omega| <= 1e6", lambda x: 1e-6 <= abs(x) <= 1e6)))
+        _set(self, "omega_flip_time", triple("omega_flip_time", self.omega_flip_time, lambda n, v: _check_number(
+            n, v, "a real number in [0, 1e9] or inf (never)", lambda x: 0 <= x <= 1e9 or x == math.inf)))
 
     @property
     def delta(self) -> float:

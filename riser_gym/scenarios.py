@@ -8,6 +8,7 @@ arguments are applied on top of the scenario, each routed to the record that own
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,10 +20,15 @@ from riser_gym.initial import INITIAL_SHAPES
 from riser_gym.params import (
     ActuatorParams,
     FaultSchedule,
+    InvalidArgument,
     LoadParams,
     NumericsParams,
     RiserParams,
+    _check_number,
+    bounded,
+    choice,
     record_fields,
+    triple,
 )
 from riser_gym.simulator import TaskSettings
 
@@ -72,6 +78,9 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
 DEFAULT_RANDOMIZATION = {"T": 0.2, "M": 0.2, "m": 0.1, "EA": 0.1, "c": 0.5, "U_bar": 0.25,
                          "Theta_fg_mean": 0.5, "Theta_h_mean": 0.5, "u_h": 0.2, "fault_delay": 20.0}
 
+#: longest accepted episode [s]
+MAX_EPISODE_SECONDS = 1e7
+
 ENV_OPTIONS = ("scenario", "n_cells", "control_period", "episode_seconds", "observation", "info",
                "render_mode", "randomize", "initial_shape", "initial_amplitude", "action_scale")
 
@@ -109,27 +118,22 @@ def allowed_names() -> list[str]:
     return sorted(set(names) - {"full"})  # "full" is set by observation=
 
 
+def accepted_keywords() -> list[str]:
+    """Every keyword ``gym.make("RiserVessel-v0", ...)`` accepts (env options and parameters)."""
+    return sorted(set(allowed_names()) | set(ENV_OPTIONS))
+
+
 def build_config(scenario: str = "paper", *, observation: str = "boundary", info: str = "standard",
                  episode_seconds: float = 200.0, initial_shape: str = "paper", initial_amplitude=4.0,
                  randomize=False, action_scale=None, **overrides) -> EnvConfig:
     """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
-    if scenario not in SCENARIOS:
-        raise ValueError(f"scenario={scenario!r} is unknown; allowed: {sorted(SCENARIOS)}")
-    if observation not in ("boundary", "full"):
-        raise ValueError(f"observation={observation!r} is unknown; allowed: ['boundary', 'full']")
-    if info not in INFO_LEVELS:
-        raise ValueError(f"info={info!r} is unknown; allowed: {list(INFO_LEVELS)}")
-    if initial_shape not in INITIAL_SHAPES:
-        raise ValueError(f"initial_shape={initial_shape!r} is unknown; allowed: {list(INITIAL_SHAPES)}")
-    amp = np.broadcast_to(np.asarray(initial_amplitude, dtype=float), (3,))
-    if not np.all(np.isfinite(amp)):
-        raise ValueError(f"initial_amplitude={initial_amplitude!r} must be finite")
-    try:
-        episode_seconds = float(episode_seconds)
-    except (TypeError, ValueError):
-        raise ValueError(f"episode_seconds={episode_seconds!r} must be a number > 0") from None
-    if not (episode_seconds > 0 and math.isfinite(episode_seconds)):
-        raise ValueError(f"episode_seconds={episode_seconds!r} is invalid; allowed: a finite number > 0")
+    choice("scenario", scenario, sorted(SCENARIOS))
+    choice("observation", observation, ["boundary", "full"])
+    choice("info", info, list(INFO_LEVELS))
+    choice("initial_shape", initial_shape, list(INITIAL_SHAPES))
+    amp = triple("initial_amplitude", initial_amplitude, lambda n, v: bounded(n, v, -1e6, 1e6, unit="m"))
+    episode_seconds = bounded("episode_seconds", episode_seconds, 0.0, MAX_EPISODE_SECONDS, lo_open=True,
+                              unit="s")
     merged = dict(SCENARIOS[scenario].overrides)
     merged.update(overrides)
     if action_scale is None:
@@ -138,7 +142,10 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", info
         merged.pop("action_scale", None)
     unknown = sorted(set(merged) - set(allowed_names()))
     if unknown:
-        raise ValueError(f"unknown parameter(s) {unknown}; allowed: {allowed_names()}")
+        names = accepted_keywords()
+        hints = {u: difflib.get_close_matches(u, names, n=1) for u in unknown}
+        hint = "; ".join(f"did you mean {h[0]!r} for {u!r}?" for u, h in hints.items() if h)
+        raise InvalidArgument(f"unknown parameter(s) {unknown}; allowed: {names}" + (f" ({hint})" if hint else ""))
     parts = {}
     for cls, key in _OWNERS:
         names = set(record_fields(cls))
@@ -148,16 +155,18 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", info
         parts[key] = cls.make(**kw)
     if action_scale is None:
         action_scale = parts["actuators"].u_M
-    scale = np.broadcast_to(np.asarray(action_scale, dtype=float), (3,))
-    if not np.all(np.isfinite(scale) & (scale > 0)):
-        raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0 "
-                         "(give it explicitly when u_M is inf)")
+    scale = triple("action_scale", action_scale, lambda n, v: _check_number(
+        n, v, "a real number in (0, 1e12] N (give it explicitly when u_M is inf)", lambda x: 0 < x <= 1e12))
+    bound = min(parts["task"].max_displacement, parts["numerics"].divergence_bound)
+    if initial_shape != "rest" and max(abs(a) for a in amp) >= bound:
+        raise InvalidArgument(f"initial_amplitude={initial_amplitude!r} is invalid; allowed: |value| < "
+                              f"{bound:g} m (max_displacement and divergence_bound)")
     rand = _randomization(randomize)
     cfg = EnvConfig(scenario=scenario, episode_seconds=episode_seconds, initial_shape=initial_shape,
-                    initial_amplitude=tuple(amp.tolist()), action_scale=tuple(scale.tolist()),
-                    randomize=rand, info=info, **parts)
+                    initial_amplitude=amp, action_scale=scale, randomize=rand, info=info, **parts)
     if cfg.max_episode_steps < 1:
-        raise ValueError(f"episode_seconds={episode_seconds} is shorter than one control period")
+        raise InvalidArgument(f"episode_seconds={episode_seconds} is invalid; allowed: at least one control "
+                              f"period ({parts['numerics'].control_period} s)")
     return cfg
 
 
@@ -166,17 +175,21 @@ def _randomization(randomize) -> dict:
         return {}
     if randomize is True:
         return dict(DEFAULT_RANDOMIZATION)
+    if isinstance(randomize, (bool, np.bool_)):
+        return dict(DEFAULT_RANDOMIZATION) if randomize else {}
     if not isinstance(randomize, dict):
-        raise ValueError(f"randomize={randomize!r} must be False, True or a dict name -> relative range")
+        raise InvalidArgument(f"randomize={randomize!r} is invalid; allowed: False, True or a dict name -> "
+                              "relative range")
     allowed = set(record_fields(RiserParams)) | set(record_fields(LoadParams)) | {"u_h", "u_f", "fault_delay"}
     allowed -= {"distributed", "vessel"}
     for k, v in randomize.items():
         if k not in allowed:
-            raise ValueError(f"randomize key {k!r} is unknown; allowed: {sorted(allowed)}")
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0 and (k == "fault_delay" or v < 1)):
-            raise ValueError(f"randomize[{k!r}]={v!r} is invalid; allowed: 0 <= value < 1 "
-                             "(fault_delay: seconds >= 0)")
-    return dict(randomize)
+            raise InvalidArgument(f"randomize key {k!r} is unknown; allowed: {sorted(allowed)}")
+        if k == "fault_delay":
+            bounded(f"randomize[{k!r}]", v, 0.0, 1e6, unit="s")
+        else:
+            bounded(f"randomize[{k!r}]", v, 0.0, 1.0, hi_open=True)
+    return {k: float(v) for k, v in randomize.items()}
 
 
 def _delay(s: FaultSchedule, dt: float) -> FaultSchedule:

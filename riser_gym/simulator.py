@@ -16,7 +16,16 @@ import numpy as np
 
 from riser_gym import actuators as A
 from riser_gym import layout as Y
-from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, Record, RiserParams, _positive
+from riser_gym.params import (
+    ActuatorParams,
+    LoadParams,
+    NumericsParams,
+    Record,
+    RiserParams,
+    _bounds,
+    _set,
+    flag,
+)
 from riser_gym.physics import kernel as K
 
 
@@ -51,12 +60,13 @@ class TaskSettings(Record):
     include_action: bool = False
 
     def __post_init__(self):
-        for name in ("x_scale", "v_scale", "max_displacement", "obs_bound"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        for name in ("w_riser", "w_top", "w_effort"):
-            w = getattr(self, name)
-            if not (isinstance(w, (int, float)) and 0 <= w < float("inf")):
-                raise ValueError(f"{name}={w!r} is invalid; allowed: a finite number >= 0")
+        _bounds(self, self.LIMITS)
+        for name in ("full", "include_action"):
+            _set(self, name, flag(name, getattr(self, name)))
+
+    #: accepted ranges (lo, hi): with them every reward and termination cost is finite
+    LIMITS = {"x_scale": (1e-3, 1e3), "v_scale": (1e-3, 1e3), "w_riser": (0.0, 1e6), "w_top": (0.0, 1e6),
+              "w_effort": (0.0, 1e6), "max_displacement": (1e-3, 1e6), "obs_bound": (1e-3, 1e6)}
 
     def row(self):
         return np.array([self.x_scale, self.v_scale, self.w_riser, self.w_top, self.w_effort,
@@ -73,6 +83,7 @@ def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsPa
     row[Y.P_DT_CTRL] = numerics.control_period
     row[Y.P_CFL] = numerics.cfl_safety
     row[Y.P_DIV] = numerics.divergence_bound
+    row[Y.P_MAXSUB] = numerics.max_substeps
     p = loads
     row[Y.L_RHO:Y.L_VES + 1] = (p.rho_s, p.C_D, p.C_L, p.D, p.U_bar, p.U_amp, p.omega_c, p.St,
                                 p.A_D_ratio, p.alpha0, p.beta0, p.Theta_fg_mean, p.Theta_fg_amp,
@@ -81,6 +92,22 @@ def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsPa
     row[Y.L_CALPHA:Y.L_SBETA + 1] = (math.cos(p.alpha0), math.sin(p.alpha0), math.cos(p.beta0), math.sin(p.beta0))
     row[Y.K_XS:Y.K_OBSACT + 1] = task.row()
     A.pack_actuators(actuators, omega, action_scale, row)
+
+
+def prefer_fork_safe_threads() -> None:
+    """Before numba's first parallel launch, put the fork-safe ``workqueue`` layer ahead of GNU
+    OpenMP (which kills a child forked after it ran) unless the user chose a threading layer
+    (``NUMBA_THREADING_LAYER`` or ``NUMBA_THREADING_LAYER_PRIORITY``). TBB, when installed, stays
+    first: it is fork-safe and thread-safe. Once a layer is running it stays for the process."""
+    import os
+
+    from numba.np.ufunc import parallel as npp
+
+    if os.environ.get("NUMBA_THREADING_LAYER") or os.environ.get("NUMBA_THREADING_LAYER_PRIORITY"):
+        return
+    if getattr(npp, "_is_initialized", False) or numba.config.THREADING_LAYER != "default":
+        return
+    numba.config.THREADING_LAYER_PRIORITY = ["tbb", "workqueue", "omp"]
 
 
 class Simulator:
@@ -116,11 +143,26 @@ class Simulator:
         if parallel:  # one block of work rows per numba thread
             self._scratch = np.zeros((numba.config.NUMBA_NUM_THREADS, 3, 11 * n1))
         self._bind_views()
+        if parallel:
+            prefer_fork_safe_threads()
         self._kernel = K.step_batch_parallel if parallel else K.step_batch
         self._act = K.act_batch_parallel if parallel else K.act_batch
         self._cmd = np.zeros((B, 3))
+        self._check_layout()
         for b in range(B):
             self.configure(b)
+
+    def _check_layout(self):
+        """The kernel does not check bounds: every array it writes must have the size the layout
+        gives for this n_cells and observation (checked once, here)."""
+        B, N, ts = self.n_envs, self.n_cells, self.task_settings
+        want = {"P": (B, Y.N_PARAM), "S": (B, Y.state_width(N)), "_cmd": (B, 3),
+                "obs": (B, 12 + 6 * N * bool(ts.full) + 3 * bool(ts.include_action)),
+                "_scratch": self._scratch.shape[:-1] + (11 * (N + 1),)}
+        for name, shape in want.items():
+            a = getattr(self, name)
+            if a.shape != shape or not a.flags.c_contiguous:
+                raise AssertionError(f"Simulator.{name} has shape {a.shape}, the layout needs {shape}")
 
     _VIEWS = ("x", "v", "F", "info")
 

@@ -8,11 +8,24 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from riser_gym.env import checked_actions, not_finite, reset_slot, termination_cost
+from riser_gym.env import (
+    check_integrable,
+    checked_actions,
+    checked_seed,
+    not_finite,
+    reset_slot,
+    termination_cost,
+)
+from riser_gym.initial import initial_state
+from riser_gym.params import InvalidArgument, choice, flag, integer
 from riser_gym.info import info_arrays
 from riser_gym.layout import I_REW, I_STATUS, OK
 from riser_gym.scenarios import build_config
 from riser_gym.simulator import Simulator
+
+
+#: most envs in one batch
+MAX_ENVS = 1 << 20
 
 
 class RiserVesselVectorEnv(VectorEnv):
@@ -32,13 +45,17 @@ class RiserVesselVectorEnv(VectorEnv):
                  control_period: float = 0.06, episode_seconds: float = 200.0,
                  observation: str = "boundary", render_mode: str | None = None,
                  max_episode_steps: int | None = None, parallel: bool = False, **kwargs):
-        if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
-            raise ValueError(f"num_envs={num_envs!r} is invalid; allowed: an integer >= 1")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode={render_mode!r} is unknown; allowed: [None, 'rgb_array']")
-        self.config = build_config(scenario, observation=observation, episode_seconds=episode_seconds,
-                                   n_cells=n_cells, control_period=control_period, **kwargs)
-        self.num_envs = int(num_envs)
+        num_envs = integer("num_envs", num_envs, 1, MAX_ENVS)
+        if render_mode is not None:
+            choice("render_mode", render_mode, ["rgb_array"])
+        parallel = flag("parallel", parallel)
+        self.config = cfg = build_config(scenario, observation=observation, episode_seconds=episode_seconds,
+                                         n_cells=n_cells, control_period=control_period, **kwargs)
+        if max_episode_steps is not None:
+            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1, 10**12)
+        x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
+        check_integrable(cfg, cfg.riser, cfg.loads, cfg.actuators, (1.0, 1.0, 1.0), x0)
+        self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
         self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel)
@@ -60,17 +77,37 @@ class RiserVesselVectorEnv(VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         mask = np.ones(self.num_envs, bool)
+        if options is not None and not isinstance(options, dict):
+            raise InvalidArgument(f"options={options!r} is invalid; allowed: None or a dict")
         if options and "reset_mask" in options:
-            mask = np.asarray(options["reset_mask"], bool)
-            if mask.shape != (self.num_envs,):
-                raise ValueError(f"reset_mask has shape {mask.shape}; allowed: ({self.num_envs},)")
+            mask = np.asarray(options["reset_mask"])
+            if mask.dtype != bool or mask.shape != (self.num_envs,):
+                raise InvalidArgument(f"reset_mask={options['reset_mask']!r} is invalid; allowed: a bool array "
+                                      f"of shape ({self.num_envs},)")
+        rngs = list(self._rngs)
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if np.ndim(seed) == 0 else list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"seed has {len(seeds)} entries; allowed: an int or {self.num_envs} ints")
+            if isinstance(seed, (list, tuple, np.ndarray)):
+                seeds = [checked_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
+                if len(seeds) != self.num_envs:
+                    raise InvalidArgument(f"seed has {len(seeds)} entries; allowed: an int or "
+                                          f"{self.num_envs} ints")
+            else:
+                seeds = [checked_seed(seed) + i for i in range(self.num_envs)]
             for i in np.flatnonzero(mask):
                 if seeds[i] is not None:
-                    self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
+                    rngs[i] = seeding.np_random(seeds[i])[0]
+        # draw and check every env's episode before any env changes
+        saved = [r.bit_generator.state for r in rngs]
+        try:
+            for i in np.flatnonzero(mask):
+                reset_slot(self.sim, i, self.config, rngs[i], check_only=True)
+        except BaseException:
+            for r, st in zip(rngs, saved):
+                r.bit_generator.state = st
+            raise
+        for r, st in zip(rngs, saved):
+            r.bit_generator.state = st
+        self._rngs = rngs
         for i in np.flatnonzero(mask):
             reset_slot(self.sim, i, self.config, self._rngs[i])
             self._steps[i] = 0

@@ -83,6 +83,7 @@ from riser_gym.layout import (
     P_L,
     P_M_LIN,
     P_M_VES,
+    P_MAXSUB,
     P_T,
     UNSAFE,
 )
@@ -170,9 +171,15 @@ def max_frequency(x, N, dz, m, M, T, EA, EI):
 
 @njit
 def substeps_for(w, phys):
-    """Substeps per control period from the stability bound dt < cfl * 2 / omega_max."""
+    """Substeps per control period from the stability bound dt < cfl * 2 / omega_max, or -1 when
+    that exceeds the cap ``P_MAXSUB`` (or the bound is not finite): the step is then a divergence."""
+    if w == 0.0:
+        return 1
     dt_max = phys[P_CFL] * 2.0 / w
-    return max(1, int(math.ceil(phys[P_DT_CTRL] / dt_max)))
+    n = phys[P_DT_CTRL] / dt_max if dt_max > 0.0 else math.inf
+    if not n <= phys[P_MAXSUB]:  # also NaN
+        return -1
+    return max(1, int(math.ceil(n)))
 
 
 @njit
@@ -432,12 +439,16 @@ def step_env(S, P, commands, obs, b, scratch):
     if info[I_LOADT] != t:  # cache invalid (NaN) or stale
         distributed_loads(t, p, N, p[P_DZ], p[P_L], G[0], G[1])
     ns = substeps_for(math.sqrt(info[I_W2]), p)  # bound of the current state (end of last step)
-    info[I_NSUB] = ns
+    info[I_NSUB] = max(ns, 0)
     g1 = scratch[1, :n1]
     gh1 = scratch[2, :n1]
-    V, w2 = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
-    info[I_W2] = w2
-    st, amax = check_state(x, v, p[P_DIV])
+    V = 0.0
+    if ns > 0:
+        V, w2 = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
+        info[I_W2] = w2
+        st, amax = check_state(x, v, p[P_DIV])
+    else:  # too stiff to integrate within the cap: a divergence, the state is not advanced
+        st, amax = DIVERGED, 0.0
     if st != OK:
         S[b, :3 * L] = backup
         info[I_LOADT] = t
