@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
 from riser_gym.vector import RiserVesselVectorEnv
@@ -24,7 +25,10 @@ class RiserSB3VecEnv(VecEnv):
     """``RiserSB3VecEnv(num_envs, **env_kwargs)`` or ``RiserSB3VecEnv(vector_env=...)``."""
 
     def __init__(self, num_envs: int = 8, vector_env: RiserVesselVectorEnv | None = None, **env_kwargs):
-        self.venv = vector_env or RiserVesselVectorEnv(num_envs=num_envs, **env_kwargs)
+        self.venv = vector_env or RiserVesselVectorEnv(num_envs=num_envs, autoreset_mode="SAME_STEP",
+                                                       **env_kwargs)
+        if self.venv.autoreset_mode != AutoresetMode.SAME_STEP:
+            raise ValueError(f"vector_env has autoreset_mode={self.venv.autoreset_mode.name}; SB3 needs SAME_STEP")
         super().__init__(self.venv.num_envs, self.venv.single_observation_space,
                          self.venv.single_action_space)
         self._actions = None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -151,7 +153,8 @@ class RiserVesselEnv(gym.Env):
     ## Episode End
 
     * ``truncated``: the time limit, ``episode_seconds / control_period`` steps (200 s = 3333
-      steps), applied by the registered ``TimeLimit``.
+      steps), applied by the env itself (``env.spec.max_episode_steps`` reports it; a
+      ``max_episode_steps`` given to ``gym.make`` adds a ``TimeLimit`` that can only shorten it).
     * ``terminated``: any |displacement| beyond ``max_displacement`` (50 m; ``info["unsafe"]``) or a
       numerical divergence (``info["diverged"]``; the state is then the last finite one).
 
@@ -201,6 +204,7 @@ class RiserVesselEnv(gym.Env):
         self.observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
         self.episode_params = None
         self._steps = 0
+        self._limit = cfg.max_episode_steps
         self._renderer = None
         self._info = full_info_and_reward if cfg.info == "full" else info_and_reward
         self._bind_rows()
@@ -238,10 +242,23 @@ class RiserVesselEnv(gym.Env):
         info, reward = self._info(self._info_row)
         terminated = info["diverged"] or info["unsafe"]
         if terminated:
-            reward -= self._term_cost * max(0, self.config.max_episode_steps - self._steps)
+            reward -= self._term_cost * max(0, self._limit - self._steps)
         if self.render_mode == "human":
             self.render()
-        return self._obs_row.copy(), reward, terminated, False, info
+        return self._obs_row.copy(), reward, terminated, self._steps >= self._limit and not terminated, info
+
+    @property
+    def spec(self):
+        """The registered spec (set by ``gym.make``) with this env's episode length as
+        ``max_episode_steps``."""
+        spec = self.__dict__.get("_spec")
+        if spec is not None and spec.max_episode_steps != self._limit:
+            spec = dataclasses.replace(spec, max_episode_steps=self._limit)
+        return spec
+
+    @spec.setter
+    def spec(self, value):
+        self.__dict__["_spec"] = value
 
     def render(self):
         if self.render_mode is None:

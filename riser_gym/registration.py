@@ -8,11 +8,16 @@ ENV_ID = "RiserVessel-v0"
 
 
 def make_env(**kwargs) -> gym.Env:
-    """Entry point: the env inside a ``TimeLimit`` of ``episode_seconds / control_period`` steps."""
+    """Entry point: the env, which truncates its episodes itself after ``episode_seconds``.
+
+    The registered spec has ``max_episode_steps=None`` because the length depends on the
+    keyword arguments (``episode_seconds / control_period`` steps); a made env's ``spec`` reports
+    it. ``gym.make(..., max_episode_steps=K)`` adds Gymnasium's ``TimeLimit``, which can only
+    end episodes earlier; pass ``episode_seconds`` for longer ones.
+    """
     from riser_gym.env import RiserVesselEnv
 
-    env = RiserVesselEnv(**kwargs)
-    return gym.wrappers.TimeLimit(env, env.config.max_episode_steps)
+    return RiserVesselEnv(**kwargs)
 
 
 def register_envs() -> None:

@@ -32,23 +32,41 @@ class RiserVesselVectorEnv(VectorEnv):
     """``num_envs`` copies of :class:`~riser_gym.env.RiserVesselEnv` in one simulator.
 
     Same keyword arguments as the single env. Env i reset with ``seed=s`` behaves exactly like a
-    single env reset with ``seed=s + i`` (per-env generators; per-env randomisation). Autoreset
-    is ``AutoresetMode.SAME_STEP``: a finished env is reset inside ``step``; its last observation
-    and info are in ``infos["final_obs"]`` (object array) and ``infos["final_info"]``. Infos are
+    single env reset with ``seed=s + i`` (per-env generators; per-env randomisation). Infos are
     arrays with a leading env axis and ``_key`` masks. ``parallel=True`` uses the numba-threaded
-    kernel over envs (opt-in; same results).
+    kernel over envs (opt-in; same results). ``max_episode_steps`` overrides the episode length
+    ``episode_seconds / control_period``.
+
+    ``autoreset_mode`` (an ``AutoresetMode`` or its name), as Gymnasium's own vector envs:
+
+    * ``NEXT_STEP`` (default): the step that ends an episode returns its last observation; the
+      next ``step`` resets that env (its action is ignored; reward 0, not terminated/truncated);
+    * ``SAME_STEP``: the env is reset inside the step that ends the episode; the last
+      observation and info are in ``infos["final_obs"]`` (object array) and ``infos["final_info"]``;
+    * ``DISABLED``: no autoreset; reset finished envs with ``reset(options={"reset_mask": mask})``.
+
+    The episodes themselves (observations, rewards, the seeds they draw) are the same in every mode.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, scenario: str = "paper", n_cells: int = 20,
                  control_period: float = 0.06, episode_seconds: float = 200.0,
                  observation: str = "boundary", render_mode: str | None = None,
-                 max_episode_steps: int | None = None, parallel: bool = False, **kwargs):
+                 max_episode_steps: int | None = None, parallel: bool = False,
+                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **kwargs):
         num_envs = integer("num_envs", num_envs, 1, MAX_ENVS)
         if render_mode is not None:
             choice("render_mode", render_mode, ["rgb_array"])
         parallel = flag("parallel", parallel)
+        modes = {m.name: m for m in AutoresetMode}
+        if isinstance(autoreset_mode, str) and autoreset_mode.upper() in modes:
+            autoreset_mode = modes[autoreset_mode.upper()]
+        if not isinstance(autoreset_mode, AutoresetMode):
+            raise InvalidArgument(f"autoreset_mode={autoreset_mode!r} is unknown; allowed: {list(modes)} "
+                                  "(an AutoresetMode or its name)")
+        self.autoreset_mode = autoreset_mode
+        self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
         self.config = cfg = build_config(scenario, observation=observation, episode_seconds=episode_seconds,
                                          n_cells=n_cells, control_period=control_period, **kwargs)
         if max_episode_steps is not None:
@@ -67,6 +85,7 @@ class RiserVesselVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         self._steps = np.zeros(self.num_envs, np.int64)
+        self._autoreset = np.zeros(self.num_envs, bool)  # NEXT_STEP: reset at the next step
         self._renderer = None
 
     def _masked(self, info: dict, mask: np.ndarray) -> dict:
@@ -111,6 +130,7 @@ class RiserVesselVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             reset_slot(self.sim, i, self.config, self._rngs[i])
             self._steps[i] = 0
+        self._autoreset[mask] = False
         return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info, self.config.info), mask)
 
     def step(self, actions):
@@ -124,10 +144,12 @@ class RiserVesselVectorEnv(VectorEnv):
         if terminated.any():
             left = np.maximum(0, self.max_episode_steps - self._steps)
             rewards -= np.where(terminated, self._term_cost * left, 0.0)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            return self._step_next(terminated, truncated, rewards)
         obs = sim.obs.copy()
         infos = info_arrays(sim.info, self.config.info)
         done = terminated | truncated
-        if done.any():
+        if done.any() and self.autoreset_mode == AutoresetMode.SAME_STEP:
             final_obs = np.full(self.num_envs, None, dtype=object)
             idx = np.flatnonzero(done)
             for i in idx:
@@ -141,6 +163,19 @@ class RiserVesselVectorEnv(VectorEnv):
             infos.update(final_info=final_info, final_obs=final_obs, _final_obs=done, _final_info=done)
             return obs, rewards, terminated, truncated, infos
         return obs, rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))
+
+    def _step_next(self, terminated, truncated, rewards):
+        """NEXT_STEP: envs that finished at the previous step start their next episode now (their
+        physics step above is discarded by the reset)."""
+        sim, idx = self.sim, np.flatnonzero(self._autoreset)
+        for i in idx:
+            reset_slot(sim, i, self.config, self._rngs[i])
+            self._steps[i] = 0
+        rewards[idx] = 0.0
+        terminated[idx] = truncated[idx] = False
+        self._autoreset = terminated | truncated
+        infos = info_arrays(sim.info, self.config.info)
+        return sim.obs.copy(), rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -14,7 +14,7 @@ KW = dict(scenario="paper", randomize=True, episode_seconds=3.0)
 def test_make_vec_uses_vector_entry_point():
     venv = gym.make_vec("RiserVessel-v0", num_envs=4)
     assert isinstance(venv.unwrapped, RiserVesselVectorEnv)
-    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP  # Gymnasium's default
     obs, infos = venv.reset(seed=0)
     assert obs.shape == (4, 12) and obs.dtype == np.float32
     assert infos["t"].shape == (4,) and infos["_t"].all()
@@ -23,7 +23,7 @@ def test_make_vec_uses_vector_entry_point():
 
 def test_env_i_equals_single_env_seeded_i_across_autoreset():
     B, seed = 5, 11
-    venv = RiserVesselVectorEnv(num_envs=B, **KW)
+    venv = RiserVesselVectorEnv(num_envs=B, autoreset_mode="SAME_STEP", **KW)
     singles = [gym.make("RiserVessel-v0", **KW) for _ in range(B)]
     vobs, _ = venv.reset(seed=seed)
     sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
@@ -103,3 +103,66 @@ def test_vector_info_keys_and_values_match_single(level):
     assert {k for k in vinfo if not k.startswith("_")} == set(info)
     for k, val in info.items():
         np.testing.assert_array_equal(vinfo[k][0], val, err_msg=k)
+
+
+def _episodes(mode, B=3, steps=130, seed=4):
+    """Per env, the list of episodes (observations, rewards) under ``mode`` with the same actions
+    fed to each env's running episode."""
+    venv = RiserVesselVectorEnv(num_envs=B, autoreset_mode=mode, **KW)
+    obs, _ = venv.reset(seed=seed)
+    eps = [[[obs[i].copy()], []] for i in range(B)]
+    out = [[] for _ in range(B)]
+    pending = np.zeros(B, bool)
+    for _ in range(steps):
+        # the action depends on the env, its episode and the step within it, not on the global step
+        k = np.array([[len(out[i]), len(eps[i][1])] for i in range(B)], float)
+        a = np.sin(0.37 * k[:, 1:] + 1.3 * k[:, :1] + np.arange(3)[None, :] + np.arange(B)[:, None])
+        obs, r, te, tr, info = venv.step(a)
+        for i in range(B):
+            if mode == "NEXT_STEP" and pending[i]:  # this step was the reset
+                assert r[i] == 0 and not te[i] and not tr[i]
+                eps[i] = [[obs[i].copy()], []]
+                continue
+            last = info["final_obs"][i] if mode == "SAME_STEP" and (te[i] or tr[i]) else obs[i]
+            eps[i][0].append(np.array(last))
+            eps[i][1].append(r[i])
+            if te[i] or tr[i]:
+                out[i].append(eps[i])
+                if mode == "SAME_STEP":
+                    eps[i] = [[obs[i].copy()], []]
+                elif mode == "DISABLED":
+                    o, _ = venv.reset(options={"reset_mask": np.arange(B) == i})
+                    eps[i] = [[o[i].copy()], []]
+        pending = te | tr
+    return out
+
+
+def test_autoreset_modes_give_the_same_episodes():
+    ref = _episodes("SAME_STEP")
+    assert all(len(e) >= 2 for e in ref)
+    for mode in ("NEXT_STEP", "DISABLED"):
+        got = _episodes(mode)
+        for i in range(len(ref)):
+            n = min(len(ref[i]), len(got[i]))
+            assert n >= 2
+            for (o1, r1), (o2, r2) in zip(ref[i][:n], got[i][:n]):
+                np.testing.assert_array_equal(np.stack(o1), np.stack(o2))
+                assert r1 == r2
+
+
+def test_gymnasium_vector_wrappers_run_on_the_batched_env():
+    from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics, TransformObservation
+
+    venv = gym.make_vec("RiserVessel-v0", num_envs=4, episode_seconds=0.6)
+    venv = TransformObservation(NormalizeObservation(venv), lambda o: np.clip(o, -5, 5))
+    venv = RecordEpisodeStatistics(venv)
+    obs, _ = venv.reset(seed=0)
+    for _ in range(25):
+        obs, r, te, tr, info = venv.step(np.zeros((4, 3)))
+        assert np.all(np.abs(obs) <= 5)
+    assert "episode" in info or venv.episode_count >= 4
+
+
+def test_bad_autoreset_mode_names_the_allowed_ones():
+    with pytest.raises(ValueError, match="autoreset_mode='sometimes' is unknown; allowed: .*NEXT_STEP"):
+        RiserVesselVectorEnv(num_envs=2, autoreset_mode="sometimes")
