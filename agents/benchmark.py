@@ -10,22 +10,39 @@ nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
 ``episodes.csv``, ``results.json``, ``summary.md`` (mean and 95 % t-interval), ``bars.png``
 (per-scenario bars) and ``timeseries_<scenario>.png`` (controllers overlaid, seed 0).
 
+Long runs keep their work: ``run.json`` (the settings) is written first, each finished episode is
+appended to ``episodes.csv`` at once (one complete line per write) and each seed-0 trajectory is
+saved to ``trajectories/`` (``.npz``); the other files are rebuilt from those at the end, each
+written atomically, and ``episodes.csv`` is rewritten in job order. ``--resume`` runs only the
+missing episodes of an interrupted run; a folder with files is refused unless ``--resume`` or
+``--force`` (deletes the benchmark's own outputs, nothing else). Ctrl-C keeps what finished and
+exits with code 130; pool workers ignore SIGINT and exit when the parent is gone.
+
     riser-gym benchmark                 # full suite, 5 seeds, shipped models
     riser-gym benchmark --quick         # CI: 2 scenarios, 1 seed, 30 s episodes
+    riser-gym benchmark --resume --out benchmark_results   # finish an interrupted run
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
+import shlex
+import signal
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass, fields
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
+
+from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure
 
 SCENARIO_SUITE = {
     "paper": dict(scenario="paper"),
@@ -44,6 +61,12 @@ CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_k
 LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
           "ppo_sign": "PPO + learned sign estimator", "sac_sign": "SAC + learned sign estimator",
           "ppo_known": "PPO, omega=+1 known (ablation)"}
+# what --force deletes (globs in --out), the leftovers of an interrupted atomic write included
+OUTPUTS = ("episodes.csv", "results.json", "run.json", "summary.md", "bars.png", "timeseries_*.png",
+           "trajectories", ".episodes.csv.*.tmp", ".results.json.*.tmp", ".run.json.*.tmp",
+           ".summary.md.*.tmp", ".bars.png.*.tmp", ".timeseries_*.png.*.tmp")
+SETTINGS = {"controllers": "--controllers", "scenarios": "--scenarios", "seeds": "--seeds",
+            "episode_seconds": "--seconds"}
 METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
            "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
 
@@ -192,7 +215,7 @@ def plot_bars(summary, scenarios, controllers, path):
     fig.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=4, fontsize=8)
     axes[1].set_xticks(x, scenarios, rotation=30, ha="right", fontsize=8)
     fig.tight_layout(rect=(0, 0, 1, 0.92))
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
@@ -217,66 +240,331 @@ def plot_timeseries(trajs: dict, scenario: str, path):
     axes[0].legend(fontsize=7, ncol=3)
     axes[0].set_title(f"{scenario}, seed 0 (omega = {any_tr.omega.tolist()})")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
 
 
-def benchmark(out: str | Path = "benchmark_results", controllers=CONTROLLERS, scenarios=None,
-              seeds: int = 5, episode_seconds: float = 200.0, workers: int | None = None,
-              quick: bool = False, progress: bool = True) -> dict:
-    """Run the suite; write CSV, JSON, Markdown and plots; return the summary."""
-    from tqdm import tqdm
+class BenchmarkInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`benchmark`; the finished episodes are kept in ``episodes.csv``."""
 
-    if quick:
-        scenarios = scenarios or ["paper", "heldout_T+20%"]
-        seeds, episode_seconds = 1, min(episode_seconds, 30.0)
-    scenarios = list(scenarios or SCENARIO_SUITE)
-    for s in scenarios:
-        if s not in SCENARIO_SUITE:
-            raise ValueError(f"scenario {s!r} is unknown; allowed: {sorted(SCENARIO_SUITE)}")
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    jobs = [Job(c, s, seed, episode_seconds) for s in scenarios for c in controllers for seed in range(seeds)]
-    workers = workers or min(2, os.cpu_count() or 1)
-    rows, trajs = [], {}
-    t0 = time.time()
-    bar = tqdm(total=len(jobs), desc="benchmark", disable=not progress)
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as ex:
-            for job, (m, tr) in zip(jobs, ex.map(run_job, jobs)):
-                rows.append(m)
-                if tr is not None:
-                    trajs.setdefault(job.scenario, {})[job.controller] = tr
-                bar.update()
-    else:
+    def __init__(self, kept: int, total: int, out: Path):
+        self.kept, self.total, self.out = kept, total, Path(out)
+        super().__init__(f"interrupted: kept {kept} of {total} episodes in {self.out / 'episodes.csv'}; "
+                         f"resume with: riser-gym benchmark --resume --out {shlex.quote(str(out))}")
+
+
+# ---- pool workers -------------------------------------------------------------------------------
+
+def _exit_with_parent(ppid: int, period: float = 0.5) -> None:
+    while os.getppid() == ppid:
+        time.sleep(period)
+    os._exit(1)
+
+
+def _init_worker() -> None:
+    """Pool initializer: ignore SIGINT (the parent handles Ctrl-C) and exit once the parent is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent while forking
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True,
+                     name="exit-with-parent").start()
+
+
+@contextmanager
+def _sigint_ignored():
+    """Ignore SIGINT in the block (main thread only), so a second Ctrl-C cannot cut a cleanup short."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    prev = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, prev)
+
+
+def _stop_pool(ex: ProcessPoolExecutor) -> None:
+    """Cancel the pending jobs and terminate the workers (after Ctrl-C or an error)."""
+    with _sigint_ignored():
+        procs = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(5)
+
+
+def _run_jobs(jobs: list[Job], workers: int):
+    """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order)."""
+    if workers == 1:
         for job in jobs:
-            m, tr = run_job(job)
-            rows.append(m)
-            if tr is not None:
-                trajs.setdefault(job.scenario, {})[job.controller] = tr
-            bar.update()
-    bar.close()
+            yield (job, *run_job(job))
+        return
+    ex = ProcessPoolExecutor(workers, initializer=_init_worker)
+    ok = False
+    try:
+        # SIGINT blocked while the workers fork: none gets it before its initializer ignores it
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            pending = {ex.submit(run_job, job): job for job in jobs}
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield (pending.pop(fut), *fut.result())
+        ok = True
+    finally:
+        if ok:
+            ex.shutdown()
+        else:
+            _stop_pool(ex)
+
+
+# ---- files of a run -----------------------------------------------------------------------------
+
+def _key(job_or_row) -> tuple[str, str, int]:
+    if isinstance(job_or_row, Job):
+        return job_or_row.scenario, job_or_row.controller, job_or_row.seed
+    return job_or_row["scenario"], job_or_row["controller"], int(job_or_row["seed"])
+
+
+def _csv_line(values) -> str:
+    buf = io.StringIO()
+    csv.writer(buf).writerow(values)  # ends in "\r\n", as csv.DictWriter wrote episodes.csv before
+    return buf.getvalue()
+
+
+def _episode_fields(m: dict) -> list[str]:
+    first = ["controller", "scenario", "seed", "omega"]
+    return first + [k for k in m if k not in first]
+
+
+def _episode_line(fields_: list[str], m: dict) -> str:
+    return _csv_line(" ".join(f"{v:+.0f}" for v in m[k]) if k == "omega" else m[k] for k in fields_)
+
+
+def _parse_value(key: str, text: str):
+    if key in ("controller", "scenario"):
+        return text
+    if key == "seed":
+        return int(text)
+    if key == "omega":
+        return [float(v) for v in text.split()]
+    if text in ("True", "False"):
+        return text == "True"
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _parse_line(header: list[str], line: str) -> dict:
+    return {k: _parse_value(k, v) for k, v in zip(header, next(csv.reader([line])))}
+
+
+def read_episodes(path: Path) -> tuple[str | None, dict]:
+    """Header line and ``{(scenario, controller, seed): line}`` of the complete lines of an
+    episodes.csv (a partial last line is dropped); ``(None, {})`` if there is none."""
+    if not path.exists():
+        return None, {}
+    with open(path, newline="") as f:
+        lines = f.read().splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines.pop()
+    if not lines:
+        return None, {}
+    header = next(csv.reader([lines[0]]))
+    return lines[0], {_key(_parse_line(header, ln)): ln for ln in lines[1:]}
+
+
+def _trajectory_path(out: Path, job: Job) -> Path:
+    return out / "trajectories" / f"{job.scenario}__{quote(job.controller, safe='')}.npz"
+
+
+def save_trajectory(traj, path: Path) -> None:
+    """Every field of a :class:`~riser_gym.metrics.Trajectory` as an array in an ``.npz``, atomically."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **{f.name: np.asarray(getattr(traj, f.name)) for f in fields(traj)})
+    atomic_write(path, buf.getvalue())
+
+
+def load_trajectory(path: Path):
+    """A trajectory saved by :func:`save_trajectory` (0-d arrays back to Python scalars)."""
+    from riser_gym.metrics import Trajectory
+
+    with np.load(path, allow_pickle=False) as z:
+        kw = {f.name: z[f.name] for f in fields(Trajectory)}
+    return Trajectory(**{k: v.item() if v.ndim == 0 else v for k, v in kw.items()})
+
+
+# ---- settings -----------------------------------------------------------------------------------
+
+def check_controllers(controllers) -> list[str]:
+    """The controller names as a list; unknown ones are a ValueError before any job runs
+    (an agent's folder is looked up, not loaded)."""
+    from agents import policies
+    from baselines.controllers import CONTROLLERS as BASELINES
+
+    controllers = [str(c) for c in controllers]
+    baselines = sorted(BASELINES) + ["ftc-table1"]
+    if not controllers:
+        raise ValueError("controllers=[] is empty; allowed: one or more names")
+    for c in controllers:
+        if c in baselines or c in policies.SHIPPED:
+            continue
+        if not Path(c).expanduser().is_dir():
+            raise ValueError(f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
+                             f"{list(policies.SHIPPED)} or a run folder")
+        policies.model_dir(c)  # a folder named without a path separator is refused there, with a hint
+    if len(set(controllers)) < len(controllers):
+        raise ValueError(f"controllers={controllers} repeats a name; allowed: each name once")
+    return controllers
+
+
+def _check_settings(s: dict) -> dict:
+    s["controllers"] = check_controllers(s["controllers"])
+    s["scenarios"] = [str(x) for x in s["scenarios"]]
+    for x in s["scenarios"]:
+        if x not in SCENARIO_SUITE:
+            raise ValueError(f"scenario {x!r} is unknown; allowed: {sorted(SCENARIO_SUITE)}")
+    if len(set(s["scenarios"])) < len(s["scenarios"]) or not s["scenarios"]:
+        raise ValueError(f"scenarios={s['scenarios']}; allowed: one or more names, each once")
+    if isinstance(s["seeds"], bool) or int(s["seeds"]) != s["seeds"] or s["seeds"] < 1:
+        raise ValueError(f"seeds={s['seeds']!r}; allowed: an integer >= 1")
+    if not (np.isfinite(s["episode_seconds"]) and s["episode_seconds"] > 0):
+        raise ValueError(f"episode_seconds={s['episode_seconds']!r}; allowed: a finite number > 0")
+    s["seeds"], s["episode_seconds"] = int(s["seeds"]), float(s["episode_seconds"])
+    return s
+
+
+def _resume_settings(out: Path, given: dict) -> dict:
+    """The settings in ``out/run.json``; a given (not None) setting that differs is a ValueError."""
+    path = out / "run.json"
+    if not path.is_file():
+        raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier run")
+    stored = json.loads(path.read_text())
+
+    def show(v):
+        return ",".join(v) if isinstance(v, (list, tuple)) else str(v)
+
+    diff = [f"{flag} {show(given[k])} (run.json: {show(stored[k])})" for k, flag in SETTINGS.items()
+            if given[k] is not None
+            and (list(given[k]) if isinstance(given[k], (list, tuple)) else given[k]) != stored[k]]
+    if diff:
+        raise ValueError(f"--resume: settings conflict with {path}: " + "; ".join(diff)
+                         + "; allowed: leave them out or give run.json's values")
+    return stored
+
+
+# ---- the run ------------------------------------------------------------------------------------
+
+def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_s: float) -> dict:
+    """Rebuild episodes.csv (job order), results.json, summary.md, bars.png and timeseries_*.png."""
+    atomic_write(out / "episodes.csv", header_line + "".join(lines))
+    header = next(csv.reader([header_line]))
+    rows = [_parse_line(header, ln) for ln in lines]
+    scenarios, controllers, seeds, secs = s["scenarios"], s["controllers"], s["seeds"], s["episode_seconds"]
     summary = summarize(rows)
-    fields = ["controller", "scenario", "seed", "omega"] + [k for k in rows[0] if k not in
-                                                            ("controller", "scenario", "seed", "omega")]
-    with open(out / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields)
-        w.writeheader()
-        for r in rows:
-            w.writerow({**r, "omega": " ".join(f"{v:+.0f}" for v in r["omega"])})
-    meta = {"controllers": list(controllers), "scenarios": scenarios, "seeds": seeds,
-            "episode_seconds": episode_seconds, "wall_s": round(time.time() - t0, 1)}
-    (out / "results.json").write_text(json.dumps({"meta": meta, "episodes": rows, "summary": summary},
-                                                 indent=1, default=float))
+    meta = {"controllers": controllers, "scenarios": scenarios, "seeds": seeds,
+            "episode_seconds": secs, "wall_s": round(wall_s, 1)}
+    atomic_write(out / "results.json", json.dumps({"meta": meta, "episodes": rows, "summary": summary},
+                                                  indent=1, default=float))
     md = markdown(summary, scenarios, controllers)
     compact = compact_markdown(rows, scenarios, controllers)
-    (out / "summary.md").write_text(
-        f"# Benchmark ({seeds} seeds, {episode_seconds:g} s episodes)\n\n"
+    atomic_write(out / "summary.md",
+        f"# Benchmark ({seeds} seeds, {secs:g} s episodes)\n\n"
         "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
         "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
         + compact + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n" + md)
     plot_bars(summary, scenarios, controllers, out / "bars.png")
-    for scen in scenarios[:2] if quick else ("paper", "sign_flip", "intermittent_fault"):
-        if scen in trajs:
-            plot_timeseries(trajs[scen], scen, out / f"timeseries_{scen}.png")
+    for scen in scenarios[:2] if s.get("quick") else ("paper", "sign_flip", "intermittent_fault"):
+        if scen not in scenarios:
+            continue
+        paths = {c: _trajectory_path(out, Job(c, scen, 0, secs)) for c in controllers}
+        trajs = {c: load_trajectory(p) for c, p in paths.items() if p.is_file()}
+        if trajs:
+            plot_timeseries(trajs, scen, out / f"timeseries_{scen}.png")
     return summary
+
+
+def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios=None,
+              seeds: int | None = None, episode_seconds: float | None = None, workers: int | None = None,
+              quick: bool = False, progress: bool = True, resume: bool = False, force: bool = False) -> dict:
+    """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
+
+    Defaults: every controller of ``CONTROLLERS``, every scenario, 5 seeds, 200 s episodes
+    (``quick``: 2 scenarios, 1 seed, at most 30 s). ``resume`` finishes the interrupted run in
+    ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
+    benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`.
+    """
+    from tqdm import tqdm
+
+    if resume and force:
+        raise ValueError("resume=True and force=True; allowed: at most one of them")
+    if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
+        raise ValueError(f"workers={workers!r}; allowed: an integer >= 1 or None (up to 2)")
+    if quick:
+        scenarios = scenarios or ["paper", "heldout_T+20%"]
+        seeds, episode_seconds = 1, min(episode_seconds or 200.0, 30.0)
+    given = {"controllers": controllers, "scenarios": scenarios, "seeds": seeds,
+             "episode_seconds": episode_seconds}
+    out = Path(out)
+    if resume:
+        s = _check_settings(_resume_settings(out, given))
+    else:
+        s = _check_settings({"controllers": controllers or CONTROLLERS,
+                             "scenarios": scenarios or list(SCENARIO_SUITE),
+                             "seeds": 5 if seeds is None else seeds,
+                             "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
+                             "quick": bool(quick)})
+    prepare_out_dir(out, resume=resume, force=force, outputs=OUTPUTS)
+    tdir = out / "trajectories"
+    if tdir.is_symlink():
+        raise ValueError(f"{tdir} is a symlink; riser-gym does not write through symlinks")
+    tdir.mkdir(exist_ok=True)
+    jobs = [Job(c, sc, seed, s["episode_seconds"]) for sc in s["scenarios"] for c in s["controllers"]
+            for seed in range(s["seeds"])]
+    keys = {_key(j) for j in jobs}
+    csv_path = out / "episodes.csv"
+    header_line, done = read_episodes(csv_path) if resume else (None, {})
+    done = {k: ln for k, ln in done.items() if k in keys}
+    if resume:  # drop a partial last line before appending to the file
+        if header_line is not None:
+            atomic_write(csv_path, header_line + "".join(done.values()))
+        else:
+            csv_path.unlink(missing_ok=True)
+    else:
+        atomic_write(out / "run.json", json.dumps(s, indent=1) + "\n")
+    todo = [j for j in jobs if _key(j) not in done]
+    workers = min(workers or min(2, os.cpu_count() or 1), max(1, len(todo)))
+    print(f"benchmark: writing {out}/ ({len(todo)} of {len(jobs)} episodes to run on {workers} process"
+          f"{'es' if workers > 1 else ''})", flush=True)
+    t0 = time.time()
+    runs = _run_jobs(todo, workers)
+    bar = tqdm(total=len(jobs), initial=len(done), desc="benchmark", disable=not progress)
+    try:
+        for job, m, traj in runs:
+            if traj is not None:
+                save_trajectory(traj, _trajectory_path(out, job))
+            names = _episode_fields(m)
+            if header_line is None:
+                header_line = _csv_line(names)
+                append_line(csv_path, header_line)
+            elif names != next(csv.reader([header_line])):
+                raise ValueError(f"{csv_path} has the columns of another version of the metrics; "
+                                 "allowed: rerun with --force")
+            line = _episode_line(names, m)
+            append_line(csv_path, line)  # the "\r\n" ending survives: append_line strips only "\n"
+            done[_key(job)] = line
+            bar.update()
+        bar.close()
+        return _write_results(out, header_line, [done[_key(j)] for j in jobs], s, time.time() - t0)
+    except KeyboardInterrupt:
+        with _sigint_ignored():
+            runs.close()
+            bar.close()
+            kept = sum(k in keys for k in read_episodes(csv_path)[1])  # the file, not `done`: the
+            # interrupt may land between a line's write and its entry in `done`
+        raise BenchmarkInterrupted(kept, len(jobs), out) from None
+    finally:
+        runs.close()

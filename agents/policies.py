@@ -1,18 +1,24 @@
 """Trained SB3 agents behind the same ``predict``/``reset`` interface as the baselines.
 
-A run folder (``agents/models/ppo``, ``agents/models/sac`` or a training output) holds
-``model.zip``, ``vecnormalize.pkl`` and ``config.json``. :class:`TrainedAgent` rebuilds the
-observation pipeline of training (frame stacking, VecNormalize statistics, frozen) for plain
-single-env or batched observations, so the benchmark runs agents and baselines alike.
+An agent folder (``agents/models/<name>`` or a training run) holds ``policy.safetensors``,
+``normalization.json`` and ``config.json`` (:mod:`agents.serialization`; loading runs no code
+from the folder). :class:`TrainedAgent` rebuilds the observation pipeline of training (frame
+stacking, frozen VecNormalize statistics) for plain single-env or batched observations, so the
+benchmark runs agents and baselines alike.
+
+A shipped name (:data:`SHIPPED`) always means the shipped model, whatever the current folder
+holds; a run folder is taken only as an explicit path (with a path separator, or starting with
+``.`` or ``~``: ``./my_run``, ``runs/ppo``).
 """
 
 from __future__ import annotations
 
-import json
-import pickle
+import os
 from pathlib import Path
 
 import numpy as np
+
+from agents import serialization as ser
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
@@ -20,40 +26,55 @@ MODELS_DIR = Path(__file__).resolve().parent / "models"
 SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign")
 
 
+def is_path(name_or_path: str | Path) -> bool:
+    """Whether ``name_or_path`` is written as a path (a separator, or a leading '.' or '~')."""
+    s = os.fspath(name_or_path)
+    return os.sep in s or "/" in s or (os.altsep is not None and os.altsep in s) or s.startswith((".", "~"))
+
+
+def _baselines() -> set[str]:
+    from baselines.controllers import CONTROLLERS
+
+    return set(CONTROLLERS) | {"ftc-table1"}
+
+
 def model_dir(name_or_path: str | Path) -> Path:
-    p = Path(name_or_path)
-    if p.is_dir():
+    """The folder of a shipped agent's name, or of a run folder given as a path."""
+    s = os.fspath(name_or_path)
+    if s in SHIPPED:
+        return MODELS_DIR / s
+    if is_path(s):
+        p = Path(s).expanduser()
+        if not p.is_dir():
+            raise ValueError(f"agent {s!r}: no such run folder")
         return p
-    if str(name_or_path) in SHIPPED:
-        return MODELS_DIR / str(name_or_path)
-    raise ValueError(f"agent {name_or_path!r} is neither a run folder nor a shipped model {list(SHIPPED)}")
+    raise ValueError(f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); to load a run folder, "
+                     f"pass it as a path, e.g. ./{s}")
 
 
 class TrainedAgent:
-    """A saved PPO/SAC model with its frame stack and observation normalisation."""
+    """A saved PPO/SAC policy with its frame stack and observation normalisation.
 
-    def __init__(self, run: str | Path, torch_threads: int | None = 1):
+    ``trust_pickle=True`` also loads a legacy pickle-based folder (model.zip, vecnormalize.pkl):
+    unpickling can run code from that folder.
+    """
+
+    def __init__(self, run: str | Path, torch_threads: int | None = 1, trust_pickle: bool = False):
         import torch
-        from stable_baselines3 import PPO, SAC
 
         if torch_threads:
             torch.set_num_threads(torch_threads)  # small MLPs: threads only oversubscribe the cores
 
         self.run = model_dir(run)
-        cfg_path = self.run / "config.json"
-        if not cfg_path.exists():
-            raise FileNotFoundError(f"{cfg_path} is missing: not a riser-gym run folder")
-        self.config = json.loads(cfg_path.read_text())
-        cls = {"ppo": PPO, "sac": SAC}[self.config["algo"]]
-        self.model = cls.load(str(self.run / "model.zip"), device="cpu")
+        self.config = ser.read_config(self.run)
+        if ser.is_legacy(self.run):
+            model, self.norm = ser.load_legacy(self.run, trust_pickle=trust_pickle, config=self.config)
+            self.policy = model.policy
+            self.policy.set_training_mode(False)
+        else:
+            self.policy, self.norm = ser.load_policy(self.run, self.config)
         self.n_stack = int(self.config.get("frame_stack", 1))
-        self.norm = None
-        vn = self.run / "vecnormalize.pkl"
-        if vn.exists():
-            with open(vn, "rb") as f:
-                self.norm = pickle.load(f)
-            self.norm.training = False
-        self.obs_dim = int(self.model.observation_space.shape[0]) // self.n_stack
+        self.obs_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = self.config["algo"]
         self._stack = None
@@ -79,22 +100,24 @@ class TrainedAgent:
         self._stack[:, :-d] = self._stack[:, d:]
         self._stack[:, -d:] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
-        action, _ = self.model.predict(x, deterministic=deterministic)
+        action, _ = self.policy.predict(x, deterministic=deterministic)
         return (action[0] if single else action), state
 
 
 def is_agent(name_or_path: str | Path) -> bool:
-    """A shipped agent's name or a run folder (anything else names a baseline controller)."""
-    return str(name_or_path) in SHIPPED or Path(name_or_path).is_dir()
+    """False for a baseline controller's name; True for anything else (a shipped agent, a run
+    folder path, or a bare name that :func:`load_agent` rejects with a hint)."""
+    s = os.fspath(name_or_path)
+    return s in SHIPPED or is_path(s) or s not in _baselines()
 
 
-def load_agent(name_or_path: str | Path):
-    """A shipped agent by name or a run folder: :class:`TrainedAgent`, or
+def load_agent(name_or_path: str | Path, trust_pickle: bool = False):
+    """A shipped agent by name or a run folder by path: :class:`TrainedAgent`, or
     :class:`~agents.sign_adaptive.SignAdaptiveAgent` for a lift of a base agent (its config
-    names a ``base``)."""
-    config = json.loads((model_dir(name_or_path) / "config.json").read_text())
+    names a ``base``). ``trust_pickle``: see :class:`TrainedAgent`."""
+    config = ser.read_config(model_dir(name_or_path))
     if "base" in config:
         from agents.sign_adaptive import SignAdaptiveAgent
 
-        return SignAdaptiveAgent(name_or_path)
-    return TrainedAgent(name_or_path)
+        return SignAdaptiveAgent(name_or_path, trust_pickle=trust_pickle)
+    return TrainedAgent(name_or_path, trust_pickle=trust_pickle)

@@ -22,7 +22,7 @@ with the true omega, aggregated over iterations. Only the paper scenario is used
 are not in the training data. This is the adaptation-module idea of RMA (Kumar et al. 2021)
 applied to the sign of the control gain.
 
-    riser-gym train-sign --out runs/sign_adaptive      # about 2 min on 2 cores
+    riser-gym train-sign --out runs/sign_adaptive      # about 2 min on 2 cores (--force to redo)
 """
 
 from __future__ import annotations
@@ -82,7 +82,7 @@ class SignAdaptiveAgent:
     while collecting data). ``last_estimate`` and ``last_sign`` hold those of the last ``predict``.
     """
 
-    def __init__(self, run: str | Path = "sign_adaptive", torch_threads: int | None = 1):
+    def __init__(self, run: str | Path = "ppo_sign", torch_threads: int | None = 1, trust_pickle: bool = False):
         torch = _torch()
         from agents.policies import TrainedAgent, model_dir
 
@@ -91,10 +91,10 @@ class SignAdaptiveAgent:
         self.run = model_dir(run)
         self.config = json.loads((self.run / "config.json").read_text())
         self.window = int(self.config["window"])
-        self.base = TrainedAgent(self.config["base"], torch_threads=torch_threads)
+        self.base = TrainedAgent(self.config["base"], torch_threads=torch_threads, trust_pickle=trust_pickle)
         self.estimator = make_estimator(int(self.config["hidden"]))
         source = model_dir(self.config["estimator"]) if "estimator" in self.config else self.run
-        self.estimator.load_state_dict(torch.load(source / "estimator.pt", map_location="cpu"))
+        self.estimator.load_state_dict(torch.load(source / "estimator.pt", map_location="cpu", weights_only=True))
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
@@ -173,7 +173,7 @@ def collect(agent: SignAdaptiveAgent, n_envs: int, seed: int, steps: int, explor
     """
     from riser_gym.vector import RiserVesselVectorEnv
 
-    venv = RiserVesselVectorEnv(num_envs=n_envs, scenario="paper", include_action=True)
+    venv = RiserVesselVectorEnv(num_envs=n_envs, scenario="paper", include_action=True, autoreset_mode="SAME_STEP")
     obs, info = venv.reset(seed=seed)
     agent.reset()
     trans = np.zeros((n_envs, steps, 2 * N_OBS + 3), np.float32)
@@ -254,21 +254,23 @@ def fit(model, data, window: int, epochs: int, rng: np.random.Generator, lr: flo
 
 def train(out: str | Path = "runs/sign_adaptive", base: str = "ppo_known", window: int = 32,
           hidden: int = 64, iterations: int = 4, n_envs: int = 64, steps: int = 3333,
-          epochs: int = 3, seed: int = 10_000, explore: float = 0.2, mirror_fg: bool = True) -> Path:
-    """DAgger training of the sign estimator; writes estimator.pt and config.json to ``out``."""
+          epochs: int = 3, seed: int = 10_000, explore: float = 0.2, mirror_fg: bool = True,
+          force: bool = False) -> Path:
+    """DAgger training of the sign estimator; writes estimator.pt, config.json and curve.png to
+    ``out``. A folder that holds files is refused unless ``force`` (deletes those three first)."""
+    from riser_gym.files import prepare_out_dir
+
     torch = _torch()
     torch.manual_seed(seed)
     torch.set_num_threads(1)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = prepare_out_dir(out, force=force, outputs=("estimator.pt", "config.json", "curve.png", ".*.tmp"))
     rng = np.random.default_rng(seed)
     model = make_estimator(hidden)
     cfg = {"base": base, "mirror_fg": mirror_fg, "window": window, "hidden": hidden,
            "iterations": iterations, "n_envs": n_envs,
            "steps": steps, "epochs": epochs, "seed": seed, "explore": explore, "history": []}
-    torch.save(model.state_dict(), out / "estimator.pt")
-    (out / "config.json").write_text(json.dumps(cfg, indent=1))
-    agent = SignAdaptiveAgent(out)
+    _save(out, model, cfg)
+    agent = SignAdaptiveAgent(out.resolve())  # a path: never a shipped name
     data = []
     t0 = time.time()
     for it in range(iterations):
@@ -287,13 +289,26 @@ def train(out: str | Path = "runs/sign_adaptive", base: str = "ppo_known", windo
         cfg["history"].append({"iteration": it, "rollout_sign_accuracy": None if np.isnan(acc) else acc, "loss": loss,
                                "samples": int(sum(len(d[3]) for d in data)), "wall_s": round(time.time() - t0, 1)})
         print(cfg["history"][-1], flush=True)
-        torch.save(model.state_dict(), out / "estimator.pt")
-        (out / "config.json").write_text(json.dumps(cfg, indent=1))
+        _save(out, model, cfg)
+    from agents.train import machine_info
+
     cfg["wall_time_s"] = round(time.time() - t0, 1)
-    cfg["machine"] = "2 CPU cores, no GPU (torch CPU build, 1 torch thread)"
-    (out / "config.json").write_text(json.dumps(cfg, indent=1))
+    cfg["machine"] = machine_info()
+    _save(out, model, cfg)
     plot_history(out)
     return out
+
+
+def _save(out: Path, model, cfg: dict) -> None:
+    """estimator.pt (a state dict: tensors only) and config.json, each replaced atomically."""
+    import io
+
+    from riser_gym.files import atomic_write
+
+    buf = io.BytesIO()
+    _torch().save(model.state_dict(), buf)
+    atomic_write(out / "estimator.pt", buf.getvalue())
+    atomic_write(out / "config.json", json.dumps(cfg, indent=1) + "\n")
 
 
 def plot_history(run: str | Path) -> Path:
@@ -315,6 +330,8 @@ def plot_history(run: str | Path) -> Path:
     ax.set_title(f"sign estimator ({run.name})")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(run / "curve.png", dpi=100)
+    from riser_gym.files import save_figure
+
+    save_figure(fig, run / "curve.png", dpi=100)
     plt.close(fig)
     return run / "curve.png"

@@ -1,25 +1,37 @@
 """Train PPO or SAC (Stable-Baselines3) on the batched ``RiserVessel-v0``.
 
-Hyperparameters come from an rl-zoo3-format YAML (``agents/configs/{ppo,sac}.yml``); the env
-keyword arguments from ``agents/configs/env.yml`` (or ``--env-kwargs``). The run folder gets
-``model.zip``, ``vecnormalize.pkl`` (the final model), ``best/`` (the model and statistics at
-the best periodic evaluation, on eval seeds disjoint from the benchmark's), ``config.json``
-(everything needed to rebuild the run, with the wall time), ``evaluations.npz``,
-``monitor.csv``, checkpoints and ``curve.png``.
+Hyperparameters come from an rl-zoo3-format YAML (``agents/configs/{ppo,sac}.yml``; its
+``policy_kwargs`` string is parsed, not evaluated); the env keyword arguments from
+``agents/configs/env.yml`` (or ``--set``). The run folder gets the final agent in the safe format
+of :mod:`agents.serialization` (``policy.safetensors``, ``normalization.json``, ``config.json``:
+everything needed to rebuild the run, with the wall time and the machine) with its resume state
+(``training_state.pt``, for SAC ``replay_buffer.npz``), ``best/`` (the agent at the best periodic
+evaluation, on eval seeds disjoint from the benchmark's), ``checkpoints/step_<N>/`` (resumable
+states), ``evaluations.npz``, ``monitor.csv`` and ``curve.png``. Ctrl-C saves a complete run.
 
     riser-gym train --algo ppo --scenario paper --timesteps 2e6 --out runs/ppo
-    riser-gym train --algo sac --resume runs/sac   # continue a run
+    riser-gym train --algo sac --resume runs/sac   # continue a run (interrupted, killed or finished)
 """
 
 from __future__ import annotations
 
 import ast
+import csv
+import io
 import json
+import os
+import platform
+import signal
+import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import yaml
+
+from agents import serialization as ser
+from agents.serialization import ACTIVATIONS, activation
+from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ENV_ID = "RiserVessel-v0"
@@ -47,13 +59,66 @@ def load_training_options(path: str | Path | None = None) -> dict:
         return dict(yaml.safe_load(f).get("training", {}))
 
 
-def _parse_policy_kwargs(s):
+# names a policy_kwargs string may use: torch.nn activations, as nn.X, th.nn.X or torch.nn.X
+_ALLOWED_NAMES = {f"{prefix}{name}": name for prefix in ("nn.", "th.nn.", "torch.nn.") for name in ACTIVATIONS}
+
+
+def _dotted(node) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        base = _dotted(node.value)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _literal(node, key: str, text: str):
+    """Evaluate an rl-zoo3 policy_kwargs expression node without running code."""
+    def refuse(what: str):
+        return ValueError(f"{key}={text!r}: {what} is not allowed; allowed: literals (numbers, strings, True/False/None), "
+                          f"lists, tuples, dicts, dict(key=value, ...) and the names {sorted(_ALLOWED_NAMES)}")
+
+    if isinstance(node, ast.Constant):
+        if isinstance(node.value, (int, float, str, bool, type(None))):
+            return node.value
+        raise refuse(f"the constant {node.value!r}")
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        v = _literal(node.operand, key, text)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return -v if isinstance(node.op, ast.USub) else v
+        raise refuse("a sign before a non-number")
+    if isinstance(node, ast.List):
+        return [_literal(e, key, text) for e in node.elts]
+    if isinstance(node, ast.Tuple):
+        return tuple(_literal(e, key, text) for e in node.elts)
+    if isinstance(node, ast.Dict):
+        if any(k is None for k in node.keys):
+            raise refuse("** unpacking")
+        return {_literal(k, key, text): _literal(v, key, text) for k, v in zip(node.keys, node.values)}
+    if isinstance(node, ast.Call):
+        if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args or \
+                any(k.arg is None for k in node.keywords):
+            raise refuse(f"the call {ast.unparse(node)!r}")
+        return {k.arg: _literal(k.value, key, text) for k in node.keywords}
+    name = _dotted(node)
+    if name in _ALLOWED_NAMES:
+        return activation(_ALLOWED_NAMES[name])
+    raise refuse(repr(ast.unparse(node)))
+
+
+def _parse_policy_kwargs(s, key: str = "policy_kwargs") -> dict:
+    """An rl-zoo3 ``policy_kwargs`` string (e.g. ``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``)
+    as a dict, parsed with :mod:`ast`: nothing in it is executed."""
     if not isinstance(s, str):
         return s or {}
-    import torch.nn as nn  # noqa: F401  (names allowed in rl-zoo3 strings)
-
-    tree = ast.parse(s, mode="eval")
-    return eval(compile(tree, "<policy_kwargs>", "eval"), {"dict": dict, "nn": nn})  # rl-zoo3 convention
+    try:
+        tree = ast.parse(s, mode="eval")
+    except SyntaxError as e:
+        raise ValueError(f"{key}={s!r} is not a Python expression ({e.msg})") from None
+    value = _literal(tree.body, key, s)
+    if not isinstance(value, dict):
+        raise ValueError(f"{key}={s!r} is a {type(value).__name__}; allowed: a dict")
+    return value
 
 
 def split_hyperparams(hp: dict):
@@ -80,12 +145,58 @@ def split_hyperparams(hp: dict):
     return hp, n_envs, n_timesteps, (norm if norm is not False else None), frame_stack
 
 
+# what a run writes (deleted first by force=True); legacy pickles too
+RUN_OUTPUTS = (ser.POLICY_FILE, ser.NORM_FILE, ser.CONFIG_FILE, ser.STATE_FILE, ser.BUFFER_FILE, "best",
+               "checkpoints", "monitor.csv", "evaluations.npz", "curve.png", "model.zip", "vecnormalize.pkl",
+               ".*.tmp-*", ".*.old-*", ".*.tmp", ".buffer.*")
+DEFAULTS = {"eval_freq": 50_000, "eval_episodes": 2, "checkpoint_freq": 200_000}
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training was interrupted (Ctrl-C); the run was saved and can be resumed."""
+
+    def __init__(self, run: Path, timesteps: int):
+        super().__init__(f"interrupted at step {timesteps}; saved {run}")
+        self.run, self.timesteps = run, timesteps
+
+
+class _MonitorWriter:
+    """VecMonitor's results writer, appending: a new file gets the header, an existing one is
+    continued (never rewritten); each row goes through :func:`riser_gym.files.append_line`."""
+
+    def __init__(self, path: Path, t_start: float):
+        self.path = Path(path)
+        if not self.path.exists() or self.path.stat().st_size == 0:
+            append_line(self.path, "#" + json.dumps({"t_start": t_start, "env_id": ENV_ID}))
+            append_line(self.path, "r,l,t")
+
+    def write_row(self, epinfo: dict) -> None:
+        buf = io.StringIO()
+        csv.DictWriter(buf, fieldnames=("r", "l", "t"), lineterminator="\n").writerow(
+            {k: epinfo[k] for k in ("r", "l", "t")})
+        append_line(self.path, buf.getvalue())
+
+    def close(self) -> None:
+        pass
+
+
+def _monitor_t_start(path: Path) -> float | None:
+    try:
+        with open(path) as f:
+            first = f.readline()
+        return float(json.loads(first[1:])["t_start"]) if first.startswith("#") else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def make_vec_env(n_envs: int, env_kwargs: dict, frame_stack: int, norm: dict | None, seed: int,
-                 monitor_file: str | None = None, training: bool = True, vecnormalize_path=None,
+                 monitor_file: str | Path | None = None, training: bool = True, norm_state: dict | None = None,
                  energy_shaping: float = 0.0, gamma: float = 0.99):
     """The SB3 training stack: batched env -> VecMonitor -> VecFrameStack -> VecNormalize.
 
-    VecMonitor records the env's own reward; shaping (training only) is applied below it.
+    VecMonitor records the env's own reward; shaping (training only) is applied below it. An
+    existing ``monitor_file`` is appended to (its clock continues). ``norm_state``: saved
+    normalisation (``normalization.json``) to continue from.
     """
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
@@ -93,167 +204,251 @@ def make_vec_env(n_envs: int, env_kwargs: dict, frame_stack: int, norm: dict | N
 
     venv = RiserSB3VecEnv(n_envs, **env_kwargs)
     venv.seed(seed)
-    venv = VecMonitor(venv, filename=monitor_file)  # the env's own reward
+    venv = VecMonitor(venv)  # the env's own reward
+    if monitor_file is not None:
+        venv.t_start = _monitor_t_start(Path(monitor_file)) or venv.t_start
+        venv.results_writer = _MonitorWriter(Path(monitor_file), venv.t_start)
     if energy_shaping:  # the eval env gets it too (coef 0) so wrapper stacks match for syncing
         venv = EnergyShaping(venv, energy_shaping if training else 0.0, gamma)
     if frame_stack > 1:
         venv = VecFrameStack(venv, frame_stack)
-    if vecnormalize_path is not None:
-        venv = VecNormalize.load(str(vecnormalize_path), venv)
-        venv.training = training
-        if not training:
-            venv.norm_reward = False
+    if norm_state is not None:
+        venv = ser.vecnormalize_from_json(venv, norm_state, training=training)
     elif norm is not None:
         venv = VecNormalize(venv, training=training, **norm)
-        if not training:
-            venv.norm_reward = False
+    if not training and isinstance(venv, VecNormalize):
+        venv.norm_reward = False
     return venv
 
 
-def train(algo: str = "ppo", out: str | Path = "runs/ppo", timesteps: float | None = None,
-          seed: int = 0, config: str | None = None, env_kwargs: dict | None = None,
-          n_envs: int | None = None, eval_freq: int = 50_000, eval_episodes: int = 2,
-          checkpoint_freq: int = 200_000, tensorboard: str | None = None, resume: bool = False,
-          progress: bool = True, verbose: int = 0, device: str = "cpu",
+def machine_info() -> dict:
+    """The machine a run was trained on, as measured (not claimed)."""
+    import stable_baselines3
+    import torch
+
+    return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
+            "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
+            "torch_threads": torch.get_num_threads()}
+
+
+def _same(name: str, given, saved, run: Path) -> None:
+    if given is not None and given != saved:
+        raise ValueError(f"{name}={given!r} differs from the run's {saved!r} ({run}/config.json); a resumed "
+                         f"run keeps its settings: leave {name} out")
+
+
+def _evaluation_history(out: Path, upto: int) -> dict | None:
+    """The run's evaluations.npz as lists, without evaluations after step ``upto`` (those of a
+    state that was lost, e.g. after SIGKILL), and the best mean return of all of them."""
+    ev = out / "evaluations.npz"
+    if not ev.exists():
+        return None
+    with np.load(ev, allow_pickle=False) as d:
+        ts, res, lens = d["timesteps"], d["results"], d["ep_lengths"]
+    keep = ts <= upto
+    return {"timesteps": ts[keep].tolist(), "results": res[keep].tolist(), "ep_lengths": lens[keep].tolist(),
+            "best": float(res.mean(axis=1).max()) if len(ts) else -np.inf}
+
+
+def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: float | None = None,
+          seed: int | None = None, config: str | None = None, env_kwargs: dict | None = None,
+          n_envs: int | None = None, eval_freq: int | None = None, eval_episodes: int | None = None,
+          checkpoint_freq: int | None = None, tensorboard: str | None = None, resume: bool = False,
+          force: bool = False, progress: bool = True, verbose: int = 0, device: str = "cpu",
           energy_shaping: float | None = None) -> Path:
-    """Train and save a model; returns the run folder. ``timesteps`` overrides the YAML budget."""
+    """Train and save a model; returns the run folder.
+
+    ``timesteps`` is the run's total budget (default: the YAML's ``n_timesteps``). A folder that
+    holds files is refused unless ``resume`` or ``force`` (deletes the run's outputs first).
+    ``resume`` continues the latest state of the run in ``out`` (top level or checkpoints/,
+    whichever has the most steps) up to ``timesteps`` (default: the run's budget), with the run's
+    own settings (algo, hyperparameters, env, n_envs, seed, evaluation); the episode log and
+    the evaluations are continued. Ctrl-C saves the run and raises :class:`TrainingInterrupted`.
+    Writes ``policy.safetensors``, ``normalization.json``, ``config.json`` and the resume state
+    (:mod:`agents.serialization`), ``best/``, ``checkpoints/step_<N>/``, ``monitor.csv``,
+    ``evaluations.npz`` and ``curve.png``.
+    """
     import torch
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import (
-        BaseCallback,
-        CallbackList,
-        CheckpointCallback,
-        EvalCallback,
-    )
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
     algos = {"ppo": PPO, "sac": SAC}
-    if algo not in algos:
-        raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(algos)}")
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    hp_raw = load_hyperparams(algo, config)
+    prev, state_dir, done = {}, None, 0
+    if resume:
+        if out.is_dir() and ser.is_legacy(out):
+            raise ser.legacy_error(out)
+        found = ser.latest_state(out) if out.is_dir() else None
+        if found is None:
+            raise ValueError(f"resume: {out} holds no saved run state (policy.safetensors, training_state.pt, "
+                             "config.json at the top level or in checkpoints/); start it again with --force")
+        done, state_dir = found
+        prev = ser.read_config(state_dir)
+        _same("algo", algo, prev["algo"], out)
+        _same("n_envs", n_envs, prev["n_envs"], out)
+        _same("env_kwargs", env_kwargs, prev["env_kwargs"], out)
+        _same("seed", seed, prev["seed"], out)
+        _same("energy_shaping", energy_shaping, prev["energy_shaping"], out)
+        if config is not None:
+            raise ValueError(f"config={config!r}: a resumed run keeps the hyperparameters of {out}/config.json; "
+                             "leave config out")
+        algo, hp_raw, n_envs, ekw = prev["algo"], prev["hyperparams"], int(prev["n_envs"]), dict(prev["env_kwargs"])
+        seed, energy_shaping = int(prev["seed"]), float(prev["energy_shaping"])
+        total = int(float(timesteps)) if timesteps is not None else int(prev.get("target_timesteps", done))
+        if total <= done:
+            raise ValueError(f"timesteps={total}: the run in {out} already has {done} steps; pass a larger "
+                             "--timesteps (the run's total) to train on")
+        settings = {k: prev.get(k, v) for k, v in DEFAULTS.items()}
+        for k, v in (("eval_freq", eval_freq), ("checkpoint_freq", checkpoint_freq)):
+            settings[k] = v if v is not None else settings[k]
+        _same("eval_episodes", eval_episodes, settings["eval_episodes"], out)
+        prepare_out_dir(out, resume=True)
+    else:
+        algo = algo or "ppo"
+        if algo not in algos:
+            raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(algos)}")
+        prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
+        hp_raw = load_hyperparams(algo, config)
+        seed = 0 if seed is None else int(seed)
+        ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
+        if energy_shaping is None:
+            energy_shaping = float(load_training_options().get("energy_shaping", 0.0))
+        settings = {"eval_freq": eval_freq, "eval_episodes": eval_episodes, "checkpoint_freq": checkpoint_freq}
+        settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in settings.items()}
     hp, cfg_envs, cfg_steps, norm, frame_stack = split_hyperparams(hp_raw)
     n_envs = n_envs or cfg_envs
-    total = int(float(timesteps)) if timesteps is not None else cfg_steps
-    ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
-    if energy_shaping is None:
-        energy_shaping = float(load_training_options().get("energy_shaping", 0.0))
+    if not resume:
+        total = int(float(timesteps)) if timesteps is not None else cfg_steps
     torch.set_num_threads(1)
     torch.manual_seed(seed)
-    np.random.seed(seed)
-    resume_model = out / "model.zip" if resume else None
-    history = _previous_history(out) if resume else None  # the run's evaluations and episodes so far
-    venv = make_vec_env(n_envs, ekw, frame_stack, norm, seed, monitor_file=str(out / "monitor.csv"),
-                        vecnormalize_path=(out / "vecnormalize.pkl") if resume else None,
-                        energy_shaping=energy_shaping, gamma=float(hp.get("gamma", 0.99)))
+    run_seed = seed + done  # a resumed run does not replay the episodes of its start
+    is_sac = algo == "sac"
+    norm_state = None
+    if state_dir is not None and (state_dir / ser.NORM_FILE).exists():
+        norm_state = json.loads((state_dir / ser.NORM_FILE).read_text())
+    venv = make_vec_env(n_envs, ekw, frame_stack, norm, run_seed, monitor_file=out / "monitor.csv",
+                        norm_state=norm_state, energy_shaping=energy_shaping, gamma=float(hp.get("gamma", 0.99)))
     eval_env = make_vec_env(1, ekw, frame_stack, norm, seed + 10_000, training=False,
                             energy_shaping=energy_shaping)
     cls = algos[algo]
-    if resume_model is not None and resume_model.exists():
-        model = cls.load(str(resume_model), env=venv, device=device, tensorboard_log=tensorboard)
-    else:
-        model = cls("MlpPolicy", venv, seed=seed, verbose=verbose, device=device,
-                    tensorboard_log=tensorboard, **hp)
+    model = cls("MlpPolicy", venv, seed=run_seed, verbose=verbose, device=device, tensorboard_log=tensorboard, **hp)
+    if state_dir is not None:
+        ser.load_run_state(model, state_dir, prev)
+    vn = ser.find_vecnormalize(venv)
+    t_prev = float(prev.get("wall_time_s", 0.0))
+    t0 = time.time()
+
+    def meta(interrupted: bool = False, **extra) -> dict:
+        return {"algo": algo, "env_id": ENV_ID, "env_kwargs": ekw, "hyperparams": hp_raw, "n_envs": n_envs,
+                "frame_stack": frame_stack, "normalize": norm, "seed": seed, "energy_shaping": energy_shaping,
+                "target_timesteps": total, **settings, "timesteps": int(model.num_timesteps),
+                "interrupted": interrupted, "wall_time_s": round(t_prev + time.time() - t0, 1),
+                "machine": machine_info(), **extra}
+
+    def checkpoint() -> None:
+        dest = out / "checkpoints" / f"step_{model.num_timesteps}"
+        ser.write_folder(dest, lambda tmp: ser.save_run_state(tmp, model, vn, meta(), replay_buffer=is_sac))
+        ser.prune_replay_buffers(out, keep=dest)
+
     class SaveBest(BaseCallback):
-        """On a new best evaluation: save the model and its VecNormalize statistics to out/best."""
+        """On a new best evaluation: the model and its normalisation to out/best (one folder swap)."""
 
         def _on_step(self) -> bool:
-            (out / "best").mkdir(exist_ok=True)
-            self.model.save(str(out / "best" / "model.zip"))
-            if hasattr(venv, "save"):
-                venv.save(str(out / "best" / "vecnormalize.pkl"))
-            (out / "best" / "step.txt").write_text(str(self.model.num_timesteps))
+            step = int(self.model.num_timesteps)
+            ser.write_folder(out / "best", lambda tmp: ser.save_agent(tmp, self.model, vn, meta(best_step=step)))
             return True
 
-    evaluation = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
-                              log_path=str(out), callback_on_new_best=SaveBest(), deterministic=True,
-                              verbose=0)
-    if history and history["evaluations"] is not None:  # a resumed run keeps its best so far
-        evaluation.best_mean_reward = float(history["evaluations"]["results"].mean(axis=1).max())
-    callbacks = [evaluation]
-    if checkpoint_freq:
-        callbacks.append(CheckpointCallback(max(1, checkpoint_freq // n_envs), str(out / "checkpoints"),
-                                            name_prefix=algo, save_vecnormalize=True))
-    t0 = time.time()
-    model.learn(total, callback=CallbackList(callbacks), progress_bar=progress,
-                reset_num_timesteps=not resume, tb_log_name=algo)
-    wall = time.time() - t0
-    if history:
-        _merge_history(out, history, evaluated=bool(evaluation.evaluations_timesteps))
-    model.save(str(out / "model.zip"))
-    if hasattr(venv, "save"):
-        venv.save(str(out / "vecnormalize.pkl"))
-    prev = {}
-    if resume and (out / "config.json").exists():
-        prev = json.loads((out / "config.json").read_text())
-    meta = {"algo": algo, "env_id": ENV_ID, "env_kwargs": ekw, "hyperparams": hp_raw,
-            "n_envs": n_envs, "frame_stack": frame_stack, "normalize": norm, "seed": seed,
-            "energy_shaping": energy_shaping,
-            "timesteps": int(model.num_timesteps),
-            "wall_time_s": round(wall + prev.get("wall_time_s", 0.0), 1),
-            "machine": "2 CPU cores, no GPU (torch CPU build, 1 torch thread)"}
-    (out / "config.json").write_text(json.dumps(meta, indent=1))
-    plot_curve(out)
-    venv.close()
-    eval_env.close()
+    class Checkpoints(BaseCallback):
+        def __init__(self, every: int):
+            super().__init__()
+            self.every = every
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.every == 0:
+                checkpoint()
+            return True
+
+    class Evaluation(EvalCallback):
+        """EvalCallback continuing the run's evaluations; evaluations.npz is replaced atomically."""
+
+        def _on_step(self) -> bool:
+            n = len(self.evaluations_timesteps)
+            buf = io.BytesIO()
+            path, self.log_path = self.log_path, buf  # EvalCallback's np.savez goes to the buffer
+            try:
+                cont = super()._on_step()
+            finally:
+                self.log_path = path
+            if len(self.evaluations_timesteps) > n:
+                atomic_write(out / "evaluations.npz", buf.getvalue())
+            return cont
+
+    evaluation = Evaluation(eval_env, n_eval_episodes=settings["eval_episodes"],
+                            eval_freq=max(1, settings["eval_freq"] // n_envs), log_path=str(out),
+                            callback_on_new_best=SaveBest(), deterministic=True, verbose=0)
+    history = _evaluation_history(out, done) if resume else None
+    if history and history["timesteps"]:  # a resumed run keeps its evaluations and its best so far
+        evaluation.evaluations_timesteps = history["timesteps"]
+        evaluation.evaluations_results = history["results"]
+        evaluation.evaluations_length = history["ep_lengths"]
+        evaluation.best_mean_reward = history["best"]
+    callbacks = [evaluation] if settings["eval_freq"] else []
+    if settings["checkpoint_freq"]:
+        callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
+    interrupted = False
+    try:
+        model.learn(total - done, callback=CallbackList(callbacks), progress_bar=progress,
+                    reset_num_timesteps=not resume, tb_log_name=algo)
+    except KeyboardInterrupt:
+        interrupted = True
+    main = threading.current_thread() is threading.main_thread()
+    handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None  # a second Ctrl-C: save anyway
+    try:
+        ser.save_run_state(out, model, vn, meta(interrupted), replay_buffer=is_sac)
+        ser.prune_replay_buffers(out, keep=out)
+        plot_curve(out)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, handler)
+        venv.close()
+        eval_env.close()
+    if interrupted:
+        raise TrainingInterrupted(out, int(model.num_timesteps))
     return out
 
 
-def _previous_history(out: Path) -> dict:
-    """A run's evaluations.npz (arrays) and monitor.csv (episode lines) before it is resumed."""
-    ev = out / "evaluations.npz"
-    mon = out / "monitor.csv"
-    evals = dict(np.load(ev)) if ev.exists() else None
-    lines = mon.read_text().splitlines()[2:] if mon.exists() else []  # without the two header lines
-    return {"evaluations": evals, "monitor": lines}
-
-
-def _merge_history(out: Path, history: dict, evaluated: bool) -> None:
-    """Prepend the pre-resume evaluations and episodes to the files the resumed run wrote."""
-    ev = out / "evaluations.npz"
-    old = history["evaluations"]
-    if old is not None and evaluated:
-        new = dict(np.load(ev))
-        merged = {}
-        for k in new:
-            if k not in old:
-                continue
-            a, b = old[k], new[k]
-            if a.ndim == 2 and a.shape[1] != b.shape[1]:  # another number of eval episodes: keep means
-                a, b = a.mean(axis=1, keepdims=True), b.mean(axis=1, keepdims=True)
-            merged[k] = np.concatenate([a, b])
-        np.savez(ev, **merged)
-    mon = out / "monitor.csv"
-    if history["monitor"] and mon.exists():
-        lines = mon.read_text().splitlines()
-        mon.write_text("\n".join(lines[:2] + history["monitor"] + lines[2:]) + "\n")
-
-
 def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
-    """Copy a run's model (``which``: "best" evaluation or "final") into ``dest`` with its files.
+    """Copy a run's agent (``which``: "best" evaluation or "final") into a new folder ``dest``.
 
-    ``dest`` gets model.zip, vecnormalize.pkl, config.json (plus ``selected``), curve.png,
-    evaluations.npz and monitor.csv: what the shipped models in agents/models hold.
+    ``dest`` gets policy.safetensors, normalization.json, config.json (plus ``selected``),
+    curve.png, evaluations.npz and monitor.csv: what the shipped models in agents/models hold.
     """
-    import shutil
-
     run, dest = Path(run), Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
+    if which not in ("best", "final"):
+        raise ValueError(f"which={which!r} is unknown; allowed: 'best', 'final'")
     src = run / "best" if which == "best" else run
-    for f in ("model.zip", "vecnormalize.pkl"):
-        shutil.copy(src / f, dest / f)
-    meta = json.loads((run / "config.json").read_text())
+    meta = ser.read_config(src)
+    for k in ("training_state", "interrupted"):
+        meta.pop(k, None)
     if which == "best":
-        step = int((run / "best" / "step.txt").read_text())
         meta["selected"] = (f"best of the periodic deterministic evaluations (eval env seed {meta['seed'] + 10_000}, "
-                            f"disjoint from the benchmark's seeds), at step {step} of {meta['timesteps']}")
+                            f"disjoint from the benchmark's seeds), at step {meta['best_step']} of "
+                            f"{ser.read_config(run)['timesteps']}")
     else:
         meta["selected"] = "final model"
-    (dest / "config.json").write_text(json.dumps(meta, indent=1))
-    for f in ("curve.png", "evaluations.npz", "monitor.csv"):
-        if (run / f).exists():
-            shutil.copy(run / f, dest / f)
-    return dest
+
+    def fill(tmp: Path) -> None:
+        for f in (ser.POLICY_FILE, ser.NORM_FILE):
+            if (src / f).exists():
+                atomic_write(tmp / f, (src / f).read_bytes())
+        atomic_write(tmp / ser.CONFIG_FILE, json.dumps(meta, indent=1) + "\n")
+        for f in ("curve.png", "evaluations.npz", "monitor.csv"):
+            if (run / f).exists():
+                atomic_write(tmp / f, (run / f).read_bytes())
+
+    if dest.exists():
+        raise ValueError(f"dest={str(dest)!r} already exists; allowed: a new folder")
+    return ser.write_folder(dest, fill)
 
 
 def plot_curve(run: str | Path) -> Path | None:
@@ -267,9 +462,7 @@ def plot_curve(run: str | Path) -> Path | None:
     fig, ax = plt.subplots(figsize=(6, 3.5))
     mon = run / "monitor.csv"
     if mon.exists():
-        import csv
-
-        with open(mon) as f:
+        with open(mon, newline="") as f:
             rows = [r for r in csv.reader(f) if r and not r[0].startswith("#")][1:]
         if rows:
             r = np.array([float(x[0]) for x in rows])
@@ -286,6 +479,6 @@ def plot_curve(run: str | Path) -> Path | None:
     ax.legend(fontsize=8)
     fig.tight_layout()
     path = run / "curve.png"
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path

@@ -157,10 +157,10 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", info
         action_scale = parts["actuators"].u_M
     scale = triple("action_scale", action_scale, lambda n, v: _check_number(
         n, v, "a real number in (0, 1e12] N (give it explicitly when u_M is inf)", lambda x: 0 < x <= 1e12))
-    bound = min(parts["task"].max_displacement, parts["numerics"].divergence_bound)
-    if initial_shape != "rest" and max(abs(a) for a in amp) >= bound:
+    bound = parts["numerics"].divergence_bound
+    if initial_shape != "rest" and max(abs(a) for a in amp) >= bound:  # beyond max_displacement: unsafe at step 1
         raise InvalidArgument(f"initial_amplitude={initial_amplitude!r} is invalid; allowed: |value| < "
-                              f"{bound:g} m (max_displacement and divergence_bound)")
+                              f"divergence_bound={bound:g} m")
     rand = _randomization(randomize)
     cfg = EnvConfig(scenario=scenario, episode_seconds=episode_seconds, initial_shape=initial_shape,
                     initial_amplitude=amp, action_scale=scale, randomize=rand, info=info, **parts)

@@ -46,19 +46,21 @@ def test_training_smoke_and_reload(algo, tmp_path):
     out = train(algo, out=tmp_path / algo, timesteps=600, n_envs=2, eval_freq=300, eval_episodes=1,
                 checkpoint_freq=0, progress=False,
                 env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0})
-    for f in ("model.zip", "vecnormalize.pkl", "config.json", "curve.png", "evaluations.npz"):
+    for f in ("policy.safetensors", "normalization.json", "config.json", "training_state.pt", "curve.png",
+              "evaluations.npz"):
         assert (out / f).exists(), f
     meta = json.loads((out / "config.json").read_text())
     assert meta["algo"] == algo and meta["timesteps"] >= 600 and meta["wall_time_s"] > 0
     agent = load_agent(out)
     a, _ = agent.predict(np.zeros(15, np.float32))
     assert a.shape == (3,) and np.all(np.abs(a) <= 1)
-    # resume continues the step count, the evaluation history and the episode log
+    # resume continues the step count (timesteps: the run's total), the evaluations and the episode log
     before = np.load(out / "evaluations.npz")["timesteps"]
     episodes = len((out / "monitor.csv").read_text().splitlines())
-    train(algo, out=out, timesteps=400, n_envs=2, eval_freq=200, checkpoint_freq=0, progress=False,
+    done = meta["timesteps"]
+    train(algo, out=out, timesteps=done + 400, n_envs=2, eval_freq=200, checkpoint_freq=0, progress=False,
           resume=True, env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0})
-    assert json.loads((out / "config.json").read_text())["timesteps"] >= 1000
+    assert json.loads((out / "config.json").read_text())["timesteps"] >= done + 400
     after = np.load(out / "evaluations.npz")["timesteps"]
     assert len(after) > len(before) and np.array_equal(after[:len(before)], before) and np.all(np.diff(after) > 0)
     assert len((out / "monitor.csv").read_text().splitlines()) > episodes

@@ -1,0 +1,179 @@
+"""Training keeps its work: Ctrl-C saves a loadable run, --resume continues it and its logs,
+an existing run is not overwritten (GitHub issue #12, item 6)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+ROOT = Path(__file__).resolve().parents[1]
+EK = {"scenario": "paper", "include_action": True, "episode_seconds": 3.0}
+
+
+def _cli() -> list[str]:
+    script = Path(sys.executable).parent / "riser-gym"
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, "-c", "import sys; from riser_gym.cli import main; sys.exit(main())"]
+
+
+def _run(args, cwd, **kw):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    return subprocess.run([*_cli(), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120, **kw)
+
+
+def _lines(text: str) -> list[str]:
+    return [ln for ln in text.splitlines() if ln.strip()]
+
+
+def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
+    from agents.policies import load_agent
+
+    run = tmp_path / "run"
+    args = ["train", "--algo", "ppo", "--timesteps", "8000", "--n-envs", "2", "--eval-freq", "2048",
+            "--checkpoint-freq", "2048", "--no-progress", "--out", str(run), "--set", "episode_seconds=3.0"]
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
+    proc = subprocess.Popen([*_cli(), *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not list((run / "checkpoints").glob("step_*")) and proc.poll() is None and time.time() - t0 < 90:
+        time.sleep(0.05)
+    assert proc.poll() is None, "training ended before the first checkpoint"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Traceback" not in out
+    msg = _lines(err)
+    assert len(msg) == 1 and f"riser-gym train --resume {run}" in msg[0], err
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is True and 0 < cfg["timesteps"] < 8000
+    assert cfg["machine"]["cpu_count"] == os.cpu_count() and "torch" in cfg["machine"]
+    agent = load_agent(run)  # a path: the saved run
+    a, _ = agent.predict(np.zeros(15, np.float32))
+    assert a.shape == (3,) and np.all(np.isfinite(a))
+    assert not list(run.rglob("*.pkl")) and not list(run.rglob("*.zip"))
+
+    monitor = (run / "monitor.csv").read_text().splitlines()
+    evals = np.load(run / "evaluations.npz")["timesteps"]
+    # the documented form, with the algo and the run given again
+    r = _run(["train", "--algo", "ppo", "--resume", str(run), "--no-progress"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is False and cfg["timesteps"] >= 8000 and cfg["target_timesteps"] == 8000
+    after = (run / "monitor.csv").read_text().splitlines()
+    assert len(after) > len(monitor) and after[:len(monitor)] == monitor
+    ev = np.load(run / "evaluations.npz")["timesteps"]
+    assert len(ev) > len(evals) and np.array_equal(ev[:len(evals)], evals) and np.all(np.diff(ev) > 0)
+    assert load_agent(run).config["timesteps"] == cfg["timesteps"]
+
+    # the finished run is not overwritten without --resume or --force (the CLI's main, in-process)
+    from riser_gym.cli import main
+
+    before = {p: p.read_bytes() for p in run.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert main(["train", "--algo", "ppo", "--timesteps", "2000", "--n-envs", "2", "--no-progress",
+                 "--out", str(run)]) != 0
+    err = capsys.readouterr().err
+    msg = _lines(err)
+    assert len(msg) == 1 and "--resume" in msg[0] and "--force" in msg[0], err
+    assert {p: p.read_bytes() for p in run.rglob("*") if p.is_file()} == before
+
+
+def test_resume_after_sigkill_uses_the_latest_checkpoint_and_force_replaces(tmp_path):
+    from agents import serialization as ser
+    from agents.policies import load_agent
+    from agents.train import train
+
+    run = tmp_path / "sac"
+    train("sac", out=run, timesteps=1200, n_envs=2, eval_freq=400, eval_episodes=1, checkpoint_freq=400,
+          progress=False, env_kwargs=EK)
+    steps = sorted(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("step_*"))
+    assert steps == [400, 800, 1200]
+    # only the latest state keeps a replay buffer
+    assert (run / ser.BUFFER_FILE).exists() and not list((run / "checkpoints").rglob(ser.BUFFER_FILE))
+    assert load_agent(run / "checkpoints" / "step_800").config["timesteps"] == 800
+    # as after SIGKILL at step ~900: the top-level state is older than the last checkpoint
+    (run / "checkpoints" / "step_1200").rename(tmp_path / "gone")
+    for f in (ser.POLICY_FILE, ser.STATE_FILE, ser.CONFIG_FILE, ser.NORM_FILE, ser.BUFFER_FILE):
+        (run / f).unlink()
+    assert ser.latest_state(run) == (800, run / "checkpoints" / "step_800")
+    mon = (run / "monitor.csv").read_text().splitlines()
+    with pytest.raises(ValueError, match="algo='ppo' differs"):
+        train("ppo", out=run, resume=True, progress=False)
+    train(out=run, timesteps=1600, resume=True, progress=False)
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["timesteps"] == 1600 and cfg["training_state"]["replay_buffer"]
+    assert (run / "monitor.csv").read_text().splitlines()[:len(mon)] == mon
+    ev = np.load(run / "evaluations.npz")["timesteps"]
+    assert np.all(np.diff(ev) > 0) and ev[-1] == 1600
+    with pytest.raises(ValueError, match="already has 1600 steps"):
+        train(out=run, resume=True, progress=False)
+    # --force deletes the run's outputs (not other files) and starts again
+    (run / "notes.txt").write_text("mine")
+    train("ppo", out=run, timesteps=600, n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
+          env_kwargs=EK, force=True)
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["algo"] == "ppo" and not (run / "checkpoints").exists() and not (run / ser.BUFFER_FILE).exists()
+    assert (run / "notes.txt").read_text() == "mine"
+
+
+def test_resumed_sac_continues_its_parameters_and_buffer(tmp_path):
+    """The model rebuilt for resuming has the saved weights, optimizer state, counters and buffer."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from agents import serialization as ser
+    from agents.train import make_vec_env, split_hyperparams
+
+    run = tmp_path / "run"
+    run.mkdir()
+    hp, *_ = split_hyperparams({"learning_starts": 50, "buffer_size": 1000, "batch_size": 32,
+                                "policy_kwargs": "dict(net_arch=[16])", "ent_coef": "auto"})
+    venv = make_vec_env(2, EK, 1, {"norm_obs": True}, 0)
+    model = SAC("MlpPolicy", venv, seed=0, device="cpu", **hp)
+    model.learn(200)
+    vn = ser.find_vecnormalize(venv)
+    ser.save_run_state(run, model, vn, {"algo": "sac"})
+    cfg = ser.read_config(run)
+    fresh = SAC("MlpPolicy", make_vec_env(2, EK, 1, {"norm_obs": True}, 1), seed=1, device="cpu", **hp)
+    ser.load_run_state(fresh, run, cfg)
+    for k, v in model.policy.state_dict().items():
+        assert torch.equal(v, fresh.policy.state_dict()[k]), k
+    assert torch.equal(model.log_ent_coef, fresh.log_ent_coef)
+    assert fresh.num_timesteps == model.num_timesteps == 200 and fresh._n_updates == model._n_updates > 0
+    s0, s1 = model.actor.optimizer.state_dict(), fresh.actor.optimizer.state_dict()
+    assert all(torch.equal(s0["state"][i]["exp_avg"], s1["state"][i]["exp_avg"]) for i in s0["state"])
+    rb0, rb1 = model.replay_buffer, fresh.replay_buffer
+    assert rb1.pos == rb0.pos and np.array_equal(rb0.observations, rb1.observations)
+    assert np.array_equal(rb0.rewards, rb1.rewards)
+    norm = json.loads((run / ser.NORM_FILE).read_text())
+    assert np.array_equal(np.asarray(norm["obs_rms"]["mean"]), vn.obs_rms.mean)
+    venv.close()
+
+
+def test_train_sign_refuses_an_existing_run_unless_forced(tmp_path, capsys):
+    from agents.sign_adaptive import train
+    from riser_gym.cli import main
+    from riser_gym.files import OutputExists
+
+    out = tmp_path / "sign"
+    out.mkdir()
+    (out / "estimator.pt").write_bytes(b"old")
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(OutputExists, match="--force"):
+        train(out, iterations=1, n_envs=2, steps=40, epochs=1)
+    assert (out / "estimator.pt").read_bytes() == b"old"
+    assert main(["train-sign", "--out", str(out), "--iterations", "1", "--n-envs", "2"]) == 2
+    assert "--force" in capsys.readouterr().err
+    train(out, iterations=1, n_envs=2, steps=40, epochs=1, force=True)
+    assert (out / "estimator.pt").read_bytes() != b"old" and (out / "notes.txt").read_text() == "mine"
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["machine"]["cpu_count"] == os.cpu_count()
