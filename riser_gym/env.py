@@ -180,6 +180,16 @@ class RiserVesselEnv(gym.Env):
     ``fault_u_h_active``, ``fault_u_f_active`` (the fault schedules' on/off flags) and ``substeps``
     (a step about 1.5 us slower).
 
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns a (540, 960, 3) uint8 frame: side view of
+    f(z), g(z) (horizontal axis stretched), axial h(z), top view of the vessel with the applied
+    force, commanded vs applied force per direction with the bound +-u_M, the top displacements
+    over time, and a header with t, omega(t), u_h(t), u_f(t). ``render_mode="human"`` shows the
+    same in a matplotlib window at each step (on a machine without a display it warns once and
+    shows nothing). ``riser_gym.render.record_episode(env, policy, "out.mp4")`` writes a video
+    (``pip install "riser-gym[video]"``).
+
     ## Version History
 
     * v0: initial release.
@@ -267,8 +277,9 @@ class RiserVesselEnv(gym.Env):
         from riser_gym.render import RiserRenderer
 
         if self._renderer is None:
-            self._renderer = RiserRenderer(human=self.render_mode == "human")
-        return self._renderer.draw(self.sim, 0, self.config.task.x_scale)
+            self._renderer = RiserRenderer(human=self.render_mode == "human", label=self.config.scenario,
+                                           t_span=self.config.episode_seconds)
+        return self._renderer.draw(self.sim, 0)
 
     def close(self):
         if self._renderer is not None:

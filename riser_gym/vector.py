@@ -182,9 +182,12 @@ class RiserVesselVectorEnv(VectorEnv):
             return None
         from riser_gym.render import RiserRenderer
 
-        if self._renderer is None:
-            self._renderer = RiserRenderer()
-        return self._renderer.draw(self.sim, 0, self.config.task.x_scale)
+        if self._renderer is None:  # env 0
+            self._renderer = RiserRenderer(label=f"{self.config.scenario} (env 0)",
+                                           t_span=self.max_episode_steps * self.config.numerics.control_period)
+        return self._renderer.draw(self.sim, 0)
 
     def close_extras(self, **kwargs):
+        if self._renderer is not None:
+            self._renderer.close()
         self._renderer = None

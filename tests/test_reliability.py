@@ -144,7 +144,7 @@ def test_runaway_state_is_a_divergence_in_bounded_time():
         worst = max(worst, time.perf_counter() - t0)
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(r))
         if te.any():
-            flagged = bool(info["final_info"]["diverged"][te].all())
+            flagged = bool(info["diverged"][te].all())  # NEXT_STEP: the last step's own info
             break
     assert flagged
     assert worst < 2.0  # 4 envs x at most max_substeps substeps of 21 nodes
