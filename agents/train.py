@@ -452,14 +452,17 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 
 
 def plot_curve(run: str | Path) -> Path | None:
-    """Training curve: monitor episode returns and periodic deterministic evaluations."""
+    """Training curve: monitor episode returns (dots, and their moving median) and the periodic
+    deterministic evaluations, on a symlog axis with labelled ticks at 1, 2, 5 x 10^k."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
     run = Path(run)
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ys = []
     mon = run / "monitor.csv"
     if mon.exists():
         with open(mon, newline="") as f:
@@ -467,16 +470,45 @@ def plot_curve(run: str | Path) -> Path | None:
         if rows:
             r = np.array([float(x[0]) for x in rows])
             steps = np.cumsum([float(x[1]) for x in rows])
-            ax.plot(steps, r, ".", ms=2, alpha=0.4, label="training episodes")
+            ax.plot(steps, r, ".", ms=2.5, alpha=0.35, color="#8C8C8C", label="training episode (return)")
+            k = max(1, min(51, len(r) // 10) | 1)
+            if len(r) >= 5:
+                med = np.array([np.median(r[max(0, i - k // 2): i + k // 2 + 1]) for i in range(len(r))])
+                ax.plot(steps, med, "-", lw=1.2, color="k", label=f"training: moving median of {k} episodes")
+            ys.append(r)
     ev = run / "evaluations.npz"
     if ev.exists():
         d = np.load(ev)
-        ax.plot(d["timesteps"], d["results"].mean(axis=1), "-o", ms=3, label="evaluation (deterministic)")
+        res = d["results"].mean(axis=1)
+        ax.plot(d["timesteps"], res, "-o", ms=3.5, color="#D55E00", label="evaluation (deterministic, mean)")
+        ys.append(res)
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return (symlog)")
-    ax.set_yscale("symlog", linthresh=100.0)  # early failures cost 1e5, good policies ~ -500
-    ax.set_title(run.name)
-    ax.legend(fontsize=8)
+    ax.set_ylabel("episode return (symlog scale)")
+    y = np.concatenate(ys) if ys else np.array([-1.0, 1.0])
+    y = y[np.isfinite(y)] if np.isfinite(y).any() else np.array([-1.0, 1.0])
+    lo, hi = float(y.min()), float(y.max())
+    mag = max(abs(lo), abs(hi), 1.0)
+    linthresh = max(1.0, 10.0 ** np.floor(np.log10(mag)) / 100)  # below the data: all of it on the log part
+    ax.set_yscale("symlog", linthresh=linthresh)  # early failures cost ~1e5, good policies ~ -500
+    ticks = []
+    for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1):
+        for m in (1, 2, 5):
+            ticks += [m * 10.0 ** e, -m * 10.0 ** e]
+    ticks.append(0.0)
+    pad = 0.05 * (np.log10(mag + 1) + 1)
+    inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
+    if len(inside) < 4:  # a narrow range: 1-9 x 10^k
+        ticks = sorted({s * m * 10.0 ** e for s in (1, -1) for m in range(1, 10)
+                        for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1)})
+        inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
+    ax.yaxis.set_major_locator(FixedLocator(sorted(set(inside))))
+    ax.yaxis.set_minor_locator(NullLocator())
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}".replace("-", "\u2212")
+                                               if abs(v) >= 1 or v == 0 else f"{v:g}"))
+    ax.grid(axis="y", color="0.9", lw=0.6)
+    ax.set_axisbelow(True)
+    ax.set_title(f"{run.name}: training curve", fontsize=10)
+    ax.legend(fontsize=7.5, loc="best")
     fig.tight_layout()
     path = run / "curve.png"
     save_figure(fig, path, dpi=100)

@@ -1,0 +1,178 @@
+"""The figures (issue #13 item 5): each plotting function writes a PNG; failures and events are drawn."""
+
+import csv
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+
+def _traj(omega=(1.0, 1.0, 1.0), t_end=200.0, terminated=False, n_nodes=5, dt=0.5, amp=1.0):
+    from riser_gym.metrics import Trajectory
+
+    t = np.arange(dt, t_end + dt / 2, dt)
+    z = np.linspace(0.0, 1000.0, n_nodes)
+    x = amp * np.sin(2 * np.pi * t / 37.0)[:, None, None] * (z / z[-1])[None, None, :] * np.ones((1, 3, 1))
+    u = 1.5e6 * np.sign(np.sin(7.0 * t))[:, None] * np.ones((1, 3))  # chattering
+    return Trajectory(t=t, u_desired=u, x=x, u_command=u, u_saturated=u, u_quantized=u, u_applied=u,
+                      reward=-np.ones(len(t)), events=np.zeros(3, int), saturated=np.zeros(3, int), z=z,
+                      u_M=np.full(3, 2e6), control_period=dt, terminated=terminated, diverged=terminated,
+                      omega=np.asarray(omega))
+
+
+def _png(path):
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5_000
+    return data
+
+
+def _vlines(fig, gid):
+    """x positions of the vertical lines with this gid, over all axes."""
+    out = []
+    for ax in fig.axes:
+        for ln in ax.get_lines():
+            if ln.get_gid() == gid:
+                xs = np.unique(np.asarray(ln.get_xdata(), float))
+                if len(xs) == 1:
+                    out.append(float(xs[0]))
+    return out
+
+
+def _texts(fig):
+    return [t.get_text() for ax in fig.axes for t in ax.texts] + [fig._suptitle.get_text() if fig._suptitle else ""]
+
+
+def _rows():
+    rows = []
+    for scen in ("paper", "sign_flip"):
+        for c in ("zero", "pd", "ftc"):
+            for seed in range(2):
+                failed = c == "pd" and (scen == "sign_flip" or seed == 1)
+                v = np.nan if failed and scen == "sign_flip" else 0.3 + 0.1 * seed
+                rows.append(dict(scenario=scen, controller=c, seed=seed, rms_f=v, rms_g=v, rms_h=2 * v,
+                                 terminated=failed))
+    return rows
+
+
+def test_bars_png_and_failed_cells_are_marked(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from agents.benchmark import summarize
+    from agents.benchmark_figures import draw_bars, plot_bars
+
+    rows = _rows()
+    for r in rows:
+        r.update({k: 0.0 for k in ("vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
+                                   "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return")},
+                 diverged=r["terminated"])
+    summary = summarize(rows)
+    fig = draw_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"], rows=rows, seconds=200)
+    assert ("sign_flip", "pd", 2, 2) in fig.failed_cells and ("paper", "pd", 1, 2) in fig.failed_cells
+    texts = _texts(fig)
+    assert sum("failed 2/2" in t for t in texts) == 3  # f, g and h panels
+    assert sum("1/2 failed" in t for t in texts) == 3
+    assert len(fig.axes) == 3 and [a.get_ylabel() for a in fig.axes] == ["RMS f [m]", "RMS g [m]", "RMS h [m]"]
+    hatched = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "failed" and p.get_hatch()]
+    assert len(hatched) == 6  # one all-failed and one partly failed bar per panel
+    assert all(ax.get_yscale() == "linear" for ax in fig.axes)
+    plt.close(fig)
+    _png(plot_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"], tmp_path / "bars.png", rows=rows))
+    # from the summary alone (no per-episode rows) the failures are still marked
+    fig = draw_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"])
+    assert ("sign_flip", "pd", 2, 2) in fig.failed_cells
+    plt.close(fig)
+
+
+def test_timeseries_marks_the_sign_flip_and_omega(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from agents.benchmark_figures import draw_timeseries, plot_timeseries
+
+    trajs = {"zero": _traj(), "pd": _traj(t_end=135.0, terminated=True, amp=30.0), "ftc": _traj(amp=0.3)}
+    fig = draw_timeseries(trajs, "sign_flip")
+    flips = _vlines(fig, "event:flip")
+    assert flips and all(x == 100.0 for x in flips) and len(flips) == 3 * 6  # every panel, 3 rows x 6
+    texts = _texts(fig)
+    assert any("+1 → −1 at 100 s" in t for t in texts)
+    assert any("terminated at 135 s" in t for t in texts)
+    assert any("+u_M" in t for t in texts) and any("−u_M" in t for t in texts)
+    assert not _vlines(fig, "event:onset")
+    plt.close(fig)
+    _png(plot_timeseries(trajs, "sign_flip", tmp_path / "ts.png"))
+
+
+def test_timeseries_fault_windows_and_stuck_onset_from_the_scenario():
+    import matplotlib.pyplot as plt
+
+    from agents.benchmark_figures import draw_timeseries, scenario_events
+
+    ev = scenario_events("intermittent_fault", t_end=200.0)
+    assert ev.windows[0][:2] == [(0.0, 10.0, "u_h = 0.3"), (20.0, 30.0, "u_h = 0.3")] and len(ev.windows[0]) == 10
+    fig = draw_timeseries({"ftc": _traj(omega=(-1, 1, 1))}, "intermittent_fault")
+    spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "event:fault"]
+    assert len(spans) == 10 * 6
+    assert any("(f, g, h) = (−1, +1, +1)" in t for t in _texts(fig))
+    plt.close(fig)
+    ev = scenario_events("stuck_actuator", t_end=200.0)
+    assert ev.onsets[0] and ev.onsets[0][0][0] == 50.0 and not ev.onsets[1] and not ev.onsets[2]
+    fig = draw_timeseries({"ftc": _traj()}, "stuck_actuator")
+    assert _vlines(fig, "event:onset") == [50.0, 50.0]  # the f displacement and f force panels
+    plt.close(fig)
+    assert scenario_events("paper").windows == [[], [], []]  # u_h = 0.7 all episode: a note, no window
+    assert "u_h = 0.7 all episode" in scenario_events("paper").notes
+
+
+def test_omega_text_and_colours():
+    from baselines.figures import CONTROLLER_COLORS, controller_color, omega_text
+
+    assert omega_text((1, 1, 1)) == "+1"
+    assert omega_text((1, 1, 1), (100.0,) * 3) == "+1 → −1 at 100 s"
+    assert omega_text((-1, 1, 1)) == "(f, g, h) = (−1, +1, +1)"
+    names = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
+    assert len({CONTROLLER_COLORS[n] for n in names}) == len(names)
+    assert controller_color("my/run", ["my/run", "zero"]) not in {CONTROLLER_COLORS[n] for n in names}
+
+
+def test_episode_figure_and_heatmap(tmp_path):
+    import matplotlib.pyplot as plt
+
+    from baselines.figures import draw_heatmap, plot_episode
+
+    _png(plot_episode(_traj(), tmp_path / "ep.png", title="paper / ftc"))
+    fig = draw_heatmap(_traj(n_nodes=21), 0, "f(z, t)")
+    assert fig.axes[0].images  # an image, not a 3-D surface
+    plt.close(fig)
+
+
+def test_training_curve_has_several_y_ticks(tmp_path):
+    from agents.train import plot_curve
+
+    rng = np.random.default_rng(0)
+    with open(tmp_path / "monitor.csv", "w", newline="") as f:
+        f.write('#{"t_start": 0, "env_id": "None"}\n')
+        w = csv.writer(f)
+        w.writerow(["r", "l", "t"])
+        for i in range(200):
+            w.writerow([-10 ** rng.uniform(3.7, 4.4), 3333, i])
+    np.savez(tmp_path / "evaluations.npz", timesteps=np.arange(1, 9) * 80_000,
+             results=-10 ** rng.uniform(3.8, 4.3, (8, 3)))
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    orig = plt.close
+
+    def keep(fig=None):
+        captured["fig"] = fig
+        orig(fig)
+
+    plt.close = keep
+    try:
+        path = plot_curve(tmp_path)
+    finally:
+        plt.close = orig
+    _png(path)
+    ax = captured["fig"].axes[0]
+    lo, hi = ax.get_ylim()
+    ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
+    assert len(ticks) >= 4, ticks
