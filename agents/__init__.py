@@ -1,0 +1,63 @@
+"""Trained PPO/SAC agents for ``RiserVessel-v0`` (needs the ``[rl]`` extra), the standard way.
+
+Shipped agents (``agents/models/<name>``, each with a ``MODEL_CARD.md``): ``ppo``, ``sac``
+(trained on the ``paper`` scenario, control direction drawn per episode), ``ppo_known``,
+``sac_known`` (direction omega = +1 known) and ``ppo_sign``, ``sac_sign`` (those lifted to any
+direction by a learned sign estimator). A run folder of ``riser-gym train`` loads by path
+(``"./runs/ppo"``). Nothing in a folder runs code when it is loaded (safetensors + JSON).
+
+One line, the recommended route::
+
+    import agents
+
+    policy = agents.load("ppo_sign")            # predict(obs, state, episode_start, deterministic) / reset()
+    env = policy.make_env(episode_seconds=30)   # the env it was trained on, with your overrides
+    obs, info = env.reset(seed=0)
+    action, _ = policy.predict(obs)
+
+Every shipped agent was trained with ``include_action=True`` (the last action appended to the
+observation: 15 values), an 8-frame stack and frozen observation normalisation. The policy object
+keeps the frame stack and the normalisation itself, so its env is the plain env with the training
+keyword arguments (``policy.env_kwargs``); ``make_env`` builds it.
+
+Plain Stable-Baselines3, for SB3 code (``model.predict``, callbacks, ``model.learn`` to fine-tune)::
+
+    model, venv = agents.load_sb3("ppo")        # stable_baselines3.PPO, and its VecEnv
+    obs = venv.reset()                          # stacked and normalised, as in training
+    action, _ = model.predict(obs, deterministic=True)
+
+``venv`` has the training wrappers (``VecFrameStack`` + ``VecNormalize`` with the frozen
+statistics); on the same episode the actions equal ``agents.load("ppo").predict``'s. The old
+``PPO.load("agents/models/ppo/model.zip")`` is gone: models are no longer pickles.
+"""
+
+from __future__ import annotations
+
+__all__ = ["load", "load_sb3"]
+
+
+def load(name_or_path, trust_pickle: bool = False):
+    """A trained agent with ``predict``/``reset`` (as the baselines) and ``make_env(**overrides)``.
+
+    ``name_or_path``: a shipped name (:data:`agents.policies.SHIPPED`; always the shipped model) or a run folder
+    written as a path (``./my_run``, ``runs/ppo``). Returns an :class:`agents.policies.TrainedAgent`
+    or, for a sign-adaptive lift, an :class:`agents.sign_adaptive.SignAdaptiveAgent`. Its
+    ``predict`` takes the raw observation of the env (one, shape (15,), or a batch (n, 15)) and
+    does the frame stacking and the frozen normalisation of training itself;
+    ``make_env(**overrides)`` is ``gym.make("RiserVessel-v0", **{**policy.env_kwargs, **overrides})``,
+    the plain env it was trained on (no wrappers needed). ``trust_pickle=True`` also loads a legacy
+    pickle folder (``model.zip``): unpickling can run code from it.
+    """
+    from agents.policies import load_agent
+
+    return load_agent(name_or_path, trust_pickle=trust_pickle)
+
+
+def load_sb3(name_or_path, n_envs: int = 1, seed: int = 0, **env_overrides):
+    """``(model, venv)``: a real ``stable_baselines3`` ``PPO``/``SAC`` with the agent's weights and
+    the SB3 ``VecEnv`` of its training (``n_envs`` envs, frame stack and frozen normalisation;
+    ``env_overrides`` update the training env kwargs, e.g. ``episode_seconds=30``).
+    ``model.predict(obs)`` takes ``venv``'s observations. See :func:`agents.policies.load_sb3`."""
+    from agents.policies import load_sb3 as _load_sb3
+
+    return _load_sb3(name_or_path, n_envs=n_envs, seed=seed, **env_overrides)

@@ -21,6 +21,14 @@ exits with code 130; pool workers ignore SIGINT and exit when the parent is gone
     riser-gym benchmark                 # full suite, 5 seeds, shipped models
     riser-gym benchmark --quick         # CI: 2 scenarios, 1 seed, 30 s episodes
     riser-gym benchmark --resume --out benchmark_results   # finish an interrupted run
+    riser-gym benchmark --controllers mypkg.mod:make_policy,ftc,ppo_sign   # your own controller
+
+A controller named ``module:attr`` is imported (that runs the module's code: the import path is
+the explicit opt-in; no other name imports anything): an object with ``predict``/``reset`` or a
+factory called per episode with the scenario's nominal :class:`~baselines.controllers.PlantInfo`
+(:mod:`riser_gym.evaluation`; from Python: :func:`riser_gym.evaluate`). It is checked (module
+importable, attribute present, ``predict`` there) before any episode runs, and labelled by its
+``name`` attribute or its import path.
 """
 
 from __future__ import annotations
@@ -42,7 +50,8 @@ from urllib.parse import quote
 
 import numpy as np
 
-from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure
+from agents.benchmark_figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
+from riser_gym.files import append_line, atomic_write, prepare_out_dir
 
 SCENARIO_SUITE = {
     "paper": dict(scenario="paper"),
@@ -88,28 +97,41 @@ def _make_policy(name: str, env):
 
 
 _POLICIES: dict = {}
+_IMPORT_LABELS: dict = {}  # import path -> label, filled by check_controllers
 
 
-def run_job(job: Job) -> tuple[dict, object]:
+def run_job(job: Job, policy=None) -> tuple[dict, object]:
+    """Run one episode: ``(metrics, trajectory if seed 0 else None)``. ``policy`` (a controller or
+    a factory, :mod:`riser_gym.evaluation`) replaces the one ``job.controller`` names; a
+    ``module:attr`` name is imported."""
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
+    from riser_gym.evaluation import import_object, is_import_path, make_policy
     from riser_gym.metrics import episode_metrics, rollout
 
     kw = dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
     from agents.policies import is_agent
 
-    key = job.controller
-    if key not in _POLICIES or not is_agent(key):  # agents load once per process; baselines per job
-        _POLICIES[key] = _make_policy(job.controller, env)
-    policy = _POLICIES[key]
-    if hasattr(policy, "plant"):
-        # a baseline is designed on the nominal plant: held-out physics stays unknown to it
+    nominal = {k: v for k, v in kw.items() if k not in ("T", "M")}
+
+    def nominal_plant():  # a design sees the nominal plant: held-out physics stays unknown to it
         from baselines.controllers import PlantInfo
 
-        nominal = {k: v for k, v in kw.items() if k not in ("T", "M")}
-        policy.plant = PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal))
+        return PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal))
+
+    key = job.controller
+    if policy is None and is_import_path(key):
+        policy = import_object(key)  # the module is imported once per process
+    if policy is not None:
+        policy = make_policy(policy, nominal_plant, what=repr(key))  # a factory: called per job
+    else:
+        if key not in _POLICIES or not is_agent(key):  # agents load once per process; baselines per job
+            _POLICIES[key] = _make_policy(job.controller, env)
+        policy = _POLICIES[key]
+        if hasattr(policy, "plant"):  # a baseline
+            policy.plant = nominal_plant()
     t0 = time.perf_counter()
     traj = rollout(policy, env, seed=job.seed, record_every=job.record_every)
     m = episode_metrics(traj, t0=min(100.0, job.episode_seconds / 2))
@@ -148,13 +170,18 @@ def summarize(rows: list[dict]) -> dict:
     return summary
 
 
+def label(controller: str, labels: dict | None = None) -> str:
+    """Display name: ``labels``, else a checked import path's (its ``name`` or the path), else LABELS."""
+    return (labels or {}).get(controller) or _IMPORT_LABELS.get(controller) or LABELS.get(controller, controller)
+
+
 def _fmt(m, h, digits=3):
     if not np.isfinite(m):
         return "n/a"
     return f"{m:.{digits}g}" if not np.isfinite(h) else f"{m:.{digits}g} ± {h:.2g}"
 
 
-def markdown(summary: dict, scenarios, controllers) -> str:
+def markdown(summary: dict, scenarios, controllers, labels: dict | None = None) -> str:
     cols = [("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"),
             ("vib_rms_f", "vib. RMS f [m]"), ("peak_top_after_t0", "peak top [m]"),
             ("settling_time", "settling [s]"), ("control_energy", "ctrl energy [N² s]"),
@@ -171,14 +198,14 @@ def markdown(summary: dict, scenarios, controllers) -> str:
             if s is None:
                 continue
             cells = [_fmt(*s[k]) for k, _ in cols]
-            lines.append(f"| {LABELS.get(ctrl, ctrl)} | " + " | ".join(cells) + " |")
+            lines.append(f"| {label(ctrl, labels)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def compact_markdown(rows: list[dict], scenarios, controllers) -> str:
+def compact_markdown(rows: list[dict], scenarios, controllers, labels: dict | None = None) -> str:
     """Scenario x controller: mean transverse RMS (f, g) over the riser and t >= 100 s [m],
     mean RMS h, and how many episodes terminated (their RMS counts only if they reached 100 s)."""
-    head = "| scenario | " + " | ".join(LABELS.get(c, c) for c in controllers) + " |"
+    head = "| scenario | " + " | ".join(label(c, labels) for c in controllers) + " |"
     lines = [head, "|---" * (len(controllers) + 1) + "|"]
     for scen in scenarios:
         cells = []
@@ -191,57 +218,6 @@ def compact_markdown(rows: list[dict], scenarios, controllers) -> str:
             cells.append(txt)
         lines.append(f"| {scen} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def plot_bars(summary, scenarios, controllers, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(2, 1, figsize=(max(8, 1.1 * len(scenarios)), 7), sharex=True)
-    w = 0.8 / len(controllers)
-    x = np.arange(len(scenarios))
-    for ax, key, label in ((axes[0], "rms_f", "RMS deflection f over riser, t >= 100 s [m]"),
-                           (axes[1], "rms_h", "RMS deflection h over riser, t >= 100 s [m]")):
-        for i, c in enumerate(controllers):
-            vals = [summary.get(f"{s}|{c}", {}).get(key, (np.nan, np.nan)) for s in scenarios]
-            m = np.array([v[0] for v in vals])
-            e = np.array([v[1] for v in vals])
-            ax.bar(x + (i - len(controllers) / 2 + 0.5) * w, m, w, yerr=np.nan_to_num(e), capsize=2,
-                   label=LABELS.get(c, c))
-        ax.set_ylabel(label, fontsize=8)
-        ax.set_yscale("log")
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=4, fontsize=8)
-    axes[1].set_xticks(x, scenarios, rotation=30, ha="right", fontsize=8)
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-
-
-def plot_timeseries(trajs: dict, scenario: str, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
-    for ctrl, tr in trajs.items():
-        axes[0].plot(tr.t, tr.x[:, 0, -1], lw=0.8, label=LABELS.get(ctrl, ctrl))
-        axes[1].plot(tr.t, tr.x[:, 2, -1], lw=0.8)
-        axes[2].plot(tr.t, tr.u_applied[:, 0] / 1e6, lw=0.6)
-    any_tr = next(iter(trajs.values()))
-    axes[2].axhline(any_tr.u_M[0] / 1e6, color="k", ls="--", lw=0.7)
-    axes[2].axhline(-any_tr.u_M[0] / 1e6, color="k", ls="--", lw=0.7)
-    axes[0].set_ylabel("f_l [m]")
-    axes[1].set_ylabel("h_l [m]")
-    axes[2].set_ylabel("applied u_f [MN]")
-    axes[2].set_xlabel("t [s]")
-    axes[0].legend(fontsize=7, ncol=3)
-    axes[0].set_title(f"{scenario}, seed 0 (omega = {any_tr.omega.tolist()})")
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
 
 
 class BenchmarkInterrupted(KeyboardInterrupt):
@@ -293,11 +269,12 @@ def _stop_pool(ex: ProcessPoolExecutor) -> None:
             p.join(5)
 
 
-def _run_jobs(jobs: list[Job], workers: int):
-    """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order)."""
-    if workers == 1:
+def _run_jobs(jobs: list[Job], workers: int, policies: dict | None = None):
+    """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order). ``policies``:
+    live controllers or factories by controller name (run in this process: they need not pickle)."""
+    if workers == 1 or policies:
         for job in jobs:
-            yield (job, *run_job(job))
+            yield (job, *run_job(job, policy=(policies or {}).get(job.controller)))
         return
     ex = ProcessPoolExecutor(workers, initializer=_init_worker)
     ok = False
@@ -401,9 +378,11 @@ def load_trajectory(path: Path):
 
 def check_controllers(controllers) -> list[str]:
     """The controller names as a list; unknown ones are a ValueError before any job runs
-    (an agent's folder is looked up, not loaded)."""
+    (an agent's folder is looked up, not loaded; an import path ``module:attr`` is imported and
+    its controller built once, for the paper's nominal plant, to check it has ``predict``)."""
     from agents import policies
     from baselines.controllers import CONTROLLERS as BASELINES
+    from riser_gym.evaluation import is_import_path, label_of, load_controller
 
     controllers = [str(c) for c in controllers]
     baselines = sorted(BASELINES) + ["ftc-table1"]
@@ -412,9 +391,13 @@ def check_controllers(controllers) -> list[str]:
     for c in controllers:
         if c in baselines or c in policies.SHIPPED:
             continue
+        if is_import_path(c):  # the explicit opt-in to importing (running) the user's module
+            _IMPORT_LABELS[c] = label_of(load_controller(c), c)
+            continue
         if not Path(c).expanduser().is_dir():
             raise ValueError(f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
-                             f"{list(policies.SHIPPED)} or a run folder")
+                             f"{list(policies.SHIPPED)}, a run folder or your own controller as an import "
+                             "path 'module:attr'")
         policies.model_dir(c)  # a folder named without a path separator is refused there, with a hint
     if len(set(controllers)) < len(controllers):
         raise ValueError(f"controllers={controllers} repeats a name; allowed: each name once")
@@ -476,8 +459,9 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
         "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
         "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
         + compact + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n" + md)
-    plot_bars(summary, scenarios, controllers, out / "bars.png")
-    for scen in scenarios[:2] if s.get("quick") else ("paper", "sign_flip", "intermittent_fault"):
+    plot_bars(summary, scenarios, controllers, out / "bars.png", rows=rows, seconds=secs)
+    for scen in scenarios[:2] if s.get("quick") else ("paper", "sign_flip", "intermittent_fault",
+                                                                 "stuck_actuator"):
         if scen not in scenarios:
             continue
         paths = {c: _trajectory_path(out, Job(c, scen, 0, secs)) for c in controllers}

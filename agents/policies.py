@@ -13,6 +13,7 @@ holds; a run folder is taken only as an explicit path (with a path separator, or
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -52,6 +53,22 @@ def model_dir(name_or_path: str | Path) -> Path:
                      f"pass it as a path, e.g. ./{s}")
 
 
+def make_env(env_kwargs: dict, **overrides):
+    """``gym.make("RiserVessel-v0", **{**env_kwargs, **overrides})``."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401  (registers the env)
+
+    return gym.make("RiserVessel-v0", **{**env_kwargs, **overrides})
+
+
+def _agent_make_env(self, **overrides):
+    """The plain env this agent was trained on: ``gym.make("RiserVessel-v0", **{**self.env_kwargs,
+    **overrides})`` (e.g. ``scenario="sign_flip"``, ``episode_seconds=30``). The frame stack and
+    the frozen observation normalisation are inside the agent, so the env has no wrappers."""
+    return make_env(self.env_kwargs, **overrides)
+
+
 class TrainedAgent:
     """A saved PPO/SAC policy with its frame stack and observation normalisation.
 
@@ -78,6 +95,8 @@ class TrainedAgent:
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = self.config["algo"]
         self._stack = None
+
+    make_env = _agent_make_env
 
     def reset(self, n_envs: int | None = None):
         self._stack = None if n_envs is None else np.zeros((n_envs, self.obs_dim * self.n_stack), np.float32)
@@ -119,5 +138,51 @@ def load_agent(name_or_path: str | Path, trust_pickle: bool = False):
     if "base" in config:
         from agents.sign_adaptive import SignAdaptiveAgent
 
-        return SignAdaptiveAgent(name_or_path, trust_pickle=trust_pickle)
+        agent = SignAdaptiveAgent(name_or_path, trust_pickle=trust_pickle)
+        agent.make_env = _agent_make_env.__get__(agent)  # its env_kwargs: any control direction
+        return agent
     return TrainedAgent(name_or_path, trust_pickle=trust_pickle)
+
+
+def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, torch_threads: int | None = 1,
+             **overrides):
+    """``(model, venv)``: the agent's weights in a real Stable-Baselines3 ``PPO``/``SAC`` model, and
+    the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
+    ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
+    training-only energy shaping), with the training env kwargs updated by ``overrides``.
+
+    The model is ``cls("MlpPolicy", venv, **hyperparams)`` (the run's hyperparameters, CPU) with
+    ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
+    ``venv``'s observations gives the actions of :func:`load_agent` on the raw ones (tested
+    equal). Only plain PPO/SAC agents: a sign-adaptive agent (``ppo_sign``, ``sac_sign``) is not
+    one SB3 model (its base, ``ppo_known``/``sac_known``, is). Its optimizer states and a SAC
+    replay buffer are not shipped: ``model.learn`` continues from the weights, not the run
+    (``riser-gym train --resume`` continues a run).
+    """
+    import torch
+    from safetensors.torch import load
+
+    from agents.train import make_vec_env, split_hyperparams
+
+    folder = model_dir(name_or_path)
+    config = ser.read_config(folder)
+    if "base" in config:
+        raise ValueError(f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {config['base']!r} (a policy "
+                         f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
+                         f"load_sb3({config['base']!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift")
+    if ser.is_legacy(folder):
+        raise ser.legacy_error(folder)
+    if not (folder / ser.POLICY_FILE).exists():
+        raise FileNotFoundError(f"{folder} has no {ser.POLICY_FILE}")
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
+    hp, _, _, _, _ = split_hyperparams(config["hyperparams"])
+    norm_path = folder / ser.NORM_FILE
+    norm_state = json.loads(norm_path.read_text()) if norm_path.exists() else None
+    venv = make_vec_env(int(n_envs), {**config.get("env_kwargs", {}), **overrides},
+                        int(config.get("frame_stack", 1)), None, seed, training=False, norm_state=norm_state)
+    cls = ser._algo_classes()[config["algo"]]
+    model = cls("MlpPolicy", venv, seed=seed, device="cpu", **hp)
+    model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
+    model.policy.set_training_mode(False)
+    return model, venv

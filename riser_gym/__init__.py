@@ -7,6 +7,9 @@
 
     env = gym.make("RiserVessel-v0", scenario="paper")
     venv = gym.make_vec("RiserVessel-v0", num_envs=256)
+
+``riser_gym.evaluate(policy, scenarios=..., seeds=..., compare=("zero", "ftc"))`` runs your own
+controller on the benchmark's scenarios beside the shipped ones (:mod:`riser_gym.evaluation`).
 """
 
 from riser_gym.params import ActuatorParams, FaultSchedule, LoadParams, NumericsParams, RiserParams
@@ -18,6 +21,16 @@ __version__ = "0.1.0"
 
 __all__ = ["ENV_ID", "SCENARIOS", "ActuatorParams", "FaultSchedule", "LoadParams", "NumericsParams",
            "RiserParams", "SimulationDiverged", "Simulator", "TaskSettings", "build_config",
-           "register_envs"]
+           "evaluate", "register_envs"]
 
 register_envs()
+
+
+def __getattr__(name):
+    # riser_gym.evaluate (riser_gym.evaluation.evaluate), imported on first use: the benchmark and
+    # the agents behind it stay out of `import riser_gym`
+    if name == "evaluate":
+        from riser_gym.evaluation import evaluate
+
+        return evaluate
+    raise AttributeError(f"module 'riser_gym' has no attribute {name!r}")

@@ -31,18 +31,24 @@ def cmd_simulate(a):
     import numpy as np
 
     import riser_gym  # noqa: F401
+    from agents.policies import is_agent, load_agent
     from baselines.controllers import make_controller
+    from riser_gym.evaluation import is_import_path, load_controller
     from riser_gym.metrics import episode_metrics, rollout
 
-    env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
-    from agents.policies import is_agent, load_agent
+    if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
+        from baselines.controllers import PlantInfo
 
-    if is_agent(a.controller):
+        env = gym.make("RiserVessel-v0", **{"include_action": True, "scenario": a.scenario,
+                                            "episode_seconds": a.seconds, **_kv(a.set)})  # as the benchmark's
+        policy = load_controller(a.controller, PlantInfo.from_env(env))
+    elif is_agent(a.controller):
 
         policy = load_agent(a.controller)
         env = gym.make("RiserVessel-v0", **{**policy.env_kwargs, "scenario": a.scenario,
                                             "episode_seconds": a.seconds, **_kv(a.set)})
     else:
+        env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
         policy = make_controller(a.controller, env)
     traj = rollout(policy, env, seed=a.seed)
     m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
