@@ -1,7 +1,5 @@
-"""``riser-gym`` console command: simulate, figures, benchmark, train, tune.
-
-``simulate`` needs only the core install; ``benchmark`` and ``train`` need the ``[rl]`` extra.
-"""
+"""The ``riser-gym`` console command (``python -m riser_gym.cli``): simulate, figures, benchmark,
+train, train-sign, convert-run, tune. Every input is checked before any work starts."""
 
 from __future__ import annotations
 
@@ -17,7 +15,7 @@ def _kv(items):
     out = {}
     for it in items or []:
         if "=" not in it:
-            raise SystemExit(f"--set expects key=value, got {it!r}")
+            raise ValueError(f"--set {it!r} is invalid; allowed: key=value pairs, e.g. T=8.11e7")
         k, v = it.split("=", 1)
         try:
             out[k] = ast.literal_eval(v)
@@ -26,30 +24,71 @@ def _kv(items):
     return out
 
 
-def cmd_simulate(a):
+def _figure_path(out: str) -> Path | None:
+    """The figure file of ``simulate --out`` checked before the episode runs (None: no figure)."""
+    if not out:
+        return None
+    path = Path(out)
+    if path.is_dir():
+        raise ValueError(f"--out {out} is a folder; allowed: a figure file path such as {path / 'simulation.png'}")
+    if path.suffix.lower() not in (".png", ".pdf", ".svg"):
+        raise ValueError(f"--out {out} has no figure suffix; allowed: a path ending in .png, .pdf or .svg")
+    _writable_parent(path, "--out")
+    return path
+
+
+def _writable_parent(path: Path, what: str) -> None:
+    import os
+
+    parent = path.resolve().parent
+    if not parent.is_dir():
+        raise ValueError(f"{what} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ValueError(f"{what} {path}: folder {parent} is not writable")
+
+
+def _simulate_policy(a, overrides):
+    """(policy, env) for ``simulate``: the controller name checked before anything runs."""
     import gymnasium as gym
+
+    from agents.policies import SHIPPED, is_path
+    from baselines.controllers import CONTROLLERS, PlantInfo, make_controller
+    from riser_gym.evaluation import is_import_path, load_controller
+
+    base = {"scenario": a.scenario, "episode_seconds": a.seconds}
+    if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
+        env = gym.make("RiserVessel-v0", **{"include_action": True, **base, **overrides})  # as the benchmark's
+        return load_controller(a.controller, PlantInfo.from_env(env)), env
+    if a.controller in CONTROLLERS or a.controller == "ftc-table1":
+        env = gym.make("RiserVessel-v0", **base, **overrides)
+        return make_controller(a.controller, env), env
+    if a.controller in SHIPPED or is_path(a.controller):
+        from agents.policies import load_agent
+
+        policy = load_agent(a.controller)
+        return policy, gym.make("RiserVessel-v0", **{**policy.env_kwargs, **base, **overrides})
+    raise ValueError(f"--controller {a.controller!r} is unknown; allowed: {CONTROLLER_HELP}")
+
+
+def cmd_simulate(a):
     import numpy as np
 
     import riser_gym  # noqa: F401
-    from agents.policies import is_agent, load_agent
-    from baselines.controllers import make_controller
-    from riser_gym.evaluation import is_import_path, load_controller
     from riser_gym.metrics import episode_metrics, rollout
 
-    if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
-        from baselines.controllers import PlantInfo
+    overrides = _kv(a.set)
+    figure = _figure_path(a.out)
+    if a.video:
+        from riser_gym.render import require_video
 
-        env = gym.make("RiserVessel-v0", **{"include_action": True, "scenario": a.scenario,
-                                            "episode_seconds": a.seconds, **_kv(a.set)})  # as the benchmark's
-        policy = load_controller(a.controller, PlantInfo.from_env(env))
-    elif is_agent(a.controller):
-
-        policy = load_agent(a.controller)
-        env = gym.make("RiserVessel-v0", **{**policy.env_kwargs, "scenario": a.scenario,
-                                            "episode_seconds": a.seconds, **_kv(a.set)})
-    else:
-        env = gym.make("RiserVessel-v0", scenario=a.scenario, episode_seconds=a.seconds, **_kv(a.set))
-        policy = make_controller(a.controller, env)
+        try:
+            require_video()
+        except ImportError as e:
+            raise ValueError(f"--video needs the [video] extra: {e}") from None
+        _writable_parent(Path(a.video), "--video")
+        if a.video_every < 1:
+            raise ValueError(f"--video-every {a.video_every} is invalid; allowed: an integer >= 1")
+    policy, env = _simulate_policy(a, overrides)
     traj = rollout(policy, env, seed=a.seed)
     m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
     peak = np.abs(traj.x[:, :, :]).max(axis=(0, 2))
@@ -62,11 +101,19 @@ def cmd_simulate(a):
           f"saturated {100 * m['saturation_fraction']:.1f} % of samples")
     print(f"  quantizer events  {traj.events.tolist()} ({m['quantizer_events_per_s']:.2f} /s)")
     print(f"  episode return    {m['return']:.1f}")
-    if a.out:
+    if figure is not None:
         from baselines.figures import plot_episode
 
-        plot_episode(traj, a.out, title=f"{a.scenario} / {a.controller}")
-        print(f"  figure            {a.out}")
+        plot_episode(traj, figure, title=f"{a.scenario} / {a.controller}")
+        print(f"  figure            {figure}")
+    if a.video:
+        import gymnasium as gym
+
+        from riser_gym.render import record_episode
+
+        venv = gym.make("RiserVessel-v0", render_mode="rgb_array", **env.unwrapped.spec.kwargs)
+        rec = record_episode(venv, policy, a.video, seed=a.seed, every=a.video_every)
+        print(f"  video             {a.video} ({rec['frames']} frames)")
 
 
 def cmd_figures(a):
@@ -138,34 +185,79 @@ def cmd_tune(a):
     tune_main(["--out", a.out] + (["--quick"] if a.quick else []))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="riser-gym", description=__doc__)
-    sub = p.add_subparsers(dest="cmd", required=True)
+DESCRIPTION = """riser-gym: boundary vibration control of a 3-D marine riser (Gymnasium env RiserVessel-v0).
 
-    s = sub.add_parser("simulate", help="run one episode with a controller, print a summary, write a figure")
-    s.add_argument("--scenario", default="paper")
-    s.add_argument("--controller", default="ftc", help="zero, pd, ftc, ftc-table1, a shipped agent (ppo, sac, ppo_sign, sac_sign, "
-                        "ppo_known, sac_known) or a run folder path (./run, runs/ppo)")
-    s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--seconds", type=float, default=200.0)
-    s.add_argument("--out", default="simulation.png", help="figure path ('' for none)")
-    s.add_argument("--set", nargs="*", help="env keyword overrides, e.g. T=8.11e7 omega=(-1,1,1)")
+simulate and figures need only the core install; benchmark, train, train-sign and convert-run
+need the [rl] extra (pip install -e ".[rl]")."""
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Help with each option's default (unless the help states it or there is none)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" not in text and not any(action.default is v for v in (None, False, argparse.SUPPRESS)):
+            text += " (default: %(default)s)"
+        return text
+
+
+def _scenario_names() -> list[str]:
+    from riser_gym.scenarios import SCENARIOS
+
+    return list(SCENARIOS)
+
+
+def _suite_names() -> list[str]:
+    from agents.benchmark import SCENARIO_SUITE
+
+    return list(SCENARIO_SUITE)
+
+
+CONTROLLER_HELP = ("a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
+                   "ppo_sign, sac_sign), a run folder given as a path (./run, runs/ppo) or your own controller "
+                   "as module:attr (imports that module)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="riser-gym", description=DESCRIPTION, formatter_class=_Formatter)
+    sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+
+    def command(name, help_, **kw):
+        return sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter, **kw)
+
+    scen = _scenario_names()
+    s = command("simulate", "run one episode with a controller, print a summary, write a figure (and a video)")
+    s.add_argument("--scenario", default="paper", choices=scen, metavar="NAME", help=f"one of {', '.join(scen)}")
+    s.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
+    s.add_argument("--seed", type=int, default=0, help="reset seed (draws omega's sign in 'paper')")
+    s.add_argument("--seconds", type=float, default=200.0, help="episode length [s]")
+    s.add_argument("--out", default="simulation.png", help="figure file (.png, .pdf or .svg; '' for none)")
+    s.add_argument("--video", default=None, metavar="FILE.mp4",
+                   help="also write a video of the episode (needs pip install -e '.[video]')")
+    s.add_argument("--video-every", type=int, default=2, metavar="K", help="draw every K-th step in the video")
+    s.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None,
+                   help="env keyword overrides, e.g. T=8.11e7 'omega=(-1,1,1)' (values as Python literals)")
     s.set_defaults(fn=cmd_simulate)
 
-    f = sub.add_parser("figures", help="reproduce the paper's Figs. 3-14 as PNG files")
-    f.add_argument("--out", default="figures")
-    f.add_argument("--seed", type=int, default=0)
+    f = command("figures", "reproduce the paper's Figs. 3-14 for this model as PNG files")
+    f.add_argument("--out", default="figures", help="output folder")
+    f.add_argument("--seed", type=int, default=0, help="reset seed")
     f.set_defaults(fn=cmd_figures)
 
-    b = sub.add_parser("benchmark", help="learned vs Nussbaum control over the scenario suite")
-    b.add_argument("--out", default="benchmark_results")
-    b.add_argument("--controllers", default=None, help="comma list (default: zero,pd,ftc,ppo,sac,ppo_sign,sac_sign,ppo_known)")
-    b.add_argument("--scenarios", default=None, help="comma list (default: the whole suite)")
-    b.add_argument("--seeds", type=int, default=None, help="default 5")
-    b.add_argument("--seconds", type=float, default=None, help="episode length [s], default 200")
-    b.add_argument("--workers", type=int, default=None)
-    b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s (CI)")
-    b.add_argument("--no-progress", action="store_true")
+    b = command("benchmark", "learned vs Nussbaum control over the scenario suite (resumable)")
+    b.add_argument("--out", default="benchmark_results", help="output folder (refused if it holds results, "
+                   "unless --resume or --force)")
+    b.add_argument("--controllers", default=None, metavar="LIST",
+                   help="comma list, each " + CONTROLLER_HELP + " (default: zero,pd,ftc,ppo,sac,ppo_sign,"
+                   "sac_sign,ppo_known)")
+    b.add_argument("--scenarios", default=None, metavar="LIST",
+                   help="comma list of suite scenarios (default: all of them): "
+                   + ", ".join(_suite_names()).replace("%", "%%"))
+    b.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 per scenario and controller (default 5)")
+    b.add_argument("--seconds", type=float, default=None, help="episode length [s] (default 200)")
+    b.add_argument("--workers", type=int, default=None, help="processes (default: min(2, CPU count))")
+    b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s episodes (a smoke run)")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = b.add_mutually_exclusive_group()
     g.add_argument("--resume", action="store_true",
                    help="finish the interrupted run in --out (settings from its run.json)")
@@ -173,47 +265,48 @@ def build_parser() -> argparse.ArgumentParser:
                    help="delete the benchmark's own files in --out first (other files stay)")
     b.set_defaults(fn=cmd_benchmark)
 
-    t = sub.add_parser("train", help="train PPO or SAC on the batched env (SB3)")
-    t.add_argument("--algo", choices=["ppo", "sac"], default=None, help="default ppo (a resumed run: its own)")
-    t.add_argument("--scenario", default=None)
+    t = command("train", "train PPO or SAC (Stable-Baselines3) on the batched env; Ctrl-C saves a resumable run")
+    t.add_argument("--algo", choices=["ppo", "sac"], default=None, help="algorithm (default ppo; a resumed run: its own)")
+    t.add_argument("--scenario", default=None, choices=scen, metavar="NAME",
+                   help=f"training scenario (default: agents/configs/env.yml, 'paper'): {', '.join(scen)}")
     t.add_argument("--timesteps", type=float, default=None,
                    help="the run's total steps (default: n_timesteps of the YAML; resumed: the run's budget)")
     t.add_argument("--config", default=None, help="rl-zoo3 YAML (default agents/configs/<algo>.yml)")
-    t.add_argument("--n-envs", type=int, default=None)
-    t.add_argument("--seed", type=int, default=None, help="default 0")
+    t.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: n_envs of the YAML)")
+    t.add_argument("--seed", type=int, default=None, help="training seed (default 0)")
     t.add_argument("--out", default=None, help="run folder (default runs/<algo>)")
     t.add_argument("--eval-freq", type=int, default=None, help="steps between evaluations (default 50000; 0: none)")
     t.add_argument("--checkpoint-freq", type=int, default=None,
                    help="steps between checkpoints (default 200000; 0: none)")
-    t.add_argument("--tensorboard", default=None, help="TensorBoard log folder")
+    t.add_argument("--tensorboard", default=None, help="TensorBoard log folder (needs tensorboard installed)")
     t.add_argument("--resume", nargs="?", const=True, default=None, metavar="RUN",
                    help="continue the run in RUN (or --out): its latest state, with its own settings")
     t.add_argument("--force", action="store_true", help="delete the results of a run already in --out first")
-    t.add_argument("--set", nargs="*", help="env keyword overrides")
-    t.add_argument("--no-progress", action="store_true")
+    t.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None, help="env keyword overrides")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(fn=cmd_train)
 
-    e = sub.add_parser("train-sign", help="train the sign estimator that lifts a known-direction policy "
-                                          "(DAgger; agents/sign_adaptive.py)")
-    e.add_argument("--base", default="ppo_known", help="known-direction agent (shipped name or run folder path)")
-    e.add_argument("--out", default="runs/sign_adaptive")
-    e.add_argument("--iterations", type=int, default=4)
-    e.add_argument("--n-envs", type=int, default=64)
-    e.add_argument("--window", type=int, default=32)
+    e = command("train-sign", "train the sign estimator that lifts a known-direction policy to any direction "
+                              "(DAgger; agents/sign_adaptive.py)")
+    e.add_argument("--base", default="ppo_known", help="known-direction agent: shipped name or run folder path")
+    e.add_argument("--out", default="runs/sign_adaptive", help="output folder")
+    e.add_argument("--iterations", type=int, default=4, help="DAgger rounds")
+    e.add_argument("--n-envs", type=int, default=64, help="episodes per round")
+    e.add_argument("--window", type=int, default=32, help="transitions the estimator looks at")
     e.add_argument("--force", action="store_true", help="delete the results already in --out first")
     e.set_defaults(fn=cmd_train_sign)
 
-    c = sub.add_parser("convert-run", help="convert a legacy pickle-based run folder (model.zip, "
-                                           "vecnormalize.pkl) to the safe format")
-    c.add_argument("run", metavar="LEGACY_DIR")
+    c = command("convert-run", "convert a legacy pickle-based run folder (model.zip, vecnormalize.pkl) to "
+                               "the safe format")
+    c.add_argument("run", metavar="LEGACY_DIR", help="the legacy run folder")
     c.add_argument("--out", required=True, metavar="NEW_DIR", help="new folder for the converted run")
     c.add_argument("--trust-pickle", action="store_true",
                    help="required: reading the legacy files unpickles them, which can run code from that folder")
     c.set_defaults(fn=cmd_convert_run)
 
-    u = sub.add_parser("tune", help="rerun the AdaptiveFTC gain search")
-    u.add_argument("--out", default="tune_results.json")
-    u.add_argument("--quick", action="store_true")
+    u = command("tune", "rerun the AdaptiveFTC gain search")
+    u.add_argument("--out", default="tune_results.json", help="results file")
+    u.add_argument("--quick", action="store_true", help="a small grid (a smoke run)")
     u.set_defaults(fn=cmd_tune)
     return p
 
@@ -222,8 +315,9 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.fn(args)
-    except ValueError as e:
-        print(f"riser-gym: error: {e}", file=sys.stderr)
+    except (ValueError, OSError) as e:  # bad input or an unusable path: one line, no traceback
+        msg = str(e).splitlines()[0] if str(e) else type(e).__name__
+        print(f"riser-gym: error: {msg}", file=sys.stderr)
         return 2
     return 0
 

@@ -443,6 +443,11 @@ def _imageio():
     return iio
 
 
+def require_video() -> None:
+    """ImportError naming the ``[video]`` extra unless imageio with ffmpeg is installed."""
+    _imageio()
+
+
 def write_video(frames, path, fps: float = 30, macro_block_size: int = 2, **kwargs) -> int:
     """Write RGB frames ((H, W, 3) uint8 arrays, a list or any iterable) to a video file.
 

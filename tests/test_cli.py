@@ -16,7 +16,59 @@ def test_simulate_prints_summary_and_writes_figure(tmp_path):
 
 def test_bad_scenario_is_a_clear_error():
     r = run("simulate", "--scenario", "nope", "--out", "")
-    assert r.returncode == 2 and "scenario='nope' is unknown" in r.stderr
+    assert r.returncode == 2 and "invalid choice: 'nope'" in r.stderr and "sign_flip" in r.stderr
+
+
+def _one_line_error(r):
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    return r.returncode == 2 and len(lines) == 1 and lines[0].startswith("riser-gym: error:") and not r.stdout
+
+
+def test_unknown_controller_lists_every_kind_before_any_work(tmp_path):
+    r = run("simulate", "--controller", "nussbaum", "--out", "")
+    assert _one_line_error(r)
+    for name in ("ftc", "ppo_sign", "module:attr", "./run"):
+        assert name in r.stderr
+    out = tmp_path / "b"
+    r = run("benchmark", "--controllers", "zero,nussbaum", "--out", str(out), "--no-progress")
+    assert _one_line_error(r) and "nussbaum" in r.stderr and not (out / "episodes.csv").exists()
+
+
+def test_simulate_output_paths_checked_before_the_episode(tmp_path):
+    for out, match in ((str(tmp_path), "is a folder"), (str(tmp_path / "missing" / "x.png"), "does not exist"),
+                       (str(tmp_path / "x.txt"), "figure suffix")):
+        r = run("simulate", "--seconds", "1", "--out", out)
+        assert _one_line_error(r) and match in r.stderr and "RMS" not in r.stdout
+    r = run("simulate", "--seconds", "1", "--out", "", "--set", "T")
+    assert _one_line_error(r) and "key=value" in r.stderr
+
+
+def test_every_option_has_help_with_its_default():
+    from riser_gym.cli import build_parser
+
+    p = build_parser()
+    sub = next(a for a in p._actions if a.dest == "cmd")
+    for name, cmd in sub.choices.items():
+        for action in cmd._actions:
+            if action.dest == "help":
+                continue
+            assert action.help, f"{name} {action.option_strings} has no help"
+            text = cmd.formatter_class(prog="x")._get_help_string(action)
+            if action.default not in (None, False):
+                assert "default" in text, f"{name} {action.option_strings}: default not shown"
+    text = p.format_help() + "".join(c.format_help() for c in sub.choices.values())
+    assert "``" not in text and ":func:" not in text  # no raw reST
+    assert "heldout_T+20%" in sub.choices["benchmark"].format_help()
+
+
+def test_simulate_writes_a_video(tmp_path):
+    import pytest
+
+    pytest.importorskip("imageio_ffmpeg")
+    video = tmp_path / "ep.mp4"
+    r = run("simulate", "--seconds", "1.2", "--out", "", "--video", str(video), "--video-every", "1")
+    assert r.returncode == 0, r.stderr
+    assert video.stat().st_size > 1000 and "video" in r.stdout
 
 
 def test_figures_written(tmp_path):
