@@ -8,7 +8,7 @@ Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +
 paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
 ``episodes.csv``, ``results.json``, ``summary.md`` (mean and 95 % t-interval), ``bars.png``
-(per-scenario bars) and ``timeseries_<scenario>.png`` (controllers overlaid, seed 0).
+(per-scenario bars) and ``timeseries_<scenario>.png`` (one row per controller, seed 0).
 
 Long runs keep their work: ``run.json`` (the settings) is written first, each finished episode is
 appended to ``episodes.csv`` at once (one complete line per write) and each seed-0 trajectory is
@@ -358,15 +358,28 @@ def _trajectory_path(out: Path, job: Job) -> Path:
     return out / "trajectories" / f"{job.scenario}__{quote(job.controller, safe='')}.npz"
 
 
+#: the scenarios with a timeseries figure (seed 0 of every controller)
+TIMESERIES = ("paper", "sign_flip", "intermittent_fault", "stuck_actuator")
+
+
+def timeseries_scenarios(scenarios, quick=False) -> list[str]:
+    """The scenarios of a run that get ``timeseries_<scenario>.png`` (a quick run: its first two)."""
+    return list(scenarios[:2]) if quick else [sc for sc in TIMESERIES if sc in scenarios]
+
+
 def save_trajectory(traj, path: Path) -> None:
-    """Every field of a :class:`~riser_gym.metrics.Trajectory` as an array in an ``.npz``, atomically."""
+    """Every field of a :class:`~riser_gym.metrics.Trajectory` as an array in an ``.npz``, atomically;
+    of the riser shape ``x`` only the top node (what the timeseries figures draw)."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{f.name: np.asarray(getattr(traj, f.name)) for f in fields(traj)})
+    arrays = {f.name: np.asarray(getattr(traj, f.name)) for f in fields(traj)}
+    arrays["x"] = arrays["x"][:, :, -1:]
+    np.savez_compressed(buf, **arrays)
     atomic_write(path, buf.getvalue())
 
 
 def load_trajectory(path: Path):
-    """A trajectory saved by :func:`save_trajectory` (0-d arrays back to Python scalars)."""
+    """A trajectory saved by :func:`save_trajectory` (0-d arrays back to Python scalars; ``x`` holds
+    the top node only, shape (n, 3, 1))."""
     from riser_gym.metrics import Trajectory
 
     with np.load(path, allow_pickle=False) as z:
@@ -460,10 +473,7 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
         "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
         + compact + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n" + md)
     plot_bars(summary, scenarios, controllers, out / "bars.png", rows=rows, seconds=secs)
-    for scen in scenarios[:2] if s.get("quick") else ("paper", "sign_flip", "intermittent_fault",
-                                                                 "stuck_actuator"):
-        if scen not in scenarios:
-            continue
+    for scen in timeseries_scenarios(scenarios, s.get("quick")):
         paths = {c: _trajectory_path(out, Job(c, scen, 0, secs)) for c in controllers}
         trajs = {c: load_trajectory(p) for c, p in paths.items() if p.is_file()}
         if trajs:
@@ -525,10 +535,11 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
           f"{'es' if workers > 1 else ''})", flush=True)
     t0 = time.time()
     runs = _run_jobs(todo, workers)
+    plotted = timeseries_scenarios(s["scenarios"], s.get("quick"))
     bar = tqdm(total=len(jobs), initial=len(done), desc="benchmark", disable=not progress)
     try:
         for job, m, traj in runs:
-            if traj is not None:
+            if traj is not None and job.scenario in plotted:
                 save_trajectory(traj, _trajectory_path(out, job))
             names = _episode_fields(m)
             if header_line is None:
