@@ -33,9 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-N_OBS = 12  # boundary observation; the env's obs[12:15] is the last clipped action
-# the observation with f and g exchanged (4 boundary values per direction, then the action)
-_SWAP_FG = np.r_[4:8, 0:4, 8:12, 13, 12, 14]
+from riser_gym import observation
+
+N_OBS = observation.N_BOUNDARY  # boundary observation; the env's obs[12:15] is the last clipped action
+# the observation with f and g exchanged (boundary values, then the action)
+_SWAP_FG = observation.swap_fg(include_action=True)
 
 
 def _torch():

@@ -50,8 +50,10 @@ class PlantInfo:
 
     def measurements(self, obs):
         """(x_l, x'_l, v_l) [m, -, m/s], each (n, 3), from the scaled boundary observation."""
-        o = np.asarray(obs, dtype=np.float64).reshape(-1, np.shape(obs)[-1])[:, :12].reshape(-1, 3, 4)
-        return (o[:, :, 0] * self.x_scale, o[:, :, 1] * self.x_scale / self.l, o[:, :, 2] * self.v_scale)
+        from riser_gym.observation import decode
+
+        m = decode(np.reshape(obs, (-1, np.shape(obs)[-1])), self.x_scale, self.v_scale, self.l)
+        return m["displacement"], m["slope"], m["velocity"]
 
 
 class Controller:

@@ -34,10 +34,10 @@ def measure(n_cells: int, n_envs: int, seconds: float) -> dict:
     while time.perf_counter() - t0 < seconds:
         for _ in range(20):
             sim.step(cmd)
-            subs += int(sim.nsub.sum())
+            subs += int(sim.substeps_taken.sum())
         steps += 20
     dt = time.perf_counter() - t0
-    return {"n_cells": n_cells, "n_envs": n_envs, "substeps": int(sim.nsub[0]),
+    return {"n_cells": n_cells, "n_envs": n_envs, "substeps": int(sim.substeps_taken[0]),
             "node_substeps_per_s": subs * n_cells / dt, "control_steps_per_s": steps * n_envs / dt}
 
 

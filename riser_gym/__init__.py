@@ -12,14 +12,22 @@
 controller on the benchmark's scenarios beside the shipped ones (:mod:`riser_gym.evaluation`).
 """
 
-from riser_gym.params import ActuatorParams, FaultSchedule, LoadParams, NumericsParams, RiserParams
+from riser_gym.params import (
+    ActuatorParams,
+    FaultSchedule,
+    InvalidArgument,
+    LoadParams,
+    NumericsParams,
+    RiserParams,
+    TaskSettings,
+)
 from riser_gym.registration import ENV_ID, register_envs
 from riser_gym.scenarios import SCENARIOS, build_config
-from riser_gym.simulator import SimulationDiverged, Simulator, TaskSettings
+from riser_gym.simulator import SimulationDiverged, Simulator
 
 __version__ = "0.1.0"
 
-__all__ = ["ENV_ID", "SCENARIOS", "ActuatorParams", "FaultSchedule", "LoadParams", "NumericsParams",
+__all__ = ["ENV_ID", "SCENARIOS", "ActuatorParams", "FaultSchedule", "InvalidArgument", "LoadParams", "NumericsParams",
            "RiserParams", "SimulationDiverged", "Simulator", "TaskSettings", "build_config",
            "evaluate", "register_envs"]
 

@@ -12,7 +12,7 @@ directory:
 ``<tag>`` hashes the package sources, the numba version and the numba flags that change the
 generated code (``NUMBA_BOUNDSCHECK``, fastmath, debug), which numba's own cache key leaves out.
 If no folder qualifies, caching is off, with one warning. ``RISER_GYM_NO_CACHE=1`` turns it off
-silently. The chosen folder is set as ``numba.config.CACHE_DIR`` for the process.
+silently. Nothing of this happens at import: :func:`ensure_cache` runs before the first compile.
 """
 
 from __future__ import annotations
@@ -97,13 +97,35 @@ def _cache_dir() -> str | None:
     return None
 
 
-CACHE_DIR = _cache_dir()
-CACHE = CACHE_DIR is not None
-if CACHE:
-    numba.config.CACHE_DIR = CACHE_DIR
+_DISPATCHERS: list = []
+_STATE: dict = {}
+
+
+def ensure_cache() -> str | None:
+    """Choose the cache folder (once per process) and turn caching on for every riser_gym
+    function; returns the folder or None (caching off). Called before the first compile (by
+    :class:`~riser_gym.simulator.Simulator` and the actuator components), so importing riser_gym
+    touches no folder. The folder becomes ``numba.config.CACHE_DIR`` for the process."""
+    if "dir" not in _STATE:
+        _STATE["dir"] = _cache_dir()
+        if _STATE["dir"] is not None:
+            numba.config.CACHE_DIR = _STATE["dir"]
+    if _STATE["dir"] is not None:
+        while _DISPATCHERS:
+            _DISPATCHERS.pop().enable_caching()
+    return _STATE["dir"]
 
 
 def njit(*args, **kwargs):
-    """``numba.njit`` with ``cache`` set by the probe above (serial unless asked otherwise)."""
-    kwargs.setdefault("cache", CACHE)
-    return numba.njit(*args, **kwargs)
+    """``numba.njit``; on-disk caching is switched on by :func:`ensure_cache` before first use."""
+    if args and callable(args[0]) and len(args) == 1 and not kwargs:
+        return njit()(args[0])
+
+    def wrap(fn):
+        disp = numba.njit(**kwargs)(fn)
+        _DISPATCHERS.append(disp)
+        if _STATE.get("dir"):
+            ensure_cache()
+        return disp
+
+    return wrap

@@ -22,35 +22,8 @@ import math
 
 import numpy as np
 
-from riser_gym._jit import njit
-from riser_gym.layout import (
-    A_BASE,
-    A_FLIP,
-    A_OMEGA,
-    A_QUANT,
-    A_RHO,
-    A_UF,
-    A_UH,
-    A_UM,
-    A_UMIN,
-    I_EVENTS,
-    I_FAULT,
-    I_FAULTV,
-    I_LAST,
-    I_QCODE,
-    I_SATN,
-    LAST_APPLIED,
-    LAST_CMD,
-    LAST_FORCE,
-    LAST_QUANT,
-    LAST_SAT,
-    MAX_WINDOWS,
-    N_ACT,
-    N_INFO,
-    N_PARAM,
-    W_BASE,
-    W_SIZE,
-)
+from riser_gym._jit import ensure_cache, njit
+from riser_gym.layout import LAST, N_INFO, N_PARAM, A, I, W, info_slice, pack_actuators, pack_schedule
 from riser_gym.params import ActuatorParams, FaultSchedule
 
 
@@ -135,18 +108,18 @@ def quantize_code(u, code_prev, u_min, rho):
 
 @njit
 def schedule_active(t, p, base):
-    """Is the fault schedule stored at ``p[base:base + W_SIZE]`` active at t?
+    """Is the fault schedule stored at ``p[base:base + W.size]`` active at t?
 
-    Block: (t_on, t_off) x MAX_WINDOWS, n_windows, period, on_time, start.
+    Block: (t_on, t_off) x W.max_windows, n_windows, period, on_time, start.
     """
-    n = int(p[base + 2 * MAX_WINDOWS])
+    n = int(p[base + W.n_windows])
     for k in range(n):
         if p[base + 2 * k] <= t < p[base + 2 * k + 1]:
             return True
-    period = p[base + 2 * MAX_WINDOWS + 1]
-    start = p[base + 2 * MAX_WINDOWS + 3]
+    period = p[base + W.period]
+    start = p[base + W.start]
     if period > 0.0 and t >= start:
-        return ((t - start) % period) < p[base + 2 * MAX_WINDOWS + 2]
+        return ((t - start) % period) < p[base + W.on_time]
     return False
 
 
@@ -164,29 +137,29 @@ def actuate(u_d, t, p, d, info):
     block) and returns the force on the vessel omega(t) (u_h(t) Q(sat(u_d)) + u_f(t)) [N]
     (without the vessel disturbance).
     """
-    a0 = A_BASE + N_ACT * d
-    u_M = p[a0 + A_UM]
+    a0 = A.base + A.stride * d
+    u_M = p[a0 + A.u_M]
     u_s = saturate(u_d, u_M)
     if abs(u_d) >= u_M:
-        info[I_SATN + d] += 1.0
-    if p[a0 + A_QUANT] != 0.0:
-        prev = int(info[I_QCODE + d])
-        code = quantize_code(u_s, prev, p[a0 + A_UMIN], p[a0 + A_RHO])
+        info[I.saturated + d] += 1.0
+    if p[a0 + A.quantize] != 0.0:
+        prev = int(info[I.qcode + d])
+        code = quantize_code(u_s, prev, p[a0 + A.u_min], p[a0 + A.rho])
         if code != prev:
-            info[I_EVENTS + d] += 1.0
-        info[I_QCODE + d] = code
-        mag = level_magnitude(code, p[a0 + A_UMIN], p[a0 + A_RHO])
+            info[I.events + d] += 1.0
+        info[I.qcode + d] = code
+        mag = level_magnitude(code, p[a0 + A.u_min], p[a0 + A.rho])
         u_q = mag if code > 0 else -mag
     else:
         u_q = u_s
     u_h, u_f, om = fault_state(t, p, d, info)
     u_a = u_h * u_q + u_f
     force = om * u_a
-    info[I_LAST + 3 * LAST_CMD + d] = u_d
-    info[I_LAST + 3 * LAST_SAT + d] = u_s
-    info[I_LAST + 3 * LAST_QUANT + d] = u_q
-    info[I_LAST + 3 * LAST_APPLIED + d] = u_a
-    info[I_LAST + 3 * LAST_FORCE + d] = force
+    info[I.last + 3 * LAST.command + d] = u_d
+    info[I.last + 3 * LAST.saturated + d] = u_s
+    info[I.last + 3 * LAST.quantized + d] = u_q
+    info[I.last + 3 * LAST.applied + d] = u_a
+    info[I.last + 3 * LAST.force + d] = force
     return force
 
 
@@ -194,17 +167,17 @@ def actuate(u_d, t, p, d, info):
 def fault_state(t, p, d, info):
     """Direction d's faults and gain at time t: (u_h(t), u_f(t) [N], omega(t)), also written to
     ``info`` (the active flags, the values, omega)."""
-    a0 = A_BASE + N_ACT * d
-    uh_on = schedule_active(t, p, W_BASE + W_SIZE * d)
-    uf_on = schedule_active(t, p, W_BASE + W_SIZE * (3 + d))
-    u_h = p[a0 + A_UH] if uh_on else 1.0
-    u_f = p[a0 + A_UF] if uf_on else 0.0
-    om = gain_at(t, p[a0 + A_OMEGA], p[a0 + A_FLIP])
-    info[I_FAULT + d] = 1.0 if uh_on else 0.0
-    info[I_FAULT + 3 + d] = 1.0 if uf_on else 0.0
-    info[I_FAULT + 6 + d] = om
-    info[I_FAULTV + d] = u_h
-    info[I_FAULTV + 3 + d] = u_f
+    a0 = A.base + A.stride * d
+    uh_on = schedule_active(t, p, W.base + W.size * d)
+    uf_on = schedule_active(t, p, W.base + W.size * (3 + d))
+    u_h = p[a0 + A.u_h] if uh_on else 1.0
+    u_f = p[a0 + A.u_f] if uf_on else 0.0
+    om = gain_at(t, p[a0 + A.omega], p[a0 + A.omega_flip_time])
+    info[I.fault_active + d] = 1.0 if uh_on else 0.0
+    info[I.fault_active + 3 + d] = 1.0 if uf_on else 0.0
+    info[I.omega + d] = om
+    info[I.fault_u_h + d] = u_h
+    info[I.fault_u_f + d] = u_f
     return u_h, u_f, om
 
 
@@ -216,28 +189,6 @@ def actuate_batch(commands, t, P, info, force):
             force[b, d] = actuate(commands[b, d], t[b], P[b], d, info[b])
 
 
-# ---- packing parameters into a P row ------------------------------------------------------
-
-def pack_schedule(s: FaultSchedule, out) -> None:
-    """Write one schedule into its W_SIZE block."""
-    out[:] = 0.0
-    for k, (a, b) in enumerate(s.windows):
-        out[2 * k] = a
-        out[2 * k + 1] = b
-    out[2 * MAX_WINDOWS:] = (len(s.windows), s.period, s.on_time, s.start)
-
-
-def pack_actuators(p: ActuatorParams, omega, action_scale, row) -> None:
-    """Write one env's actuator parameters and fault schedules into its P row."""
-    for d in range(3):
-        a0 = A_BASE + N_ACT * d
-        row[a0:a0 + N_ACT] = (p.u_M[d], float(p.quantize), p.rho, p.u_min, p.u_h[d], p.u_f[d],
-                              omega[d], p.omega_flip_time[d], action_scale[d])
-        for kind, sched in enumerate((p.u_h_schedule[d], p.u_f_schedule[d])):
-            base = W_BASE + W_SIZE * (3 * kind + d)
-            pack_schedule(sched, row[base:base + W_SIZE])
-
-
 # ---- Python components over the same functions --------------------------------------------
 
 class Saturation:
@@ -246,6 +197,7 @@ class Saturation:
     stateful = False
 
     def __init__(self, u_M: float):
+        ensure_cache()
         self.u_M = ActuatorParams(u_M=u_M).u_M[0]
 
     def __call__(self, u: float) -> float:
@@ -268,6 +220,7 @@ class HysteresisQuantizer:
     stateful = True
 
     def __init__(self, rho: float = 0.6, u_min: float = 2e3):
+        ensure_cache()
         p = ActuatorParams(rho=rho, u_min=u_min)
         self.rho, self.u_min, self.delta = p.rho, p.u_min, p.delta
         self.reset()
@@ -302,17 +255,18 @@ class Fault:
 
     def __init__(self, u_h: float = 0.7, u_f: float = 100.0,
                  u_h_schedule: FaultSchedule | None = None, u_f_schedule: FaultSchedule | None = None):
+        ensure_cache()
         p = ActuatorParams(u_h=u_h, u_f=u_f,
                            u_h_schedule=u_h_schedule or FaultSchedule.always(),
                            u_f_schedule=u_f_schedule or FaultSchedule.always())
         self.u_h, self.u_f = p.u_h[0], p.u_f[0]
-        self._row = np.zeros(2 * W_SIZE)
-        pack_schedule(p.u_h_schedule[0], self._row[:W_SIZE])
-        pack_schedule(p.u_f_schedule[0], self._row[W_SIZE:])
+        self._row = np.zeros(2 * W.size)
+        pack_schedule(p.u_h_schedule[0], self._row[:W.size])
+        pack_schedule(p.u_f_schedule[0], self._row[W.size:])
 
     def __call__(self, u: float, t: float) -> float:
         uh_on = schedule_active(t, self._row, 0)
-        uf_on = schedule_active(t, self._row, W_SIZE)
+        uf_on = schedule_active(t, self._row, W.size)
         return (self.u_h if uh_on else 1.0) * u + (self.u_f if uf_on else 0.0)
 
     def reset(self):
@@ -325,6 +279,7 @@ class UnknownGain:
     stateful = False
 
     def __init__(self, omega: float = 1.0, flip_time: float = math.inf):
+        ensure_cache()
         p = ActuatorParams(omega=omega, omega_flip_time=flip_time)
         self.omega, self.flip_time = p.omega[0], p.omega_flip_time[0]
 
@@ -344,6 +299,7 @@ class ActuatorChain:
     """
 
     def __init__(self, params: ActuatorParams | None = None, n_envs: int = 1, action_scale=None):
+        ensure_cache()
         params = params or ActuatorParams()
         omega = params.omega if params.omega is not None else (1.0, 1.0, 1.0)
         scale = np.broadcast_to(action_scale if action_scale is not None else params.u_M, (3,))
@@ -356,9 +312,9 @@ class ActuatorChain:
     def reset(self):
         self.info = np.zeros((self.n_envs, N_INFO))
 
-    events = property(lambda self: self.info[:, I_EVENTS:I_EVENTS + 3].astype(np.int64))
-    saturated = property(lambda self: self.info[:, I_SATN:I_SATN + 3].astype(np.int64))
-    last = property(lambda self: self.info[:, I_LAST:I_LAST + 15].reshape(self.n_envs, 5, 3))
+    events = property(lambda self: self.info[:, info_slice("events")].astype(np.int64))
+    saturated = property(lambda self: self.info[:, info_slice("saturated")].astype(np.int64))
+    last = property(lambda self: self.info[:, info_slice("last")].reshape(self.n_envs, 5, 3))
 
     def step(self, commands, t) -> np.ndarray:
         commands = np.asarray(commands, dtype=np.float64).reshape(self.n_envs, 3)

@@ -9,12 +9,13 @@ import numpy as np
 from gymnasium import spaces
 
 from riser_gym import layout as Y
-from riser_gym.info import full_info_and_reward, info_and_reward
+from riser_gym._jit import ensure_cache
+from riser_gym.info import single_builder
 from riser_gym.initial import initial_state
 from riser_gym.params import InvalidArgument, choice
-from riser_gym.physics import kernel as K
+from riser_gym.physics.forces import max_frequency, substeps_for
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
-from riser_gym.simulator import Simulator, pack_params
+from riser_gym.simulator import Simulator
 
 _FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
 
@@ -23,7 +24,7 @@ def checked_actions(action, shape) -> np.ndarray:
     """``action`` as a C-contiguous float array of ``shape``; InvalidArgument naming what is allowed.
 
     Real numbers only (integer or floating dtypes; bool, complex, datetime, strings and objects
-    are refused). Finiteness is checked by the kernel (:func:`~riser_gym.physics.kernel.act_batch`),
+    are refused). Finiteness is checked by the kernel (:func:`~riser_gym.kernel.act_batch`),
     which then leaves the state untouched; :func:`not_finite` builds that error.
     """
     a = action
@@ -60,11 +61,12 @@ def checked_seed(seed, name: str = "seed"):
 def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
     """InvalidArgument if the initial state needs more substeps per control period than the cap
     ``max_substeps`` (the episode could not take a single step)."""
+    ensure_cache()
     row = np.zeros(Y.N_PARAM)
-    pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
-    w = K.max_frequency(x0, cfg.numerics.n_cells, row[Y.P_DZ], row[Y.P_M_LIN], row[Y.P_M_VES], row[Y.P_T],
-                        row[Y.P_EA], row[Y.P_EI])
-    if K.substeps_for(w, row) < 0:
+    Y.pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
+    P = Y.P
+    w = max_frequency(x0, cfg.numerics.n_cells, row[P.dz], row[P.m], row[P.M], row[P.T], row[P.EA], row[P.EI])
+    if substeps_for(w, row) < 0:
         n = cfg.numerics
         need = w * n.control_period / (2.0 * n.cfl_safety)
         raise InvalidArgument(
@@ -72,12 +74,6 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
             f"omega_max = {w:.3g} rad/s from T={riser.T:g}, EA={riser.EA:g}, EI={riser.EI:g}, m={riser.m:g}, "
             f"M={riser.M:g}, n_cells={n.n_cells}); allowed: at most max_substeps={n.max_substeps} (lower "
             "the stiffness, n_cells or control_period, or raise max_substeps up to 100000)")
-
-
-def termination_cost(task) -> float:
-    """Per-step cost charged for every step left when an episode terminates early."""
-    ratio = task.max_displacement / task.x_scale
-    return float((task.w_riser + task.w_top) * ratio * ratio)
 
 
 def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator,
@@ -207,16 +203,13 @@ class RiserVesselEnv(gym.Env):
                                               control_period=control_period, **kwargs)
         self.render_mode = render_mode
         cfg = self.config
-        self.sim = Simulator(1, cfg.numerics, cfg.task)
-        self._term_cost = termination_cost(cfg.task)
+        self.sim = Simulator(1, cfg.numerics, cfg.task, episode_steps=cfg.max_episode_steps)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         b = cfg.task.obs_bound
         self.observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
         self.episode_params = None
-        self._steps = 0
         self._limit = cfg.max_episode_steps
         self._renderer = None
-        self._info = full_info_and_reward if cfg.info == "full" else info_and_reward
         self._bind_rows()
         # refuse a nominal plant too stiff to integrate now rather than at reset
         x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
@@ -226,6 +219,7 @@ class RiserVesselEnv(gym.Env):
         # bound once: the step reads env 0's rows of the simulator's arrays (never reallocated)
         # and calls the kernel compiled for its action dtype directly (bound on first use)
         self._info_row, self._obs_row = self.sim.info[0], self.sim.obs[0]
+        self._info = single_builder(self.config.info)
         self._acts = {}
 
     # ---- Gymnasium API ----------------------------------------------------------------
@@ -238,7 +232,6 @@ class RiserVesselEnv(gym.Env):
         except BaseException:
             self._np_random, self._np_random_seed = before
             raise
-        self._steps = 0
         return self._obs_row.copy(), self._info(self._info_row)[0]
 
     def step(self, action):
@@ -248,14 +241,11 @@ class RiserVesselEnv(gym.Env):
             act = self._acts[a.dtype] = self.sim.compiled_act(a)
         if not act(a):
             raise not_finite(action)
-        self._steps += 1
-        info, reward = self._info(self._info_row)
+        info, reward, steps = self._info(self._info_row)
         terminated = info["diverged"] or info["unsafe"]
-        if terminated:
-            reward -= self._term_cost * max(0, self._limit - self._steps)
         if self.render_mode == "human":
             self.render()
-        return self._obs_row.copy(), reward, terminated, self._steps >= self._limit and not terminated, info
+        return self._obs_row.copy(), reward, terminated, steps >= self._limit and not terminated, info
 
     @property
     def spec(self):
@@ -289,7 +279,8 @@ class RiserVesselEnv(gym.Env):
     def __getstate__(self):
         state = self.__dict__.copy()
         state["_renderer"] = None
-        del state["_info_row"], state["_obs_row"], state["_acts"]  # rebound after unpickling
+        for name in ("_info_row", "_obs_row", "_acts", "_info"):  # rebound after unpickling
+            del state[name]
         return state
 
     def __setstate__(self, state):

@@ -1,98 +1,121 @@
-"""The ``info`` of the envs, read from the kernel's info block (positions in :mod:`riser_gym.layout`).
+"""The ``info`` schema of the envs: one key table, read from the kernel's info block.
 
-Two levels (the env's ``info=`` argument):
-
-* ``"standard"`` (default): time, energy, top displacement, peak deflection, commanded and applied
-  force, quantizer events, the fault state (effectiveness u_h(t), bias u_f(t), omega(t)), the
-  reward terms, the termination reason;
-* ``"full"``: also the saturated and quantized commands, the saturation counts, the fault
-  schedules' on/off flags and the substeps.
-
-The single env builds a dict every step, and each entry costs time (the standard info is about
-1.7 us of a 5.3 us step, the full one 3.3 us), so the diagnostics that only a study of the
-actuator chain needs are opt-in.
-:func:`info_arrays` gives the info of all envs of a simulator as arrays with a leading env axis
-(the vector env); :func:`info_and_reward` one env's dict (the single env).
+Two levels (the env's ``info=`` argument): ``"standard"`` (default) and ``"full"`` (adds the
+diagnostics that only a study of the actuator chain needs). :data:`KEYS` lists every key with
+the info-block entry it comes from, its kind and its level; from it this module builds the single
+env's dict (:func:`single_builder`: Python numbers and fresh arrays) and the vector env's arrays
+with a leading env axis (:func:`info_arrays`). Units: see the env docstring.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from collections.abc import Callable
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from riser_gym import layout as Y
 
+
+class Key(NamedTuple):
+    name: str
+    entry: str  # the info-block entry (riser_gym.layout.INFO_FIELDS)
+    part: slice | None  # the part of the entry (None: all of it)
+    kind: str  # "float", "int", "array", "int_array", "flags", "status"
+    level: str  # "standard" or "full"
+    status: int = 0  # for kind "status": the status code it flags
+
+
+def _row(k):  # row k of the 5 x 3 ``last`` entry
+    return slice(3 * k, 3 * k + 3)
+
+
+KEYS = (
+    Key("t", "t", None, "float", "standard"),
+    Key("energy", "energy", None, "float", "standard"),
+    Key("top", "top", None, "array", "standard"),
+    Key("max_deflection", "max_deflection", None, "float", "standard"),
+    Key("u_command", "last", _row(Y.LAST.command), "array", "standard"),
+    Key("u_applied", "last", _row(Y.LAST.applied), "array", "standard"),
+    Key("quantizer_events", "events", None, "int_array", "standard"),
+    Key("fault_u_h", "fault_u_h", None, "array", "standard"),
+    Key("fault_u_f", "fault_u_f", None, "array", "standard"),
+    Key("omega", "omega", None, "array", "standard"),
+    Key("reward_riser", "reward_riser", None, "float", "standard"),
+    Key("reward_top", "reward_top", None, "float", "standard"),
+    Key("reward_effort", "reward_effort", None, "float", "standard"),
+    Key("diverged", "status", None, "status", "standard", Y.DIVERGED),
+    Key("unsafe", "status", None, "status", "standard", Y.UNSAFE),
+    Key("u_saturated", "last", _row(Y.LAST.saturated), "array", "full"),
+    Key("u_quantized", "last", _row(Y.LAST.quantized), "array", "full"),
+    Key("saturated_samples", "saturated", None, "int_array", "full"),
+    Key("fault_u_h_active", "fault_active", slice(0, 3), "flags", "full"),
+    Key("fault_u_f_active", "fault_active", slice(3, 6), "flags", "full"),
+    Key("substeps", "substeps", None, "int", "full"),
+)
 INFO_LEVELS = ("standard", "full")
 #: the keys that ``info="full"`` adds to the standard ones
-FULL_ONLY = ("u_saturated", "u_quantized", "saturated_samples", "fault_u_h_active", "fault_u_f_active",
-             "substeps")
+FULL_ONLY = tuple(k.name for k in KEYS if k.level == "full")
 
-_TOP = slice(Y.I_TOP, Y.I_TOP + 3)
-_CMD, _SAT, _QNT, _APP = (slice(Y.I_LAST + 3 * k, Y.I_LAST + 3 * k + 3) for k in range(4))
-_FLAGS = slice(Y.I_FAULT, Y.I_FAULT + 6)
-_OMEGA = slice(Y.I_FAULT + 6, Y.I_FAULT + 9)
-_UH, _UF = slice(Y.I_FAULTV, Y.I_FAULTV + 3), slice(Y.I_FAULTV + 3, Y.I_FAULTV + 6)
-_EVENTS = slice(Y.I_EVENTS, Y.I_EVENTS + 3)
-_SATN = slice(Y.I_SATN, Y.I_SATN + 3)
-_T, _E, _MAXD, _REW, _RR, _RT, _RE, _NSUB, _STATUS = (Y.I_T, Y.I_ENERGY, Y.I_MAXD, Y.I_REW, Y.I_REW + 1,
-                                                      Y.I_REW + 2, Y.I_REW + 3, Y.I_NSUB, Y.I_STATUS)
-_DIVERGED, _UNSAFE = float(Y.DIVERGED), float(Y.UNSAFE)
+
+def keys(level: str = "standard") -> tuple[Key, ...]:
+    return tuple(k for k in KEYS if k.level == "standard" or level == "full")
+
+
+def _columns(k: Key) -> slice:
+    sl = Y.info_slice(k.entry)
+    if k.part is None:
+        return sl
+    return slice(sl.start + k.part.start, sl.start + k.part.stop)
+
+
+def _single_expr(k: Key) -> str:
+    sl = _columns(k)
+    if k.kind in ("float", "int", "status"):
+        assert sl.stop - sl.start == 1 and sl.start < Y.N_SCALARS, k
+        if k.kind == "float":
+            return f"s[{sl.start}]"
+        if k.kind == "int":
+            return f"int(s[{sl.start}])"
+        return f"s[{sl.start}] == {float(k.status)!r}"
+    arr = f"c[{sl.start}:{sl.stop}]"
+    return {"array": arr, "int_array": f"{arr}.astype(int)", "flags": f"{arr} > 0"}[k.kind]
+
+
+@functools.cache
+def single_builder(level: str = "standard") -> Callable[[np.ndarray], tuple[dict[str, Any], float, int]]:
+    """``build(info_row) -> (info, reward, steps)`` for one env's info block: the dict of the keys
+    of ``level`` (scalars as Python numbers, arrays fresh: views of one copy of the block), the
+    step's reward and the steps since the reset. Generated from :data:`KEYS` as one dict display,
+    because it runs at every env step."""
+    items = ", ".join(f"{k.name!r}: {_single_expr(k)}" for k in keys(level))
+    src = (f"def build(row):\n    c = row.copy()\n    s = c[:{Y.N_SCALARS}].tolist()\n"
+           f"    return {{{items}}}, s[{Y.I.reward}], int(s[{Y.I.steps}])\n")
+    namespace: dict = {}
+    exec(compile(src, f"<riser_gym.info {level}>", "exec"), namespace)  # our own table, no user input
+    build = namespace["build"]
+    build.__doc__ = f"The {level} info, the reward and the steps of one env (riser_gym.info.single_builder)."
+    return build
 
 
 def info_arrays(info: np.ndarray, level: str = "standard") -> dict[str, np.ndarray]:
-    """The info of all envs from their info blocks ``info`` (n_envs, N_INFO), as fresh arrays."""
+    """The info of all envs from their info blocks ``info`` (n_envs, N_INFO), as fresh arrays with
+    a leading env axis."""
     c = info.copy()
-    st = c[:, _STATUS]
-    out = {
-        "t": c[:, _T], "energy": c[:, _E], "top": c[:, _TOP], "max_deflection": c[:, _MAXD],
-        "u_command": c[:, _CMD], "u_applied": c[:, _APP],
-        "quantizer_events": c[:, _EVENTS].astype(np.int64),
-        "fault_u_h": c[:, _UH], "fault_u_f": c[:, _UF], "omega": c[:, _OMEGA],
-        "reward_riser": c[:, _RR], "reward_top": c[:, _RT], "reward_effort": c[:, _RE],
-        "diverged": st == _DIVERGED, "unsafe": st == _UNSAFE,
-    }
-    if level == "full":
-        on = c[:, _FLAGS] > 0
-        out.update(u_saturated=c[:, _SAT], u_quantized=c[:, _QNT],
-                   saturated_samples=c[:, _SATN].astype(np.int64), fault_u_h_active=on[:, :3],
-                   fault_u_f_active=on[:, 3:], substeps=c[:, _NSUB].astype(np.int64))
+    out = {}
+    for k in keys(level):
+        sl = _columns(k)
+        if k.kind == "float":
+            out[k.name] = c[:, sl.start]
+        elif k.kind == "int":
+            out[k.name] = c[:, sl.start].astype(np.int64)
+        elif k.kind == "status":
+            out[k.name] = c[:, sl.start] == float(k.status)
+        elif k.kind == "array":
+            out[k.name] = c[:, sl]
+        elif k.kind == "int_array":
+            out[k.name] = c[:, sl].astype(np.int64)
+        else:
+            out[k.name] = c[:, sl] > 0
     return out
-
-
-_POS = (_TOP, _CMD, _APP, _EVENTS, _UH, _UF, _OMEGA, _STATUS, _DIVERGED, _UNSAFE)
-assert (_T, _E, _MAXD, _REW, _RR, _RT, _RE) == tuple(range(7))  # the leading scalars, read in one go
-
-
-def info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
-    """One env's standard info dict (keys and units: the env docstring) and its reward before any
-    termination cost, from its info block ``info_row``.
-
-    Scalars are Python numbers; the arrays are fresh every call (views of one new copy of the
-    block, never of the simulator's state), as Gymnasium asks. This runs once per env step, so
-    it binds the positions locally and allocates as little as it can.
-    """
-    return _standard(info_row.copy())
-
-
-def _standard(c: np.ndarray) -> tuple[dict[str, Any], float]:
-    TOP, CMD, APP, EVENTS, UH, UF, OMEGA, STATUS, DIV, UNSAFE = _POS
-    t, energy, maxd, reward, r_riser, r_top, r_effort = c[:7].tolist()
-    st = c.item(STATUS)
-    return {
-        "t": t, "energy": energy, "top": c[TOP], "max_deflection": maxd,
-        "u_command": c[CMD], "u_applied": c[APP], "quantizer_events": c[EVENTS].astype(int),
-        "fault_u_h": c[UH], "fault_u_f": c[UF], "omega": c[OMEGA],
-        "reward_riser": r_riser, "reward_top": r_top, "reward_effort": r_effort,
-        "diverged": st == DIV, "unsafe": st == UNSAFE,
-    }, reward
-
-
-def full_info_and_reward(info_row: np.ndarray) -> tuple[dict[str, Any], float]:
-    """:func:`info_and_reward` plus the keys in :data:`FULL_ONLY` (``info="full"``)."""
-    c = info_row.copy()
-    info, reward = _standard(c)
-    on = c[_FLAGS].astype(bool)  # the flags are exactly 0.0 or 1.0
-    info.update(u_saturated=c[_SAT], u_quantized=c[_QNT], saturated_samples=c[_SATN].astype(int),
-                fault_u_h_active=on[:3], fault_u_f_active=on[3:], substeps=int(c.item(_NSUB)))
-    return info, reward

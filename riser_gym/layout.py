@@ -1,55 +1,180 @@
-"""Column layout of the packed per-env arrays the numba kernel works on.
+"""Layout of the packed per-env arrays the numba kernel works on, generated from the records.
 
-Each env b owns one row of three arrays, so one kernel call takes few arguments:
+Each env b owns one row of three arrays, so a kernel call takes few arguments:
 
-* ``P[b]`` (float64, ``N_PARAM``): parameters: physics, loads, task, actuators, fault schedules;
-* ``S[b]`` (float64, ``11 (N + 1) + N_INFO``): state x, v, F (each 3 x (N + 1)), the cached
-  nodal loads G (2 x (N + 1): transverse, axial, at time ``info[I_LOADT]``), then the info block;
-* ``obs[b]`` (float32): the scaled observation.
+* ``P[b]`` (float64, ``N_PARAM``): one column per field of :class:`RiserParams`,
+  :class:`NumericsParams` (but ``n_cells``, which sizes the arrays), :class:`LoadParams` and
+  :class:`TaskSettings`, named after the field, then the :data:`DERIVED` columns; then per
+  direction d the actuator fields (:data:`ACTUATOR_FIELDS`, at ``A.base + A.stride * d``); then the
+  fault schedules, one block per (kind, direction) at ``W.base + W.size * (3 * kind + d)``
+  (kind 0: u_h, 1: u_f);
+* ``S[b]`` (float64, ``11 (N + 1) + N_INFO``): the state x, v, F (3 x (N + 1) each), the cached
+  nodal loads G (2 x (N + 1): transverse and axial, at time ``info[I.load_t]``), then the info
+  block (:data:`INFO_FIELDS`);
+* ``obs[b]`` (float32): the observation (:mod:`riser_gym.observation`).
+
+Kernel code reads columns through the namedtuples :data:`P`, :data:`A`, :data:`W`, :data:`I` and
+:data:`LAST`, which numba freezes as constants. A new record field gets its column, its packing and
+:func:`unpack_params` here without further code; nothing outside this module knows a number.
 """
 
-# ---- P: physics
-P_L, P_M_LIN, P_M_VES, P_T, P_EI, P_EA, P_C, P_DZ, P_DT_CTRL, P_CFL, P_DIV = range(11)
-# ---- P: loads
-_L = 11
-(L_RHO, L_CD, L_CL, L_D, L_UBAR, L_UAMP, L_OMC, L_ST, L_AD, L_ALPHA, L_BETA, L_THFG0, L_THFG1,
- L_THFGW, L_THH0, L_THH1, L_THHW, L_DIST, L_VES,
- L_CALPHA, L_SALPHA, L_CBETA, L_SBETA) = range(_L, _L + 23)  # the last four: cos/sin of the phases
-# ---- P: task (observation scales, reward weights, bounds)
-_K = _L + 23
-K_XS, K_VS, K_WR, K_WT, K_WE, K_MAXD, K_OBSB, K_OBSFULL, K_OBSACT = range(_K, _K + 9)
-# ---- P: actuators, column A_BASE + N_ACT * d + field
-A_BASE = _K + 9
-A_UM, A_QUANT, A_RHO, A_UMIN, A_UH, A_UF, A_OMEGA, A_FLIP, A_SCALE = range(9)
-N_ACT = 9
-# ---- P: fault schedules, block W_BASE + W_SIZE * (3 * kind + d), kind 0: u_h, 1: u_f
-MAX_WINDOWS = 8
-W_BASE = A_BASE + 3 * N_ACT
-W_SIZE = 2 * MAX_WINDOWS + 4  # windows (t_on, t_off)..., n_windows, period, on_time, start
-# ---- P: numerics appended after the schedules
-P_MAXSUB = W_BASE + 6 * W_SIZE  # most substeps per control period (beyond: diverged)
-N_PARAM = P_MAXSUB + 1
+from __future__ import annotations
 
-# ---- S: info block (offsets inside it)
-I_T, I_ENERGY, I_MAXD = 0, 1, 2
-I_REW = 3  # reward, riser, top, effort
-I_LAST = 7  # 5 x 3: commanded, saturated, quantized, applied, force
-LAST_CMD, LAST_SAT, LAST_QUANT, LAST_APPLIED, LAST_FORCE = range(5)
-I_FAULT = 22  # 3 x 3: u_h active, u_f active, omega(t)
-I_EVENTS = 31
-I_SATN = 34
-I_STATUS = 37
-I_NSUB = 38
-I_TOP = 39
-I_QCODE = 42
-I_LOADT = 45  # time of the cached loads G (NaN: recompute)
-I_W2 = 46  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
-I_FAULTV = 47  # 2 x 3: effectiveness u_h(t) (1: healthy), bias u_f(t) [N] (0: healthy)
-N_INFO = 53
+import dataclasses
+import math
+from collections import namedtuple
+
+import numpy as np
+
+from riser_gym.params import (
+    ActuatorParams,
+    FaultSchedule,
+    LoadParams,
+    NumericsParams,
+    RiserParams,
+    TaskSettings,
+)
+
+#: records with one column per (scalar) field, in row order; NumericsParams.n_cells sizes the arrays
+SCALAR_RECORDS = (RiserParams, NumericsParams, LoadParams, TaskSettings)
+_NOT_COLUMNS = {"n_cells"}
+#: columns computed from the records (and the env) when a row is packed
+DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps")
+#: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
+ACTUATOR_FIELDS = ("u_M", "quantize", "rho", "u_min", "u_h", "u_f", "omega", "omega_flip_time", "action_scale")
+#: a schedule block: (t_on, t_off) x max_windows, then these
+SCHEDULE_FIELDS = ("n_windows", "period", "on_time", "start")
+#: info block entries and their sizes, in block order
+INFO_FIELDS = (
+    # scalars first (the single env reads them in one conversion)
+    ("t", 1), ("energy", 1), ("max_deflection", 1),
+    ("reward", 1),  # the step's reward, the termination cost of an early end included
+    ("reward_riser", 1), ("reward_top", 1), ("reward_effort", 1),
+    ("steps", 1),  # control steps since the reset
+    ("status", 1), ("substeps", 1),
+    ("load_t", 1),  # time of the cached loads G (NaN: recompute)
+    ("w2", 1),  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
+    ("last", 15),  # 5 x 3, rows LAST: commanded, saturated, quantized, applied, force [N]
+    ("fault_active", 6), ("omega", 3),  # u_h and u_f schedule flags (3 + 3), omega(t)
+    ("events", 3), ("saturated", 3), ("top", 3), ("qcode", 3),
+    ("fault_u_h", 3), ("fault_u_f", 3),  # effectiveness u_h(t) (1: healthy), bias u_f(t) [N]
+)
+#: the leading scalar entries
+N_SCALARS = 10
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2
 
 
+def _scalar_columns() -> list[str]:
+    names = [f.name for rec in SCALAR_RECORDS for f in dataclasses.fields(rec) if f.name not in _NOT_COLUMNS]
+    return names + list(DERIVED)
+
+
+_COLUMNS = _scalar_columns()
+#: scalar parameter columns by name
+P = namedtuple("ParamColumns", _COLUMNS)(*range(len(_COLUMNS)))
+#: actuator block: ``p[A.base + A.stride * d + A.<field>]``
+A = namedtuple("ActuatorColumns", ("base", "stride", *ACTUATOR_FIELDS))(
+    len(_COLUMNS), len(ACTUATOR_FIELDS), *range(len(ACTUATOR_FIELDS)))
+_MAXW = FaultSchedule.MAX_WINDOWS
+#: schedule blocks: ``p[W.base + W.size * (3 * kind + d) + ...]``; windows first, then SCHEDULE_FIELDS
+W = namedtuple("ScheduleColumns", ("base", "size", "max_windows", *SCHEDULE_FIELDS))(
+    A.base + 3 * A.stride, 2 * _MAXW + len(SCHEDULE_FIELDS), _MAXW,
+    *range(2 * _MAXW, 2 * _MAXW + len(SCHEDULE_FIELDS)))
+N_PARAM = W.base + 6 * W.size
+
+_offsets, _o = [], 0
+for _name, _n in INFO_FIELDS:
+    _offsets.append(_o)
+    _o += _n
+#: info block offsets by name
+I = namedtuple("InfoOffsets", [n for n, _ in INFO_FIELDS])(*_offsets)  # noqa: E741
+INFO_SIZE = dict(INFO_FIELDS)
+N_INFO = _o
+#: rows of the 5 x 3 ``last`` entry
+LAST = namedtuple("LastRows", ("command", "saturated", "quantized", "applied", "force"))(0, 1, 2, 3, 4)
+
+
 def state_width(n_cells: int) -> int:
     return 11 * (n_cells + 1) + N_INFO
+
+
+def info_slice(name: str) -> slice:
+    """The slice of the info block that holds entry ``name``."""
+    o = getattr(I, name)
+    return slice(o, o + INFO_SIZE[name])
+
+
+# ---- packing ---------------------------------------------------------------------------------------
+
+def pack_schedule(s: FaultSchedule, out) -> None:
+    """Write one schedule into its ``W.size`` block."""
+    out[:] = 0.0
+    for k, (a, b) in enumerate(s.windows):
+        out[2 * k] = a
+        out[2 * k + 1] = b
+    out[W.n_windows] = len(s.windows)
+    out[W.period], out[W.on_time], out[W.start] = s.period, s.on_time, s.start
+
+
+def pack_actuators(p: ActuatorParams, omega, action_scale, row) -> None:
+    """Write the actuator columns and fault schedules of one env into its P row."""
+    for d in range(3):
+        values = {"u_M": p.u_M[d], "quantize": float(p.quantize), "rho": p.rho, "u_min": p.u_min,
+                  "u_h": p.u_h[d], "u_f": p.u_f[d], "omega": omega[d], "omega_flip_time": p.omega_flip_time[d],
+                  "action_scale": action_scale[d]}
+        a0 = A.base + A.stride * d
+        for name in ACTUATOR_FIELDS:
+            row[a0 + getattr(A, name)] = values[name]
+        for kind, sched in enumerate((p.u_h_schedule[d], p.u_f_schedule[d])):
+            base = W.base + W.size * (3 * kind + d)
+            pack_schedule(sched, row[base:base + W.size])
+
+
+def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsParams, task: TaskSettings,
+                actuators: ActuatorParams, omega, action_scale, episode_steps: int = 0) -> None:
+    """Write one env's parameters into its P row: every scalar record field, the derived columns,
+    the actuator chain (``omega``: the drawn gain per direction; ``action_scale`` [N])."""
+    for rec in (riser, numerics, loads, task):
+        for f in dataclasses.fields(rec):
+            if f.name not in _NOT_COLUMNS:
+                row[getattr(P, f.name)] = float(getattr(rec, f.name))
+    row[P.dz] = riser.l / numerics.n_cells
+    row[P.cos_alpha0], row[P.sin_alpha0] = math.cos(loads.alpha0), math.sin(loads.alpha0)
+    row[P.cos_beta0], row[P.sin_beta0] = math.cos(loads.beta0), math.sin(loads.beta0)
+    row[P.episode_steps] = episode_steps
+    pack_actuators(actuators, omega, action_scale, row)
+
+
+def unpack_params(row, n_cells: int) -> dict:
+    """The records (and omega, action_scale, episode_steps) a P row was packed from:
+    ``pack_params(row, **unpack_params(row, n))`` writes the same row."""
+    row = np.asarray(row, dtype=np.float64)
+
+    def scalars(rec, **extra):
+        kw = {}
+        for f in dataclasses.fields(rec):
+            if f.name in _NOT_COLUMNS:
+                continue
+            v = row[getattr(P, f.name)]
+            kw[f.name] = bool(v) if isinstance(f.default, bool) else (int(v) if isinstance(f.default, int) else float(v))
+        return rec(**kw, **extra)
+
+    def schedule(kind, d):
+        b = row[W.base + W.size * (3 * kind + d):][:W.size]
+        n = int(b[W.n_windows])
+        return FaultSchedule(windows=tuple((float(b[2 * k]), float(b[2 * k + 1])) for k in range(n)),
+                             period=float(b[W.period]), on_time=float(b[W.on_time]), start=float(b[W.start]))
+
+    per = {name: tuple(float(row[A.base + A.stride * d + getattr(A, name)]) for d in range(3))
+           for name in ACTUATOR_FIELDS}
+    act = ActuatorParams(u_M=per["u_M"], quantize=bool(per["quantize"][0]), rho=per["rho"][0],
+                         u_min=per["u_min"][0], u_h=per["u_h"], u_f=per["u_f"], omega=per["omega"],
+                         omega_flip_time=per["omega_flip_time"],
+                         u_h_schedule=tuple(schedule(0, d) for d in range(3)),
+                         u_f_schedule=tuple(schedule(1, d) for d in range(3)))
+    return {"riser": scalars(RiserParams), "loads": scalars(LoadParams),
+            "numerics": scalars(NumericsParams, n_cells=n_cells), "task": scalars(TaskSettings),
+            "actuators": act, "omega": per["omega"], "action_scale": per["action_scale"],
+            "episode_steps": int(row[P.episode_steps])}

@@ -24,6 +24,7 @@ __all__ = [
     "NumericsParams",
     "FaultSchedule",
     "ActuatorParams",
+    "TaskSettings",
     "record_fields",
 ]
 
@@ -397,3 +398,39 @@ class ActuatorParams(Record):
         """No saturation (unless u_M given), no quantizer, no faults, omega = +1."""
         return cls(u_M=u_M, quantize=False, u_h=1.0, u_f=0.0,
                    u_h_schedule=FaultSchedule.never(), u_f_schedule=FaultSchedule.never())
+
+
+@dataclass(frozen=True)
+class TaskSettings(Record):
+    """Observation scales and reward weights (dimensionless design choices of the env).
+
+    Attributes:
+        x_scale: displacement scale [m].
+        v_scale: velocity scale [m/s].
+        w_riser, w_top, w_effort: reward weights.
+        max_displacement: safety bound on |displacement| [m]; beyond it the episode terminates.
+        obs_bound: observations are clipped to [-obs_bound, obs_bound].
+        full: append the whole scaled state to the 12 boundary values.
+        include_action: append the last (clipped) action, 3 values, to the observation (a
+            controller's own past command; lets a memoryless policy with frame stacking infer
+            the sign of the control gain).
+    """
+
+    x_scale: float = 5.0
+    v_scale: float = 1.0
+    w_riser: float = 1.0
+    w_top: float = 1.0
+    w_effort: float = 0.01
+    max_displacement: float = 50.0
+    obs_bound: float = 100.0
+    full: bool = False
+    include_action: bool = False
+
+    def __post_init__(self):
+        _bounds(self, self.LIMITS)
+        for name in ("full", "include_action"):
+            _set(self, name, flag(name, getattr(self, name)))
+
+    #: accepted ranges (lo, hi): with them every reward and termination cost is finite
+    LIMITS = {"x_scale": (1e-3, 1e3), "v_scale": (1e-3, 1e3), "w_riser": (0.0, 1e6), "w_top": (0.0, 1e6),
+              "w_effort": (0.0, 1e6), "max_displacement": (1e-3, 1e6), "obs_bound": (1e-3, 1e6)}

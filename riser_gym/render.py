@@ -295,15 +295,15 @@ class RiserRenderer:
         self._t_last = t
         x = sim.x[b]
         z = sim.z(b)
-        l = float(sim.P[b, Y.P_L])
+        l = float(sim.length[b])
         f, g, h = x
         last = sim.last[b]
-        cmd, app = last[Y.LAST_CMD] / 1e6, last[Y.LAST_APPLIED] / 1e6
-        um = np.array([sim.P[b, Y.A_BASE + Y.N_ACT * d + Y.A_UM] for d in range(3)]) / 1e6
-        fault = sim.fault_on[b]
-        uh_val = sim.info[b, Y.I_FAULTV:Y.I_FAULTV + 3]
-        uf_val = sim.info[b, Y.I_FAULTV + 3:Y.I_FAULTV + 6]
-        omega = fault[2]
+        cmd, app = last[Y.LAST.command] / 1e6, last[Y.LAST.applied] / 1e6
+        um = sim.u_M[b] / 1e6
+        fault = sim.fault_active[b]  # (2, 3): u_h, u_f schedule flags
+        uh_val = sim.fault_u_h[b]
+        uf_val = sim.fault_u_f[b]
+        omega = sim.omega[b]
 
         # history
         self._hist_t.append(t)
@@ -381,7 +381,7 @@ class RiserRenderer:
         state = ("\u03c9(t) = " + _triple(omega, "{:+.2g}")
                  + "   fault: u_h = " + _triple(uh_val, "{:.2f}") + _flags(fault[0])
                  + "  u_f = " + _triple(uf_val, "{:.3g}") + " N" + _flags(fault[1]))
-        status = int(sim.info[b, Y.I_STATUS])
+        status = int(sim.status[b])
         if status != Y.OK:
             state += "   " + ("UNSAFE" if status == Y.UNSAFE else "DIVERGED")
         if state != self.txt_state.get_text():

@@ -2,96 +2,27 @@
 
 Every env of the batch has its own parameter rows (physics, loads, actuators, task) so that
 domain randomisation is per env; all share ``n_cells``. One :meth:`Simulator.step` is one
-call into :func:`riser_gym.physics.kernel.step_batch`.
+call into :func:`riser_gym.kernel.step_batch`.
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import numba
 import numpy as np
 
-from riser_gym import actuators as A
+from riser_gym import kernel as K
 from riser_gym import layout as Y
-from riser_gym.params import (
-    ActuatorParams,
-    LoadParams,
-    NumericsParams,
-    Record,
-    RiserParams,
-    _bounds,
-    _set,
-    flag,
-)
-from riser_gym.physics import kernel as K
+from riser_gym import observation
+from riser_gym._jit import ensure_cache
+from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, RiserParams, TaskSettings
+from riser_gym.physics.forces import n_substeps
 
 
 class SimulationDiverged(RuntimeError):
     """Raised by :meth:`Simulator.run` when a state becomes non-finite or leaves the bound."""
-
-
-@dataclass(frozen=True)
-class TaskSettings(Record):
-    """Observation scales and reward weights (dimensionless design choices of the env).
-
-    Attributes:
-        x_scale: displacement scale [m].
-        v_scale: velocity scale [m/s].
-        w_riser, w_top, w_effort: reward weights.
-        max_displacement: safety bound on |displacement| [m]; beyond it the episode terminates.
-        obs_bound: observations are clipped to [-obs_bound, obs_bound].
-        full: append the whole scaled state to the 12 boundary values.
-        include_action: append the last (clipped) action, 3 values, to the observation (a
-            controller's own past command; lets a memoryless policy with frame stacking infer
-            the sign of the control gain).
-    """
-
-    x_scale: float = 5.0
-    v_scale: float = 1.0
-    w_riser: float = 1.0
-    w_top: float = 1.0
-    w_effort: float = 0.01
-    max_displacement: float = 50.0
-    obs_bound: float = 100.0
-    full: bool = False
-    include_action: bool = False
-
-    def __post_init__(self):
-        _bounds(self, self.LIMITS)
-        for name in ("full", "include_action"):
-            _set(self, name, flag(name, getattr(self, name)))
-
-    #: accepted ranges (lo, hi): with them every reward and termination cost is finite
-    LIMITS = {"x_scale": (1e-3, 1e3), "v_scale": (1e-3, 1e3), "w_riser": (0.0, 1e6), "w_top": (0.0, 1e6),
-              "w_effort": (0.0, 1e6), "max_displacement": (1e-3, 1e6), "obs_bound": (1e-3, 1e6)}
-
-    def row(self):
-        return np.array([self.x_scale, self.v_scale, self.w_riser, self.w_top, self.w_effort,
-                         self.max_displacement, self.obs_bound, float(self.full),
-                         float(self.include_action)])
-
-
-def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsParams,
-                task: TaskSettings, actuators: ActuatorParams, omega, action_scale) -> None:
-    """Write one env's parameters into its P row (layout in :mod:`riser_gym.layout`)."""
-    row[[Y.P_L, Y.P_M_LIN, Y.P_M_VES, Y.P_T, Y.P_EI, Y.P_EA, Y.P_C]] = (
-        riser.l, riser.m, riser.M, riser.T, riser.EI, riser.EA, riser.c)
-    row[Y.P_DZ] = riser.l / numerics.n_cells
-    row[Y.P_DT_CTRL] = numerics.control_period
-    row[Y.P_CFL] = numerics.cfl_safety
-    row[Y.P_DIV] = numerics.divergence_bound
-    row[Y.P_MAXSUB] = numerics.max_substeps
-    p = loads
-    row[Y.L_RHO:Y.L_VES + 1] = (p.rho_s, p.C_D, p.C_L, p.D, p.U_bar, p.U_amp, p.omega_c, p.St,
-                                p.A_D_ratio, p.alpha0, p.beta0, p.Theta_fg_mean, p.Theta_fg_amp,
-                                p.Theta_fg_freq, p.Theta_h_mean, p.Theta_h_amp, p.Theta_h_freq,
-                                float(p.distributed), float(p.vessel))
-    row[Y.L_CALPHA:Y.L_SBETA + 1] = (math.cos(p.alpha0), math.sin(p.alpha0), math.cos(p.beta0), math.sin(p.beta0))
-    row[Y.K_XS:Y.K_OBSACT + 1] = task.row()
-    A.pack_actuators(actuators, omega, action_scale, row)
 
 
 def prefer_fork_safe_threads() -> None:
@@ -114,27 +45,31 @@ class Simulator:
     """``n_envs`` riser-vessel systems advanced together, one control period per :meth:`step`.
 
     Packed arrays (one row per env, see :mod:`riser_gym.layout`): ``P`` parameters, ``S`` state
-    and read-outs, ``obs`` (float32) observations. Views into them (b: env, d: f/g/h, j: node):
+    and read-outs, ``obs`` (float32) observations. The env, the vector env, the renderer, the info
+    and the metrics read them through these named views (b: env, d: f/g/h, j: node):
 
         x, v: (n_envs, 3, n_cells + 1) displacement [m], velocity [m/s]
-        t: (n_envs,) time [s]; energy: (n_envs,) total mechanical energy [J]
-        rew: (n_envs, 4) reward, riser, top, effort; status: OK / DIVERGED / UNSAFE
-        events, saturated: (n_envs, 3) quantizer output changes, samples at saturation
-        last: (n_envs, 5, 3) commanded, saturated, quantized, applied, force [N]
-        fault_on: (n_envs, 3, 3) u_h active, u_f active, omega(t)
+        t, energy, max_deflection, reward, reward_riser, reward_top, reward_effort: (n_envs,)
+        last: (n_envs, 5, 3) commanded, saturated, quantized, applied, force [N] (rows ``layout.LAST``)
+        top, omega, fault_u_h, fault_u_f: (n_envs, 3); fault_active: (n_envs, 2, 3) u_h, u_f flags
+        events, saturated: (n_envs, 3) quantizer output changes, samples at saturation (int)
+        status (OK / DIVERGED / UNSAFE), substeps, steps: (n_envs,) int
+        length, u_M, action_scale: the parameters l [m], u_M and action scale (n_envs, 3) [N]
 
-    ``parallel=True`` spreads the envs over numba threads (opt-in; on 2 cores the serial kernel
-    is the default, see the README's speed section).
+    ``episode_steps`` (the env's episode length) sets the termination cost of an early end.
+    ``parallel=True`` spreads the envs over numba threads (opt-in).
     """
 
     def __init__(self, n_envs: int = 1, numerics: NumericsParams | None = None,
-                 task: TaskSettings | None = None, parallel: bool = False):
+                 task: TaskSettings | None = None, parallel: bool = False, episode_steps: int = 0):
+        ensure_cache()
         self.numerics = numerics or NumericsParams()
         self.task_settings = task or TaskSettings()
+        self.episode_steps = int(episode_steps)
         B, N = int(n_envs), self.numerics.n_cells
         self.n_envs, self.n_cells = B, N
         ts = self.task_settings
-        self.n_obs = 12 + 6 * N * ts.full + 3 * ts.include_action
+        self.n_obs = observation.size(N, ts.full, ts.include_action)
         n1 = N + 1
         self.P = np.zeros((B, Y.N_PARAM))
         self.S = np.zeros((B, Y.state_width(N)))
@@ -157,7 +92,7 @@ class Simulator:
         gives for this n_cells and observation (checked once, here)."""
         B, N, ts = self.n_envs, self.n_cells, self.task_settings
         want = {"P": (B, Y.N_PARAM), "S": (B, Y.state_width(N)), "_cmd": (B, 3),
-                "obs": (B, 12 + 6 * N * bool(ts.full) + 3 * bool(ts.include_action)),
+                "obs": (B, observation.size(N, ts.full, ts.include_action)),
                 "_scratch": self._scratch.shape[:-1] + (11 * (N + 1),)}
         for name, shape in want.items():
             a = getattr(self, name)
@@ -183,20 +118,38 @@ class Simulator:
         self.__dict__.update(state)
         self._bind_views()
 
-    # views into the info block
-    def _col(self, i, n=None):
-        return self.info[:, i] if n is None else self.info[:, i:i + n]
+    # named views into the info block (float views share memory; int read-outs are copies)
+    def _entry(self, name):
+        sl = Y.info_slice(name)
+        return self.info[:, sl.start] if sl.stop - sl.start == 1 else self.info[:, sl]
 
-    t = property(lambda self: self._col(Y.I_T))
-    energy = property(lambda self: self._col(Y.I_ENERGY))
-    max_disp = property(lambda self: self._col(Y.I_MAXD))
-    rew = property(lambda self: self._col(Y.I_REW, 4))
-    last = property(lambda self: self._col(Y.I_LAST, 15).reshape(self.n_envs, 5, 3))
-    fault_on = property(lambda self: self._col(Y.I_FAULT, 9).reshape(self.n_envs, 3, 3))
-    events = property(lambda self: self._col(Y.I_EVENTS, 3).astype(np.int64))
-    saturated = property(lambda self: self._col(Y.I_SATN, 3).astype(np.int64))
-    status = property(lambda self: self._col(Y.I_STATUS).astype(np.int64))
-    nsub = property(lambda self: self._col(Y.I_NSUB).astype(np.int64))
+    t = property(lambda self: self._entry("t"))
+    energy = property(lambda self: self._entry("energy"))
+    max_deflection = property(lambda self: self._entry("max_deflection"))
+    reward = property(lambda self: self._entry("reward"))
+    reward_riser = property(lambda self: self._entry("reward_riser"))
+    reward_top = property(lambda self: self._entry("reward_top"))
+    reward_effort = property(lambda self: self._entry("reward_effort"))
+    last = property(lambda self: self._entry("last").reshape(self.n_envs, 5, 3))
+    top = property(lambda self: self._entry("top"))
+    omega = property(lambda self: self._entry("omega"))
+    fault_u_h = property(lambda self: self._entry("fault_u_h"))
+    fault_u_f = property(lambda self: self._entry("fault_u_f"))
+    fault_active = property(lambda self: self._entry("fault_active").reshape(self.n_envs, 2, 3) > 0)
+    events = property(lambda self: self._entry("events").astype(np.int64))
+    saturated = property(lambda self: self._entry("saturated").astype(np.int64))
+    status = property(lambda self: self._entry("status").astype(np.int64))
+    substeps_taken = property(lambda self: self._entry("substeps").astype(np.int64))
+    steps = property(lambda self: self._entry("steps").astype(np.int64))
+
+    # parameter read-outs
+    length = property(lambda self: self.P[:, Y.P.l].copy())
+    u_M = property(lambda self: self._actuator("u_M"))
+    action_scale = property(lambda self: self._actuator("action_scale"))
+
+    def _actuator(self, name):
+        i = Y.A.base + getattr(Y.A, name)
+        return self.P[:, i:i + 3 * Y.A.stride:Y.A.stride].copy()
 
     # ---- configuration ----------------------------------------------------------------
     def configure(self, b: int, riser: RiserParams | None = None, loads: LoadParams | None = None,
@@ -213,8 +166,9 @@ class Simulator:
         if not np.all(np.isfinite(scale) & (scale > 0)):
             raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0"
                              " (set it explicitly when u_M is inf)")
-        pack_params(self.P[b], riser, loads, self.numerics, self.task_settings, actuators, omega, scale)
-        self.info[b, Y.I_LOADT] = np.nan  # the load cache belongs to the old parameters
+        Y.pack_params(self.P[b], riser, loads, self.numerics, self.task_settings, actuators, omega, scale,
+                      self.episode_steps)
+        self.info[b, Y.I.load_t] = np.nan  # the load cache belongs to the old parameters
 
     def set_state(self, b: int, x, v, t: float = 0.0):
         """Set env b's displacement and velocity (3, n_cells + 1) and reset its actuator state.
@@ -233,7 +187,7 @@ class Simulator:
         self.x[b, :, 0] = 0.0
         self.v[b, :, 0] = 0.0
         self.info[b] = 0.0
-        self.info[b, Y.I_T] = t
+        self.info[b, Y.I.t] = t
         K.refresh(self.S, self.P, self.obs, b)  # also the fault state and omega at t
 
     def snapshot(self, b: int) -> np.ndarray:
@@ -282,10 +236,11 @@ class Simulator:
         return float(self.energy[b])
 
     def substeps(self, b: int = 0) -> int:
-        return int(K.n_substeps(self.x[b], self.n_cells, self.P[b]))
+        """Substeps per control period that env b's current state needs (-1: beyond the cap)."""
+        return int(n_substeps(self.x[b], self.n_cells, self.P[b]))
 
     def z(self, b: int = 0) -> np.ndarray:
-        return np.linspace(0.0, self.P[b, Y.P_L], self.n_cells + 1)
+        return np.linspace(0.0, self.P[b, Y.P.l], self.n_cells + 1)
 
 
 def fundamental_period(r: RiserParams) -> float:

@@ -14,15 +14,13 @@ from riser_gym.env import (
     checked_seed,
     not_finite,
     reset_slot,
-    termination_cost,
 )
-from riser_gym.initial import initial_state
-from riser_gym.params import InvalidArgument, choice, flag, integer
 from riser_gym.info import info_arrays
-from riser_gym.layout import I_REW, I_STATUS, OK
+from riser_gym.initial import initial_state
+from riser_gym.layout import OK
+from riser_gym.params import InvalidArgument, choice, flag, integer
 from riser_gym.scenarios import build_config
 from riser_gym.simulator import Simulator
-
 
 #: most envs in one batch
 MAX_ENVS = 1 << 20
@@ -76,15 +74,14 @@ class RiserVesselVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
-        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel)
-        self._term_cost = termination_cost(self.config.task)
+        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel,
+                             episode_steps=self.max_episode_steps)
         b = self.config.task.obs_bound
         self.single_observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
-        self._steps = np.zeros(self.num_envs, np.int64)
         self._autoreset = np.zeros(self.num_envs, bool)  # NEXT_STEP: reset at the next step
         self._renderer = None
 
@@ -129,7 +126,6 @@ class RiserVesselVectorEnv(VectorEnv):
         self._rngs = rngs
         for i in np.flatnonzero(mask):
             reset_slot(self.sim, i, self.config, self._rngs[i])
-            self._steps[i] = 0
         self._autoreset[mask] = False
         return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info, self.config.info), mask)
 
@@ -137,13 +133,9 @@ class RiserVesselVectorEnv(VectorEnv):
         sim = self.sim
         if not sim.act(checked_actions(actions, (self.num_envs, 3))):
             raise not_finite(actions)
-        self._steps += 1
-        terminated = sim.info[:, I_STATUS] != OK
-        truncated = (self._steps >= self.max_episode_steps) & ~terminated
-        rewards = sim.info[:, I_REW].copy()
-        if terminated.any():
-            left = np.maximum(0, self.max_episode_steps - self._steps)
-            rewards -= np.where(terminated, self._term_cost * left, 0.0)
+        terminated = sim.status != OK
+        truncated = (sim.steps >= self.max_episode_steps) & ~terminated
+        rewards = sim.reward.copy()  # the termination cost of an early end included
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             return self._step_next(terminated, truncated, rewards)
         obs = sim.obs.copy()
@@ -157,7 +149,6 @@ class RiserVesselVectorEnv(VectorEnv):
             final_info = self._masked(infos, done)  # the finished episodes' last info
             for i in idx:  # a reset touches only its own env's rows
                 reset_slot(sim, i, self.config, self._rngs[i])
-                self._steps[i] = 0
             obs[idx] = sim.obs[idx]
             infos = self._masked(info_arrays(sim.info, self.config.info), np.ones(self.num_envs, bool))
             infos.update(final_info=final_info, final_obs=final_obs, _final_obs=done, _final_info=done)
@@ -170,7 +161,6 @@ class RiserVesselVectorEnv(VectorEnv):
         sim, idx = self.sim, np.flatnonzero(self._autoreset)
         for i in idx:
             reset_slot(sim, i, self.config, self._rngs[i])
-            self._steps[i] = 0
         rewards[idx] = 0.0
         terminated[idx] = truncated[idx] = False
         self._autoreset = terminated | truncated

@@ -30,7 +30,7 @@ def energy_history(n_substeps: int = 100_000, n_cells: int = 20, c: float = 0.0)
     out, subs = [], 0
     while subs < n_substeps:
         sim.step(zero)
-        subs += int(sim.nsub[0])
+        subs += int(sim.substeps_taken[0])
         out.append(sim.energy[0])
     return np.asarray(out) / E0 - 1.0
 

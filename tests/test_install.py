@@ -10,7 +10,7 @@ import riser_gym
 
 CODE = ("import json, gymnasium as gym, riser_gym, riser_gym._jit as j; e = gym.make('RiserVessel-v0');"
         "e.reset(seed=0); o = e.step(e.action_space.sample())[0];"
-        "print(json.dumps({'cache': j.CACHE, 'dir': j.CACHE_DIR, 'obs': float(o[0])}))")
+        "print(json.dumps({'cache': j.ensure_cache() is not None, 'dir': j.ensure_cache(), 'obs': float(o[0])}))")
 
 
 def run(**env):

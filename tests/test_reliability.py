@@ -207,7 +207,8 @@ class _Payload:
 
 _ENV_RUN = ("import gymnasium as gym, numpy as np, riser_gym; e = gym.make('RiserVessel-v0'); e.reset(seed=0); "
             "e.step(np.zeros(3, np.float32))")
-_ONE_CALL = "from riser_gym.actuators import saturate; saturate(1.0, 2.0)"  # loads one cached function
+_ONE_CALL = ("import riser_gym._jit as j; j.ensure_cache(); from riser_gym.actuators import saturate; "
+             "saturate(1.0, 2.0)")  # loads one cached function
 
 
 def _run(env, cwd, code=_ENV_RUN):
@@ -220,12 +221,12 @@ def test_planted_cache_folder_is_not_trusted(tmp_path):
     that would run a payload when numba unpickles them; riser_gym must not read them."""
     from riser_gym import _jit
 
-    if not _jit.CACHE:
+    if _jit.ensure_cache() is None:
         pytest.skip("caching is off in this process: no index file names to plant")
     base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RISER_GYM_NO_CACHE")}
     # 1. the file names numba reads, from this process's own (private) cache
     gym.make("RiserVessel-v0").reset(seed=0)
-    tagdir = Path(_jit.CACHE_DIR)
+    tagdir = Path(_jit.ensure_cache())
     index = [p.relative_to(tagdir) for p in tagdir.rglob("*.nbi")]
     assert any("saturate" in p.name for p in index)
     # 2. the attacker's folder at the temp-dir fallback, world-writable, payload in every index file
@@ -264,7 +265,7 @@ def test_planted_cache_folder_is_not_trusted(tmp_path):
 
 def test_empty_xdg_cache_home_never_caches_in_the_working_directory(tmp_path):
     base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RISER_GYM_NO_CACHE")}
-    out = subprocess.run([sys.executable, "-c", "import riser_gym._jit as j; print(j.CACHE_DIR)"],
+    out = subprocess.run([sys.executable, "-c", "import riser_gym._jit as j; print(j.ensure_cache())"],
                          capture_output=True, text=True, env={**base, "XDG_CACHE_HOME": ""}, cwd=tmp_path,
                          timeout=120)
     assert out.returncode == 0, out.stderr
