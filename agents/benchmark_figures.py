@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from baselines.figures import DIRS, controller_color, fault_text, moving_min_max_mean, omega_text
-from riser_gym.files import save_figure
+from riser_gym.files import save_figure, subplots
 
 #: metrics drawn in bars.png, one panel each
 BAR_METRICS = (("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"))
@@ -28,15 +28,6 @@ FAILED_HATCH = "////"
 PARTIAL_HATCH = "xx"
 #: moving window of the force envelope [s]
 FORCE_WINDOW = 2.0
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _label(ctrl: str) -> str:
@@ -180,12 +171,11 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
     with some failures is marked "k/n failed" above its bar. Returns the figure; ``fig.failed_cells``
     lists (scenario, controller, k, n) for every cell with a failure.
     """
-    plt = _plt()
     from matplotlib.patches import Patch
 
     scenarios, controllers = list(scenarios), list(controllers)
     nc = len(controllers)
-    fig, axes = plt.subplots(3, 1, figsize=(min(24.0, max(9.0, 0.42 * nc * len(scenarios) + 2.5)), 10.5), sharex=True)
+    fig, axes = subplots(3, 1, figsize=(min(24.0, max(9.0, 0.42 * nc * len(scenarios) + 2.5)), 10.5), sharex=True)
     w = 0.8 / nc
     x = np.arange(len(scenarios))
     failed_cells = []
@@ -254,7 +244,6 @@ def plot_bars(summary, scenarios, controllers, path, rows=None, seconds=None):
     """Write :func:`draw_bars` to ``path``; return the path."""
     fig = draw_bars(summary, scenarios, controllers, rows=rows, seconds=seconds)
     save_figure(fig, path, dpi=110)
-    _plt().close(fig)
     return path
 
 
@@ -268,7 +257,6 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
     (grey), a stuck actuator's onset (dotted). ZeroControl, when present, is the grey reference
     in every displacement panel; a terminated episode is marked where it ended.
     """
-    plt = _plt()
     from matplotlib.lines import Line2D
 
     ctrls = list(trajs)
@@ -277,7 +265,7 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
     t_end_nominal = max(t_end, 0.0)
     ev = scenario_events(scenario, t_end=t_end_nominal)
     n = len(ctrls)
-    fig, axes = plt.subplots(n, 6, figsize=(17, 1.75 * n + 2.3), sharex=True, squeeze=False)
+    fig, axes = subplots(n, 6, figsize=(17, 1.75 * n + 2.3), sharex=True, squeeze=False)
     # displacement limits from the episodes that did not fail (a failed one leaves the axes, marked)
     lim = []
     for d in range(3):
@@ -360,5 +348,4 @@ def plot_timeseries(trajs: dict, scenario: str, path, seed: int = 0):
     """Write :func:`draw_timeseries` to ``path``; return the path."""
     fig = draw_timeseries(trajs, scenario, seed=seed)
     save_figure(fig, path, dpi=110)
-    _plt().close(fig)
     return path

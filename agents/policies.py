@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from agents import serialization as ser
+from riser_gym.policy import BatchedPolicy
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
@@ -69,7 +70,7 @@ def _agent_make_env(self, **overrides):
     return make_env(self.env_kwargs, **overrides)
 
 
-class TrainedAgent:
+class TrainedAgent(BatchedPolicy):
     """A saved PPO/SAC policy with its frame stack and observation normalisation.
 
     ``trust_pickle=True`` also loads a legacy pickle-based folder (model.zip, vecnormalize.pkl):
@@ -94,33 +95,26 @@ class TrainedAgent:
         self.obs_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = self.config["algo"]
-        self._stack = None
+        self.reset()
 
     make_env = _agent_make_env
+    obs_dtype = np.float32
 
-    def reset(self, n_envs: int | None = None):
-        self._stack = None if n_envs is None else np.zeros((n_envs, self.obs_dim * self.n_stack), np.float32)
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(obs, dtype=np.float32)
-        single = obs.ndim == 1
-        batch = obs.reshape(1, -1) if single else obs
+    def _check(self, batch):
         if batch.shape[1] != self.obs_dim:
             raise ValueError(f"observation has {batch.shape[1]} values; this agent was trained on "
                              f"{self.obs_dim} (env kwargs {self.env_kwargs})")
-        n = batch.shape[0]
-        if self._stack is None or self._stack.shape[0] != n:
-            self.reset(n)
-            episode_start = np.ones(n, bool)
-        if episode_start is not None:
-            mask = np.broadcast_to(np.asarray(episode_start, bool), (n,))
-            self._stack[mask] = 0.0
+
+    def _begin(self, n: int):
+        self._stack = np.zeros((n, self.obs_dim * self.n_stack), np.float32)
+
+    def _act(self, batch, start, deterministic):
+        self._stack[start] = 0.0
         d = self.obs_dim
         self._stack[:, :-d] = self._stack[:, d:]
         self._stack[:, -d:] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
-        action, _ = self.policy.predict(x, deterministic=deterministic)
-        return (action[0] if single else action), state
+        return self.policy.predict(x, deterministic=deterministic)[0]
 
 
 def is_agent(name_or_path: str | Path) -> bool:

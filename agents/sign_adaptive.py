@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from riser_gym import observation
+from riser_gym.policy import BatchedPolicy
 
 N_OBS = observation.N_BOUNDARY  # boundary observation; the env's obs[12:15] is the last clipped action
 # the observation with f and g exchanged (boundary values, then the action)
@@ -77,7 +78,7 @@ def transitions(prev_obs: np.ndarray, obs: np.ndarray) -> np.ndarray:
                            obs[:, N_OBS:N_OBS + 3]], axis=1)
 
 
-class SignAdaptiveAgent:
+class SignAdaptiveAgent(BatchedPolicy):
     """The lifted known-direction policy driven by the learned sign estimate (``predict``/``reset``).
 
     ``sign_override``, when set, maps the estimate (n, 3) to the signs used instead (exploration
@@ -105,13 +106,19 @@ class SignAdaptiveAgent:
         self.mirror = bool(self.config.get("mirror_fg", False))
         self.reset()
 
+    obs_dtype = np.float32
+
     def reset(self, n_envs: int | None = None):
-        self._n = None
         self.base.reset()
         self.last_estimate = self.last_sign = None
+        super().reset(n_envs)
 
-    def _start(self, n: int):
-        self._n = n
+    def _check(self, batch):
+        if batch.shape[1] != N_OBS + 3:
+            raise ValueError(f"observation has {batch.shape[1]} values; this agent needs the boundary "
+                             "observation with include_action=True (15 values)")
+
+    def _begin(self, n: int):
         self._trans = np.zeros((n, self.window, 2 * N_OBS + 3), np.float32)
         self._count = np.zeros(n, np.int64)
         self._prev = None
@@ -125,18 +132,8 @@ class SignAdaptiveAgent:
             logits = self.estimator(torch.from_numpy(self._trans), torch.from_numpy(valid)).numpy()
         return np.where((logits >= 0.0) | (k == 0)[:, None], 1.0, -1.0).astype(np.float32)
 
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(obs, dtype=np.float32)
-        single = obs.ndim == 1
-        batch = obs.reshape(1, -1) if single else obs
-        if batch.shape[1] != N_OBS + 3:
-            raise ValueError(f"observation has {batch.shape[1]} values; this agent needs the boundary "
-                             "observation with include_action=True (15 values)")
+    def _act(self, batch, start, deterministic):
         n = batch.shape[0]
-        if self._n != n:
-            self._start(n)
-            episode_start = np.ones(n, bool)
-        start = np.zeros(n, bool) if episode_start is None else np.broadcast_to(np.asarray(episode_start, bool), (n,))
         self._trans[start] = 0.0
         self._count[start] = 0
         moved = ~start  # none on the first call, so self._prev exists when used
@@ -158,8 +155,7 @@ class SignAdaptiveAgent:
             a = np.stack([a2[:n, 0], a2[n:, 0], a2[:n, 2]], axis=1)
         else:
             a, _ = self.base.predict(lifted, episode_start=start, deterministic=deterministic)
-        a = np.asarray(a, np.float32).reshape(n, 3) * s
-        return (a[0] if single else a), state
+        return np.asarray(a, np.float32).reshape(n, 3) * s
 
 
 # ---- training (DAgger) ------------------------------------------------------------------------
@@ -315,15 +311,12 @@ def _save(out: Path, model, cfg: dict) -> None:
 
 def plot_history(run: str | Path) -> Path:
     """curve.png: training loss and the estimate's accuracy along the rollouts, per DAgger iteration."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from riser_gym.files import subplots
 
     run = Path(run)
     hist = json.loads((run / "config.json").read_text())["history"]
     it = [h["iteration"] for h in hist]
-    fig, ax = plt.subplots(figsize=(6, 3.5))
+    fig, ax = subplots(figsize=(6, 3.5))
     ax.semilogy(it, [h["loss"] for h in hist], "-o", label="BCE loss (last batch)")
     acc = [(h["iteration"], 1.0 - h["rollout_sign_accuracy"]) for h in hist if h["rollout_sign_accuracy"] is not None]
     ax.semilogy([a[0] for a in acc], [a[1] for a in acc], "-s",
@@ -335,5 +328,4 @@ def plot_history(run: str | Path) -> Path:
     from riser_gym.files import save_figure
 
     save_figure(fig, run / "curve.png", dpi=100)
-    plt.close(fig)
     return run / "curve.png"

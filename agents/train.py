@@ -454,14 +454,12 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 def plot_curve(run: str | Path) -> Path | None:
     """Training curve: monitor episode returns (dots, and their moving median) and the periodic
     deterministic evaluations, on a symlog axis with labelled ticks at 1, 2, 5 x 10^k."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
 
+    from riser_gym.files import subplots
+
     run = Path(run)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     ys = []
     mon = run / "monitor.csv"
     if mon.exists():
@@ -512,5 +510,4 @@ def plot_curve(run: str | Path) -> Path | None:
     fig.tight_layout()
     path = run / "curve.png"
     save_figure(fig, path, dpi=100)
-    plt.close(fig)
     return path

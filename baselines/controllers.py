@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from riser_gym.policy import BatchedPolicy
+
 LOG_FLOAT_MAX = math.log(np.finfo(np.float64).max)  # e^k overflows beyond this (about 709.78)
 
 
@@ -56,21 +58,17 @@ class PlantInfo:
         return m["displacement"], m["slope"], m["velocity"]
 
 
-class Controller:
-    """Base class: batching, episode starts and the command-to-action conversion."""
+class Controller(BatchedPolicy):
+    """Base of the baselines: a command in newtons per env and direction, converted to actions
+    (batching and episode starts: :class:`~riser_gym.policy.BatchedPolicy`)."""
 
     def __init__(self, plant: PlantInfo | None = None):
         self.plant = plant or PlantInfo()
         self.n = 0
         self.reset()
 
-    def reset(self, n_envs: int | None = None):
-        """Forget every internal state (all envs)."""
-        self.n = 0 if n_envs is None else n_envs
-
-    def _ensure(self, n: int):
-        if n != self.n:
-            self.reset(n)
+    def _begin(self, n: int):
+        self.n = n
 
     def _reset_envs(self, mask: np.ndarray):  # override for stateful controllers
         pass
@@ -78,19 +76,12 @@ class Controller:
     def command(self, obs) -> np.ndarray:  # (n, 3) newtons
         raise NotImplementedError
 
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        obs = np.asarray(obs, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs.reshape(1, -1) if single else obs
-        self._ensure(batch.shape[0])
-        if episode_start is not None:
-            mask = np.broadcast_to(np.asarray(episode_start, bool), (batch.shape[0],))
-            if mask.any():
-                self._reset_envs(mask)
+    def _act(self, batch, start, deterministic):
+        if start.any():
+            self._reset_envs(start)
         u = self.command(batch)
         self.last_command = u  # newtons, before the env's clipping to [-1, 1]
-        action = (u / np.asarray(self.plant.action_scale)).astype(np.float32)
-        return (action[0] if single else action), state
+        return (u / np.asarray(self.plant.action_scale)).astype(np.float32)
 
 
 class ZeroControl(Controller):
@@ -202,9 +193,8 @@ class AdaptiveFTC(Controller):
         self.gains = params
         super().__init__(plant)
 
-    def reset(self, n_envs: int | None = None):
-        super().reset(n_envs)
-        n = self.n
+    def _begin(self, n: int):
+        super()._begin(n)
         self.k = np.full((n, 3), self.gains.k0)
         self.D = np.zeros((n, 3))
         self.t = np.zeros((n, 1))

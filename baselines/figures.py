@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from riser_gym.files import save_figure
+from riser_gym.files import save_figure, subplots
 
 DIRS = ("f", "g", "h")
 
@@ -99,19 +99,9 @@ def fault_text(act, t_end: float = math.inf) -> list[str]:
     return out
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_episode(traj, path, title=""):
     """Top displacements, applied forces and the final riser shape of one episode."""
-    plt = _plt()
-    fig, ax = plt.subplots(2, 2, figsize=(10, 6.4))
+    fig, ax = subplots(2, 2, figsize=(10, 6.4))
     for d in range(3):
         c = DIR_COLORS[d]
         ax[0, 0].plot(traj.t, traj.x[:, d, -1], lw=0.8, color=c, label=f"{DIRS[d]}(l, t)")
@@ -150,14 +140,12 @@ def moving_min_max_mean(y, n: int):
 def _save(fig, path, dpi=110):
     fig.tight_layout()
     save_figure(fig, path, dpi=dpi)
-    _plt().close(fig)
     return Path(path)
 
 
 def draw_heatmap(traj, d, title, vmax=None):
     """Heat map of direction ``d`` over depth z (y) and time t (x), symmetric diverging colours."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8.0, 4.2))
+    fig, ax = subplots(figsize=(8.0, 4.2))
     x = traj.x[:, d, :].T
     vmax = vmax or float(np.abs(x).max()) or 1.0
     t, z = np.asarray(traj.t, float), np.asarray(traj.z, float)
@@ -207,9 +195,8 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
                                "same colour scale as Fig. " + f"{(6 if name == 'none' else 3) + d}", vmax=vmax)
             suffix = "no_control" if name == "none" else "ftc"
             paths.append(_save(fig, out / f"fig{first + d:02d}_{DIRS[d]}_{suffix}.png", dpi=110))
-    plt = _plt()
     for d in range(3):
-        fig, ax = plt.subplots(figsize=(6.8, 3.8))
+        fig, ax = subplots(figsize=(6.8, 3.8))
         ax.plot(runs["none"].t, runs["none"].x[:, d, -1], lw=0.8, color=col["none"], label="no control")
         ax.plot(runs["ftc"].t, runs["ftc"].x[:, d, -1], lw=0.9, color=col["ftc"], label="AdaptiveFTC (tuned)")
         ax.axhline(0, color="0.85", lw=0.5, zorder=0)
@@ -221,7 +208,7 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     ftc, pd = runs["ftc"], runs["pd"]
     n = max(1, int(round(2.0 / ftc.control_period)))
     for d in range(3):
-        fig, ax = plt.subplots(figsize=(7.2, 4.6))
+        fig, ax = subplots(figsize=(7.2, 4.6))
         lo, hi, mean = moving_min_max_mean(ftc.u_quantized[:, d] / 1e6, n)
         ax.fill_between(ftc.t, lo, hi, color=col["ftc"], alpha=0.3, lw=0,
                         label=f"AdaptiveFTC (ω = {om} plant), saturated + quantized: min-max over 2 s")

@@ -109,3 +109,12 @@ def prepare_out_dir(out: str | Path, *, resume: bool = False, force: bool = Fals
         raise OutputExists(f"{what} {out} already holds files; pass --resume to continue that run or "
                            "--force to replace its results")
     return out
+
+
+def subplots(nrows: int = 1, ncols: int = 1, figsize=None, **kwargs):
+    """``(fig, axes)`` like ``pyplot.subplots``, on a ``matplotlib.figure.Figure`` that belongs to no
+    pyplot window (no backend is chosen or changed; write it with :func:`save_figure`)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(nrows, ncols, **kwargs)

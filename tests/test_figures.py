@@ -157,20 +157,20 @@ def test_training_curve_has_several_y_ticks(tmp_path):
             w.writerow([-10 ** rng.uniform(3.7, 4.4), 3333, i])
     np.savez(tmp_path / "evaluations.npz", timesteps=np.arange(1, 9) * 80_000,
              results=-10 ** rng.uniform(3.8, 4.3, (8, 3)))
-    import matplotlib.pyplot as plt
+    import agents.train as train_mod
 
     captured = {}
-    orig = plt.close
+    orig = train_mod.save_figure
 
-    def keep(fig=None):
+    def keep(fig, path, **kw):
         captured["fig"] = fig
-        orig(fig)
+        return orig(fig, path, **kw)
 
-    plt.close = keep
+    train_mod.save_figure = keep
     try:
         path = plot_curve(tmp_path)
     finally:
-        plt.close = orig
+        train_mod.save_figure = orig
     _png(path)
     ax = captured["fig"].axes[0]
     lo, hi = ax.get_ylim()

@@ -1,0 +1,318 @@
+"""Aggregate statistics of a benchmark run with rliable (Agarwal et al., NeurIPS 2021).
+
+Normalised score of one episode (controller c, scenario s, seed k), transverse directions only:
+
+    score = mean over d in (f, g) of (1 - rms_d / rms_d(ZeroControl, same scenario, same seed))
+
+clipped to [-1, 1]; a terminated episode (beyond the 50 m safety bound) scores -1. So 0 is
+ZeroControl's level, 1 no deflection at all, negative worse than no control. rms_d is the RMS
+deflection over the riser and t >= t0 (``rms_f``, ``rms_g`` of episodes.csv); ZeroControl's
+episode on the same seed sees the same plant draw (randomised scenarios included), so the score is
+paired. The axial direction h is left out: no controller moves it much (it is in the tables).
+
+Over the runs (seeds) x tasks (scenarios) score matrix of each controller, rliable gives the
+interquartile mean (IQM), the optimality gap (OG, gamma = 1: the mean shortfall from a perfect
+score) and the probability of improvement (PoI) of each controller over AdaptiveFTC, with 95 %
+stratified bootstrap (percentile) intervals (resampling seeds within each scenario), and the
+performance profiles (fraction of episodes with score > tau). rliable is an optional extra
+(``pip install riser-gym[stats]``); without it :func:`rliable_section` returns a one-line note.
+
+rliable's stratified bootstrap draws from NumPy's global generator; :func:`_seeded` seeds it
+(and restores the caller's state), so the intervals are reproducible.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+
+import numpy as np
+
+from riser_gym.files import subplots
+
+REFERENCE = "zero"       # the normalising controller
+BASELINE = "ftc"         # probability of improvement over this one
+SCORE_FLOOR = -1.0       # a terminated episode's score, and the clip's lower end
+REPS = 2000              # bootstrap replications (IQM, OG, profiles)
+POI_REPS = 500           # bootstrap replications of the probability of improvement (Mann-Whitney per rep)
+TAUS = np.linspace(-1.0, 1.0, 81)
+SEED = 0
+
+
+def rliable_problem() -> str | None:
+    """None if rliable imports, else why not (not installed, or a broken dependency: rliable 1.2
+    pins arch < 8, and arch 7.x does not import with pandas >= 3; arch 8 does)."""
+    try:
+        import rliable  # noqa: F401
+        from rliable import library, metrics, plot_utils  # noqa: F401
+    except ImportError:
+        return "the `rliable` package is not installed (`pip install riser-gym[stats]`)"
+    except Exception as e:  # a dependency that does not import (arch 7 with pandas 3: TypeError)
+        return (f"`rliable` does not import ({type(e).__name__}: {e}; with pandas >= 3 it needs "
+                "`pip install 'arch>=8'`)")
+    return None
+
+
+def have_rliable() -> bool:
+    return rliable_problem() is None
+
+
+def _truthy(v) -> bool:
+    if isinstance(v, str):
+        return v.strip().lower() in ("true", "1", "yes")
+    return bool(v)
+
+
+def normalized_score(rms_f: float, rms_g: float, ref_f: float, ref_g: float, terminated: bool = False) -> float:
+    """The score of one episode (module doc); nan when the reference is missing or not positive."""
+    if terminated:
+        return SCORE_FLOOR
+    ref = np.array([ref_f, ref_g], float)
+    rms = np.array([rms_f, rms_g], float)
+    if not (np.all(np.isfinite(ref)) and np.all(ref > 0)):
+        return float("nan")
+    if not np.all(np.isfinite(rms)):
+        return SCORE_FLOOR
+    return float(np.clip(np.mean(1.0 - rms / ref), SCORE_FLOOR, 1.0))
+
+
+def episode_scores(rows: list[dict]) -> dict:
+    """``{(scenario, controller, seed): score}`` for every row whose ZeroControl episode (same
+    scenario and seed) is among ``rows``."""
+    ref = {(r["scenario"], int(r["seed"])): r for r in rows if r["controller"] == REFERENCE}
+    out = {}
+    for r in rows:
+        z = ref.get((r["scenario"], int(r["seed"])))
+        if z is None:
+            continue
+        out[r["scenario"], r["controller"], int(r["seed"])] = normalized_score(
+            float(r["rms_f"]), float(r["rms_g"]), float(z["rms_f"]), float(z["rms_g"]), _truthy(r["terminated"]))
+    return out
+
+
+def score_matrices(rows: list[dict], scenarios, controllers) -> dict:
+    """``{controller: array (seeds, scenarios)}`` of the scores; a controller is left out unless
+    every scenario has the same seeds with a finite score (rliable needs a full matrix)."""
+    sc = episode_scores(rows)
+    scenarios = list(scenarios)
+    out = {}
+    for c in controllers:
+        seeds = [sorted(k[2] for k in sc if k[0] == s and k[1] == c) for s in scenarios]
+        if not seeds or not seeds[0] or any(len(x) != len(seeds[0]) for x in seeds):
+            continue
+        m = np.array([[sc[s, c, seeds[j][i]] for j, s in enumerate(scenarios)] for i in range(len(seeds[0]))])
+        if np.all(np.isfinite(m)):
+            out[c] = m
+    return out
+
+
+@contextmanager
+def _seeded(seed: int = SEED):
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
+def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
+    """``{controller: {"iqm": (point, lo, hi), "og": (point, lo, hi)}}`` (rliable, 95 % CIs)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    def func(x):
+        return np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, gamma=1.0)])
+
+    with _seeded(seed):
+        point, ci = rly.get_interval_estimates(matrices, func, reps=reps)
+    return {c: {"iqm": (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])),
+                "og": (float(point[c][1]), float(ci[c][0, 1]), float(ci[c][1, 1]))} for c in matrices}
+
+
+def improvement(matrices: dict, over: str = BASELINE, reps: int = POI_REPS, seed: int = SEED) -> dict:
+    """``{controller: (P(controller > over), lo, hi)}`` for every other controller (rliable)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    if over not in matrices:
+        return {}
+    pairs = {c: (m, matrices[over]) for c, m in matrices.items() if c != over}
+    if not pairs:
+        return {}
+    with _seeded(seed):
+        point, ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps)
+    return {c: (float(point[c]), float(np.ravel(ci[c])[0]), float(np.ravel(ci[c])[1])) for c in pairs}
+
+
+def profiles(matrices: dict, taus=TAUS, reps: int = REPS, seed: int = SEED):
+    """rliable's performance profiles: ``(profiles, cis)`` by controller over ``taus``."""
+    from rliable import library as rly
+
+    with _seeded(seed):
+        return rly.create_performance_profile(matrices, np.asarray(taus), reps=reps)
+
+
+# ---- figures ------------------------------------------------------------------------------------
+
+def draw_profiles(suites: dict, label=lambda c: c, taus=TAUS):
+    """profiles.png: one panel per suite (``{title: matrices}``), rliable's
+    ``plot_performance_profiles`` with one colour per controller and 95 % bands."""
+    from rliable import plot_utils
+
+    from baselines.figures import controller_color
+
+    suites = {k: v for k, v in suites.items() if v}
+    fig, axes = subplots(1, len(suites), figsize=(6.2 * len(suites), 4.6), squeeze=False)
+    names = list(dict.fromkeys(c for m in suites.values() for c in m))
+    for ax, (title, mats) in zip(axes[0], suites.items()):
+        prof, cis = profiles(mats, taus)
+        plot_utils.plot_performance_profiles(
+            prof, taus, performance_profile_cis=cis, ax=ax,
+            colors={c: controller_color(c, names) for c in mats},
+            xlabel="normalised score τ (0: ZeroControl, 1: no deflection)",
+            ylabel="fraction of episodes with score > τ", labelsize="medium", ticklabelsize="small")
+        n_runs, n_tasks = next(iter(mats.values())).shape
+        ax.set_title(f"{title}: {n_tasks} scenarios x {n_runs} seeds", fontsize=10)
+        ax.axvline(0.0, color="0.6", lw=0.8, ls=":")
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=controller_color(c, names), lw=2, label=label(c)) for c in names]
+    fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=8, frameon=False)
+    fig.suptitle("Performance profiles (rliable): score = mean over f, g of 1 − RMS / RMS of ZeroControl "
+                 "(same scenario and seed); band: 95 % stratified bootstrap", fontsize=10)
+    rows = -(-len(handles) // 4)
+    fig.tight_layout(rect=(0, 0.045 * rows + 0.02, 1, 0.95))
+    return fig
+
+
+def draw_aggregates(results: dict, label=lambda c: c):
+    """aggregates.png: IQM and optimality gap with 95 % CIs, per suite (``{title: aggregates}``)."""
+    from baselines.figures import controller_color
+
+    results = {k: v for k, v in results.items() if v}
+    names = list(dict.fromkeys(c for a in results.values() for c in a))
+    fig, axes = subplots(len(results), 2, figsize=(10, 0.42 * len(names) * len(results) + 1.6 * len(results)),
+                             squeeze=False)
+    for r, (title, agg) in enumerate(results.items()):
+        ctrls = list(agg)
+        y = np.arange(len(ctrls))[::-1]
+        for col, (key, name) in enumerate((("iqm", "IQM (higher is better)"),
+                                           ("og", "optimality gap (lower is better)"))):
+            ax = axes[r, col]
+            for yi, c in zip(y, ctrls):
+                p, lo, hi = agg[c][key]
+                ax.barh(yi, hi - lo, left=lo, height=0.6, color=controller_color(c, names), alpha=0.75)
+                ax.plot([p, p], [yi - 0.3, yi + 0.3], color="k", lw=1.5)
+            ax.set_yticks(y, [label(c) for c in ctrls] if col == 0 else [""] * len(ctrls), fontsize=8)
+            ax.set_title(f"{title}: {name}", fontsize=9, loc="left")
+            ax.grid(axis="x", color="0.9", lw=0.6)
+            ax.set_axisbelow(True)
+            lo_all = min(agg[c][key][1] for c in ctrls)
+            hi_all = max(agg[c][key][2] for c in ctrls)
+            pad = max(0.05, 0.1 * (hi_all - lo_all))
+            ax.set_xlim(lo_all - pad, hi_all + pad)
+            ax.tick_params(labelsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("normalised score (0: ZeroControl, 1: no deflection)", fontsize=8)
+    fig.suptitle("Aggregate scores (rliable): point estimate (line) and 95 % stratified bootstrap CI (bar)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    return fig
+
+
+# ---- summary.md ---------------------------------------------------------------------------------
+
+def _ci(t, d=3):
+    p, lo, hi = t
+    return f"{p:.{d}f} [{lo:.{d}f}, {hi:.{d}f}]"
+
+
+def definition_markdown() -> str:
+    return ("Normalised score of an episode: the mean over the transverse directions d = f, g of "
+            "1 − rms_d / rms_d(ZeroControl, same scenario and seed), clipped to [−1, 1]; a terminated "
+            "episode scores −1 (0: ZeroControl's level, 1: no deflection). IQM (interquartile mean) and "
+            "optimality gap (γ = 1: mean of 1 − min(score, 1)) over the seeds x scenarios score matrix, "
+            "probability of improvement P(X > AdaptiveFTC) (Mann-Whitney, averaged over the scenarios), "
+            f"with 95 % stratified bootstrap percentile intervals (seeds resampled within each scenario; "
+            f"{REPS} replications, {POI_REPS} for P; rliable).")
+
+
+def suite_table(matrices: dict, label=lambda c: c, baseline: str = BASELINE, agg: dict | None = None) -> str:
+    agg = aggregates(matrices) if agg is None else agg
+    poi = improvement(matrices, over=baseline)
+    lines = [f"| controller | IQM [95 % CI] | optimality gap [95 % CI] | P(better than {label(baseline)}) [95 % CI] |",
+             "|---|---|---|---|"]
+    for c, a in agg.items():
+        p = "—" if c == baseline else (_ci(poi[c], 2) if c in poi else "n/a")
+        lines.append(f"| {label(c)} | {_ci(a['iqm'])} | {_ci(a['og'])} | {p} |")
+    return "\n".join(lines) + "\n"
+
+
+def rliable_section(rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None) -> tuple[str, list]:
+    """Markdown of the rliable statistics for ``suites`` (``{title: scenario names}``) and, with
+    ``out``, profiles.png and aggregates.png in it. Returns (markdown, figure paths)."""
+    problem = rliable_problem()
+    if problem:
+        return f"Aggregate statistics skipped: {problem}.\n", []
+    if REFERENCE not in controllers:
+        return ("Aggregate statistics skipped: the normalised score needs ZeroControl (`zero`) "
+                "among the controllers.\n"), []
+    parts = [definition_markdown() + "\n"]
+    mats_by, agg_by = {}, {}
+    for title, scen in suites.items():
+        if not scen:
+            continue
+        mats = score_matrices(rows, scen, controllers)
+        mats.pop(REFERENCE, None)  # ZeroControl scores 0 by definition
+        if not mats:
+            continue
+        n_runs = next(iter(mats.values())).shape[0]
+        parts.append(f"\n**{title}** ({len(scen)} scenarios x {n_runs} seeds: {', '.join(scen)})\n\n")
+        mats_by[title], agg_by[title] = mats, aggregates(mats)
+        parts.append(suite_table(mats, label, agg=agg_by[title]))
+    paths = []
+    if out is not None and mats_by:
+        from riser_gym.files import save_figure
+
+        for name, fig in (("profiles.png", draw_profiles(mats_by, label)),
+                          ("aggregates.png", draw_aggregates(agg_by, label))):
+            save_figure(fig, out / name, dpi=110)
+            paths.append(out / name)
+    return "".join(parts), paths
+
+
+def report_sections(rows: list[dict], scenarios, controllers, out=None, label=None) -> tuple[str, dict]:
+    """summary.md's sections after the compact table: the randomised table, the rliable
+    statistics (nominal and randomised suites; profiles.png, aggregates.png in ``out``) and the
+    event table. Returns (markdown, numbers for results.json)."""
+    from agents import benchmark as bm
+    from agents import events
+
+    label = label or bm.label
+    nominal = [s for s in scenarios if not bm.is_randomized(s)]
+    rand = [s for s in scenarios if bm.is_randomized(s)]
+    md = []
+    if rand:
+        n = len({int(r["seed"]) for r in rows if r["scenario"] in rand})
+        md.append(f"\n## Randomised evaluation ({n} seeds from {bm.RANDOMIZED_SEED0}, `randomize=True`)\n\n"
+                  "Each seed draws T, M, m, EA, c, the current, the disturbance means, u_h and the fault timing "
+                  "(`riser_gym.scenarios.DEFAULT_RANDOMIZATION`) besides the signs of ω; the seeds are disjoint "
+                  "from every tuning and training seed. Same cells as above.\n\n"
+                  + bm.compact_markdown(rows, rand, controllers))
+    suites = {"nominal": nominal, "randomised": rand}
+    stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
+    numbers = {}
+    if have_rliable() and REFERENCE in controllers:
+        for title, scen in suites.items():
+            mats = {c: m for c, m in score_matrices(rows, scen, controllers).items() if c != REFERENCE} if scen else {}
+            if mats:
+                numbers[title] = {"aggregates": aggregates(mats), "improvement_over_ftc": improvement(mats)}
+    sc = episode_scores(rows)
+    numbers["scores"] = {f"{k[0]}|{k[1]}|{k[2]}": v for k, v in sc.items()}
+    md.append("\n## Aggregate statistics (rliable)\n\n" + stats_md
+              + ("\nFigures: `profiles.png` (performance profiles), `aggregates.png` (IQM and optimality gap).\n"
+                 if _paths else ""))
+    table = events.event_table(rows, scenarios, controllers, label=label)
+    if table:
+        md.append("\n## Event metrics\n\n" + events.definitions_markdown() + "\n\n" + table)
+    return "".join(md), numbers
