@@ -114,7 +114,20 @@ class TrainedAgent(BatchedPolicy):
         self._stack[:, :-d] = self._stack[:, d:]
         self._stack[:, -d:] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
-        return self.policy.predict(x, deterministic=deterministic)[0]
+        return self._policy_actions(x, deterministic)
+
+    def _policy_actions(self, x, deterministic):
+        """``self.policy.predict(x)[0]`` without SB3's per-call checks and conversions: the same
+        torch operations (``_predict``), then the same clipping or unscaling of the actions."""
+        import torch
+
+        pol = self.policy
+        with torch.no_grad():
+            actions = pol._predict(torch.as_tensor(np.array(x)), deterministic=deterministic)
+        actions = actions.cpu().numpy().reshape((-1, *pol.action_space.shape))
+        if pol.squash_output:
+            return pol.unscale_action(actions)
+        return np.clip(actions, pol.action_space.low, pol.action_space.high)
 
 
 def is_agent(name_or_path: str | Path) -> bool:

@@ -118,3 +118,16 @@ def test_package_data_ships_every_model_file():
     assert files
     missing = [f for f in files if not any(fnmatch.fnmatch(f, g) and f.count("/") == g.count("/") for g in globs)]
     assert not missing, missing
+
+
+@pytest.mark.parametrize("name", ["ppo", "sac"])
+def test_fast_action_path_equals_sb3_predict(name):
+    from agents.policies import TrainedAgent
+
+    a = TrainedAgent(name)
+    rng = np.random.default_rng(0)
+    for n in (1, 5):
+        x = a.norm.normalize_obs((3 * rng.normal(size=(n, a.obs_dim * a.n_stack))).astype(np.float32))
+        ref = a.policy.predict(x, deterministic=True)[0]
+        got = a._policy_actions(x, True)
+        assert got.dtype == ref.dtype and np.array_equal(got, ref)
