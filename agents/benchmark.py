@@ -66,6 +66,25 @@ SCENARIO_SUITE = {
     "heldout_M+20%": dict(scenario="paper", M=9.6e6 * 1.2),
     "heldout_M-20%": dict(scenario="paper", M=9.6e6 * 0.8),
 }
+#: the randomised evaluation suite: each named scenario with ``randomize=True`` (T, M, m, EA, c,
+#: current, disturbance means, u_h and the fault timing drawn per seed; DEFAULT_RANDOMIZATION),
+#: key ``<scenario>~rand``; its seeds are RANDOMIZED_SEED0 + i (:func:`suite_seeds`), disjoint
+#: from every tuning (100-105), training (seed + step < 5e6), training-eval (10000 + seed) and
+#: sign-estimator (10000-13063) seed
+RANDOMIZED = "~rand"
+RANDOMIZED_SEED0 = 100_000_000
+SCENARIO_SUITE.update({f"{k}{RANDOMIZED}": dict(v, randomize=True) for k, v in list(SCENARIO_SUITE.items())
+                       if not k.startswith("heldout")})  # held-out physics: randomize already draws T, M
+
+
+def is_randomized(scenario: str) -> bool:
+    return scenario.endswith(RANDOMIZED)
+
+
+def suite_seeds(scenario: str, n: int) -> list[int]:
+    """The seeds of ``n`` episodes of a suite scenario: 0..n-1, or RANDOMIZED_SEED0 + i if randomised."""
+    return [RANDOMIZED_SEED0 * is_randomized(scenario) + i for i in range(int(n))]
+
 CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
 LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
           "ppo_sign": "PPO + learned sign estimator", "sac_sign": "SAC + learned sign estimator",
@@ -73,7 +92,9 @@ LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)
 # what --force deletes (globs in --out), the leftovers of an interrupted atomic write included
 OUTPUTS = ("episodes.csv", "results.json", "run.json", "summary.md", "bars.png", "timeseries_*.png",
            "trajectories", ".episodes.csv.*.tmp", ".results.json.*.tmp", ".run.json.*.tmp",
-           ".summary.md.*.tmp", ".bars.png.*.tmp", ".timeseries_*.png.*.tmp")
+           ".summary.md.*.tmp", ".bars.png.*.tmp", ".timeseries_*.png.*.tmp",
+           "bars_randomized.png", "profiles.png", "aggregates.png", ".bars_randomized.png.*.tmp",
+           ".profiles.png.*.tmp", ".aggregates.png.*.tmp")
 SETTINGS = {"controllers": "--controllers", "scenarios": "--scenarios", "seeds": "--seeds",
             "episode_seconds": "--seconds"}
 METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
@@ -114,7 +135,7 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
     env = gym.make("RiserVessel-v0", **kw)
     from agents.policies import is_agent
 
-    nominal = {k: v for k, v in kw.items() if k not in ("T", "M")}
+    nominal = {k: v for k, v in kw.items() if k not in ("T", "M", "randomize")}
 
     def nominal_plant():  # a design sees the nominal plant: held-out physics stays unknown to it
         from baselines.controllers import PlantInfo
@@ -137,6 +158,9 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
     m = episode_metrics(traj, t0=min(100.0, job.episode_seconds / 2))
     m.update(controller=job.controller, scenario=job.scenario, seed=job.seed,
              omega=traj.omega.tolist(), wall_s=time.perf_counter() - t0)
+    from agents.events import episode_event_metrics
+
+    m.update(episode_event_metrics(traj, env, kw, job.episode_seconds))  # columns after wall_s
     env.close()
     keep = traj if job.seed == 0 else None
     return m, keep
@@ -269,9 +293,16 @@ def _stop_pool(ex: ProcessPoolExecutor) -> None:
             p.join(5)
 
 
-def _run_jobs(jobs: list[Job], workers: int, policies: dict | None = None):
+def _run_jobs(jobs: list[Job], workers: int, policies: dict | None = None, backend: str = "process",
+              address: str | None = None):
     """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order). ``policies``:
-    live controllers or factories by controller name (run in this process: they need not pickle)."""
+    live controllers or factories by controller name (run in this process: they need not pickle).
+    ``backend="ray"``: Ray tasks (:mod:`agents.ray_backend`; a cluster at ``address``)."""
+    if backend == "ray" and not policies:
+        from agents.ray_backend import run_jobs_ray
+
+        yield from run_jobs_ray(jobs, workers, address)
+        return
     if workers == 1 or policies:
         for job in jobs:
             yield (job, *run_job(job, policy=(policies or {}).get(job.controller)))
@@ -463,16 +494,24 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     summary = summarize(rows)
     meta = {"controllers": controllers, "scenarios": scenarios, "seeds": seeds,
             "episode_seconds": secs, "wall_s": round(wall_s, 1)}
-    atomic_write(out / "results.json", json.dumps({"meta": meta, "episodes": rows, "summary": summary},
-                                                  indent=1, default=float))
+    from agents.statistics import report_sections
+
+    extra, stats = report_sections(rows, scenarios, controllers, out=out)  # + profiles.png, aggregates.png
+    atomic_write(out / "results.json", json.dumps({"meta": meta, "episodes": rows, "summary": summary,
+                                                   "statistics": stats}, indent=1, default=float))
     md = markdown(summary, scenarios, controllers)
-    compact = compact_markdown(rows, scenarios, controllers)
+    nominal = [sc for sc in scenarios if not is_randomized(sc)]
+    randomized = [sc for sc in scenarios if is_randomized(sc)]
+    compact = compact_markdown(rows, nominal, controllers) if nominal else ""
     atomic_write(out / "summary.md",
         f"# Benchmark ({seeds} seeds, {secs:g} s episodes)\n\n"
         "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
         "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
-        + compact + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n" + md)
-    plot_bars(summary, scenarios, controllers, out / "bars.png", rows=rows, seconds=secs)
+        + compact + extra + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n" + md)
+    if nominal:
+        plot_bars(summary, nominal, controllers, out / "bars.png", rows=rows, seconds=secs)
+    if randomized:
+        plot_bars(summary, randomized, controllers, out / "bars_randomized.png", rows=rows, seconds=secs)
     for scen in timeseries_scenarios(scenarios, s.get("quick")):
         paths = {c: _trajectory_path(out, Job(c, scen, 0, secs)) for c in controllers}
         trajs = {c: load_trajectory(p) for c, p in paths.items() if p.is_file()}
@@ -483,18 +522,29 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
 
 def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios=None,
               seeds: int | None = None, episode_seconds: float | None = None, workers: int | None = None,
-              quick: bool = False, progress: bool = True, resume: bool = False, force: bool = False) -> dict:
+              quick: bool = False, progress: bool = True, resume: bool = False, force: bool = False,
+              backend: str = "process", address: str | None = None) -> dict:
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
     Defaults: every controller of ``CONTROLLERS``, every scenario, 5 seeds, 200 s episodes
     (``quick``: 2 scenarios, 1 seed, at most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
-    benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`.
+    benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
+    ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
+    local Ray, or the cluster at ``address``; :mod:`agents.ray_backend`).
     """
     from tqdm import tqdm
 
     if resume and force:
         raise ValueError("resume=True and force=True; allowed: at most one of them")
+    if backend not in ("process", "ray"):
+        raise ValueError(f"backend={backend!r} is unknown; allowed: 'process', 'ray'")
+    if address is not None and backend != "ray":
+        raise ValueError(f"address={address!r} needs backend='ray'")
+    if backend == "ray":
+        from agents.ray_backend import require_ray
+
+        require_ray()  # installed? (before any file is written)
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise ValueError(f"workers={workers!r}; allowed: an integer >= 1 or None (up to 2)")
     if quick:
@@ -517,7 +567,7 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
         raise ValueError(f"{tdir} is a symlink; riser-gym does not write through symlinks")
     tdir.mkdir(exist_ok=True)
     jobs = [Job(c, sc, seed, s["episode_seconds"]) for sc in s["scenarios"] for c in s["controllers"]
-            for seed in range(s["seeds"])]
+            for seed in suite_seeds(sc, s["seeds"])]
     keys = {_key(j) for j in jobs}
     csv_path = out / "episodes.csv"
     header_line, done = read_episodes(csv_path) if resume else (None, {})
@@ -530,11 +580,13 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
     else:
         atomic_write(out / "run.json", json.dumps(s, indent=1) + "\n")
     todo = [j for j in jobs if _key(j) not in done]
-    workers = min(workers or min(2, os.cpu_count() or 1), max(1, len(todo)))
-    print(f"benchmark: writing {out}/ ({len(todo)} of {len(jobs)} episodes to run on {workers} process"
-          f"{'es' if workers > 1 else ''})", flush=True)
+    cluster = backend == "ray" and address is not None and workers is None  # in flight: all, the cluster schedules
+    workers = min(workers or (len(todo) if cluster else min(2, os.cpu_count() or 1)), max(1, len(todo)))
+    where = (f"the Ray cluster at {address}" if address else f"local Ray ({workers} CPU{'s' if workers > 1 else ''})") \
+        if backend == "ray" else f"{workers} process{'es' if workers > 1 else ''}"
+    print(f"benchmark: writing {out}/ ({len(todo)} of {len(jobs)} episodes to run on {where})", flush=True)
     t0 = time.time()
-    runs = _run_jobs(todo, workers)
+    runs = _run_jobs(todo, workers, backend=backend, address=address)
     plotted = timeseries_scenarios(s["scenarios"], s.get("quick"))
     bar = tqdm(total=len(jobs), initial=len(done), desc="benchmark", disable=not progress)
     try:

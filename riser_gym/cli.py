@@ -1,5 +1,5 @@
 """The ``riser-gym`` console command (``python -m riser_gym.cli``): simulate, figures, benchmark,
-train, train-sign, convert-run, tune. Every input is checked before any work starts."""
+train, train-sign, convert-run, sweep, dataset, tune. Every input is checked before any work starts."""
 
 from __future__ import annotations
 
@@ -130,13 +130,38 @@ def cmd_benchmark(a):
         from agents.benchmark import benchmark
 
         benchmark(a.out, controllers=ctrls, scenarios=scen, seeds=a.seeds, episode_seconds=a.seconds,
-                  workers=a.workers, quick=a.quick, progress=not a.no_progress, resume=a.resume, force=a.force)
+                  workers=a.workers, quick=a.quick, progress=not a.no_progress, resume=a.resume, force=a.force,
+                  backend=a.backend, address=a.address)
     except KeyboardInterrupt as e:
         msg = str(e) if type(e).__name__ == "BenchmarkInterrupted" else "interrupted before any episode ran"
         print(f"riser-gym: {msg}", file=sys.stderr)
         raise SystemExit(130) from None
     print((Path(a.out) / "summary.md").read_text())
     print(f"wrote {a.out}/episodes.csv, results.json, summary.md, bars.png, timeseries_*.png, trajectories/")
+
+
+def cmd_sweep(a):
+    from agents.sweep import parse_grid, parse_seeds, sweep
+
+    try:
+        sweep(a.out, algo=a.algo, seeds=parse_seeds(a.seeds), grid=parse_grid(a.set), timesteps=a.timesteps,
+              eval_seeds=a.eval_seeds, eval_scenario=a.eval_scenario, eval_seconds=a.eval_seconds,
+              metric=a.metric, workers=a.workers, address=a.address, resume=a.resume, force=a.force)
+    except KeyboardInterrupt:
+        print(f"riser-gym: sweep interrupted; resume with: riser-gym sweep --resume --out {a.out}", file=sys.stderr)
+        raise SystemExit(130) from None
+
+
+def cmd_dataset(a):
+    from agents.dataset import make_dataset
+
+    ds = make_dataset(a.controller, a.scenario, episodes=a.episodes, episode_seconds=a.seconds, seed=a.seed,
+                      noise=a.noise, dataset_id=a.id, out=a.out, ref_episodes=a.ref_episodes, force=a.force,
+                      progress=not a.no_progress)
+    meta = ds.storage.metadata
+    print(f"wrote Minari dataset {meta['dataset_id']} ({ds.total_episodes} episodes, {ds.total_steps} steps) in "
+          f"{ds.spec.data_path}; ref_min_score {meta['ref_min_score']:.1f} (ZeroControl), ref_max_score "
+          f"{meta['ref_max_score']:.1f}; load it with minari.load_dataset({meta['dataset_id']!r})")
 
 
 def cmd_train(a):
@@ -188,7 +213,8 @@ def cmd_tune(a):
 DESCRIPTION = """riser-gym: boundary vibration control of a 3-D marine riser (Gymnasium env RiserVessel-v0).
 
 simulate and figures need only the core install; benchmark, train, train-sign and convert-run
-need the [rl] extra (pip install -e ".[rl]")."""
+need the [rl] extra (pip install -e ".[rl]"); benchmark --backend ray and sweep the [ray] extra,
+dataset the [dataset] extra."""
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -255,7 +281,15 @@ def build_parser() -> argparse.ArgumentParser:
                    + ", ".join(_suite_names()).replace("%", "%%"))
     b.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 per scenario and controller (default 5)")
     b.add_argument("--seconds", type=float, default=None, help="episode length [s] (default 200)")
-    b.add_argument("--workers", type=int, default=None, help="processes (default: min(2, CPU count))")
+    b.add_argument("--workers", type=int, default=None,
+                   help="processes, or local Ray CPUs (default: min(2, CPU count); on a Ray cluster: all episodes "
+                   "in flight)")
+    b.add_argument("--backend", choices=["process", "ray"], default="process",
+                   help="where the episodes run: a local process pool, or Ray tasks (the same episodes.csv; "
+                   "needs pip install -e '.[ray]')")
+    b.add_argument("--address", default=None, metavar="ADDR",
+                   help="with --backend ray: the Ray cluster to run on (auto, HOST:6379 or ray://HOST:10001; "
+                   "default: an embedded local Ray)")
     b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s episodes (a smoke run)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = b.add_mutually_exclusive_group()
@@ -303,6 +337,48 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--trust-pickle", action="store_true",
                    help="required: reading the legacy files unpickles them, which can run code from that folder")
     c.set_defaults(fn=cmd_convert_run)
+
+    w = command("sweep", "train over seeds and hyperparameters with Ray Tune, evaluate each run with the "
+                         "benchmark's metrics (resumable; needs pip install -e '.[ray]')")
+    w.add_argument("--algo", choices=["ppo", "sac"], default="ppo", help="algorithm")
+    w.add_argument("--seeds", default="0", metavar="LIST", help="training seeds: 0-9, 0,3,7 or 2 (one seed)")
+    w.add_argument("--set", nargs="*", metavar="KEY=V1,V2", default=None,
+                   help="hyperparameter grid, e.g. lr=1e-4,3e-4 n_steps=256 (lr: learning_rate; any key of the "
+                   "algorithm's YAML or SB3 constructor, and n_envs)")
+    w.add_argument("--timesteps", type=float, default=None, help="each run's total steps (default: the YAML's)")
+    w.add_argument("--eval-seeds", type=int, default=3,
+                   help="evaluation episodes per run, reset seeds 20000.. (disjoint from the training and benchmark seeds)")
+    w.add_argument("--eval-scenario", default="paper", metavar="NAME", help="suite scenario of the evaluation")
+    w.add_argument("--eval-seconds", type=float, default=200.0, help="evaluation episode length [s]")
+    w.add_argument("--metric", default="return", help="benchmark metric that picks the best config (return: "
+                   "highest; any other, e.g. rms_f: lowest)")
+    w.add_argument("--workers", type=int, default=None, help="trials at once (default: min(2, CPU count))")
+    w.add_argument("--address", default=None, metavar="ADDR", help="a Ray cluster (default: an embedded local Ray)")
+    w.add_argument("--out", default="sweeps/ppo", help="sweep folder: trials/<trial>/ run folders, results.csv, "
+                   "summary.md, best_config.json")
+    g = w.add_mutually_exclusive_group()
+    g.add_argument("--resume", action="store_true", help="finish the interrupted sweep in --out (finished trials "
+                   "are kept, interrupted runs continue from their last state)")
+    g.add_argument("--force", action="store_true", help="delete the sweep's own files in --out first")
+    w.set_defaults(fn=cmd_sweep)
+
+    d = command("dataset", "record roll-outs of a controller as a Minari offline-RL dataset (needs pip install "
+                           "-e '.[dataset]')")
+    d.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
+    d.add_argument("--scenario", default="paper", metavar="NAME",
+                   help="suite scenario: " + ", ".join(_suite_names()).replace("%", "%%"))
+    d.add_argument("--episodes", type=int, default=10, help="episodes to record")
+    d.add_argument("--seconds", type=float, default=200.0, help="episode length [s]")
+    d.add_argument("--seed", type=int, default=0, help="episode i is reset with seed SEED + i")
+    d.add_argument("--noise", type=float, default=0.0, help="std of Gaussian action noise (action units, [-1, 1] box)")
+    d.add_argument("--ref-episodes", type=int, default=3,
+                   help="episodes per controller for ref_min_score (ZeroControl) and ref_max_score (best shipped)")
+    d.add_argument("--id", default=None, help="Minari dataset id (default riser/<scenario>/<controller>-v0)")
+    d.add_argument("--out", default=None, help="datasets folder (sets MINARI_DATASETS_PATH; default "
+                   "~/.minari/datasets)")
+    d.add_argument("--force", action="store_true", help="replace a dataset with the same id")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d.set_defaults(fn=cmd_dataset)
 
     u = command("tune", "rerun the AdaptiveFTC gain search")
     u.add_argument("--out", default="tune_results.json", help="results file")

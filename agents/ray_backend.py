@@ -1,0 +1,192 @@
+"""Ray backend of the benchmark (``riser-gym benchmark --backend ray [--address ADDR]``) and the
+Ray session shared with ``riser-gym sweep`` (:mod:`agents.sweep`).
+
+Each episode (:class:`agents.benchmark.Job`) is one Ray task running the same
+:func:`agents.benchmark.run_job` as the process pool, so ``episodes.csv`` is the same, bit for
+bit, except the ``wall_s`` column (the episodes are deterministic and the task only moves the
+result back). Results come back as they finish; :func:`agents.benchmark.benchmark` appends them
+to ``episodes.csv`` at once and keeps its guarantees (Ctrl-C keeps the finished episodes and
+prints the resume line; ``--resume`` runs the missing ones, on either backend).
+
+Without an address an embedded local Ray is started for the run (``num_cpus`` = the workers, no
+dashboard, worker logs not copied to the terminal, its session files in a folder under the
+system temp folder, stopped at the end). With an address (``auto``, ``ray://HOST:10001`` or
+``HOST:6379``) the tasks run on that cluster: every node needs riser-gym installed (the same
+version), as the driver's ``riser_gym``/``agents``/``baselines`` modules are not shipped.
+
+Ray is an optional extra: ``pip install -e ".[ray]"`` (here: with ``-c constraints-cpu.txt``).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import tempfile
+import threading
+from contextlib import contextmanager, nullcontext
+from pathlib import Path
+
+RAY_HINT = 'pip install -e ".[ray]"'
+
+
+def require_ray():
+    """The ``ray`` module, or a ValueError saying how to install it."""
+    try:
+        import ray
+    except ImportError as e:
+        raise ValueError(f"--backend ray needs the [ray] extra ({RAY_HINT}): {e}") from None
+    return ray
+
+
+def temp_dir() -> Path:
+    """Where a local Ray keeps its session files: ``<system temp>/riser-gym-ray-<uid>`` (short:
+    Ray's socket paths must stay under 107 characters)."""
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    return Path(tempfile.gettempdir()) / f"riser-gym-ray-{uid}"
+
+
+@contextmanager
+def _sigint_deferred(block: bool = False):
+    """Hold a Ctrl-C back while Ray starts or stops (main thread only): a SIGINT in the block is
+    recorded and raised as KeyboardInterrupt at its end, so it never cuts ``ray.init`` or
+    ``ray.shutdown`` short (Python runs the handler in the main thread whichever thread the
+    signal reaches). ``block``: SIGINT is also blocked in the block, and so in the processes Ray
+    starts there (they inherit the mask): a Ctrl-C in the terminal stops the driver only, and no
+    Ray process prints a traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got = []
+    prev = signal.signal(signal.SIGINT, lambda *_: got.append(True))
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if block else None
+    try:
+        yield
+    finally:
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending SIGINT is delivered (and recorded) here
+        signal.signal(signal.SIGINT, prev)
+    if got and prev not in (signal.SIG_IGN, None):
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def _own_session(groups: list):
+    """While a local Ray starts: its processes (GCS, raylet, and through the raylet its agents
+    and workers) get a session of their own, so a Ctrl-C in the terminal (SIGINT to the
+    foreground process group) reaches the driver only; they still die with the driver (Ray's
+    fate-sharing). Their process group ids are appended to ``groups``. Ray's private
+    ``ConsolePopen`` is patched for the block; without it, nothing."""
+    try:
+        from ray._private import services
+    except ImportError:
+        yield
+        return
+    base = getattr(services, "ConsolePopen", None)
+    if base is None or sys.platform == "win32":
+        yield
+        return
+
+    class Popen(base):
+        def __init__(self, *args, **kwargs):
+            kwargs.setdefault("start_new_session", True)
+            super().__init__(*args, **kwargs)
+            groups.append(self.pid)
+
+    services.ConsolePopen = Popen
+    try:
+        yield
+    finally:
+        services.ConsolePopen = base
+
+
+@contextmanager
+def ray_session(workers: int | None = None, address: str | None = None):
+    """Connect to the cluster at ``address``, or start an embedded local Ray with ``workers``
+    CPUs; yields the ``ray`` module and shuts Ray down on exit (also after Ctrl-C or an error).
+    An already initialised Ray (e.g. by the caller) is used as it is and left running."""
+    ray = require_ray()
+    if ray.is_initialized():
+        yield ray
+        return
+    kw = dict(include_dashboard=False, log_to_driver=False, configure_logging=True, logging_level="warning")
+    if address:
+        kw["address"] = address
+    else:  # "local": a new local instance, even where RAY_ADDRESS names a cluster
+        d = temp_dir()
+        d.mkdir(parents=True, exist_ok=True)
+        kw.update(address="local", num_cpus=int(workers or 1), _temp_dir=str(d))
+    os.environ.setdefault("RAY_DEDUP_LOGS", "0")
+    groups: list = []  # the process groups of the local Ray's processes
+    try:
+        with _sigint_deferred(block=True), (nullcontext() if address else _own_session(groups)):
+            try:
+                ray.init(**kw)
+            except (ConnectionError, RuntimeError) as e:
+                raise ValueError(f"Ray could not start or connect (address={address or 'local'}): "
+                                 f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+        yield ray
+    finally:  # also after a Ctrl-C held back during ray.init
+        with _sigint_deferred():
+            if ray.is_initialized():
+                ray.shutdown()
+            _kill_groups(groups)
+
+
+def _kill_groups(groups: list) -> None:
+    """SIGKILL what is left of the local Ray's process groups after ``ray.shutdown()`` (an agent
+    the raylet was still starting when the run stopped)."""
+    for pgid in groups:
+        try:
+            os.killpg(pgid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+
+
+def _task(job):
+    """One episode in a Ray worker: the benchmark's ``run_job`` (SIGINT ignored: the driver stops
+    the run)."""
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the worker's main thread
+        pass
+    from agents.benchmark import run_job
+
+    return run_job(job)
+
+
+def run_jobs_ray(jobs, workers: int, address: str | None = None):
+    """Yield ``(job, metrics, trajectory or None)`` as the Ray tasks finish (any order), at most
+    ``workers`` in flight. Closing the generator (Ctrl-C, an error) cancels the rest and shuts
+    Ray down."""
+    jobs = list(jobs)
+    if not jobs:
+        return
+    with ray_session(workers, address) as ray:
+        remote = ray.remote(num_cpus=1, max_retries=0)(_task)
+        queue = list(reversed(jobs))
+        pending: dict = {}
+        ok = False
+        try:
+            while queue or pending:
+                while queue and len(pending) < max(1, workers):
+                    job = queue.pop()
+                    pending[remote.remote(job)] = job
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    job = pending.pop(ref)
+                    try:
+                        m, traj = ray.get(ref)
+                    except ray.exceptions.RayTaskError as e:  # the task's own exception, re-raised here
+                        cause = e.as_instanceof_cause()
+                        raise cause from None
+                    yield job, m, traj
+            ok = True
+        finally:
+            if not ok:
+                with _sigint_deferred():
+                    for ref in pending:
+                        try:
+                            ray.cancel(ref, force=True)
+                        except Exception:  # noqa: BLE001 (already finished or gone)
+                            pass
