@@ -18,7 +18,7 @@ missing episodes of an interrupted run; a folder with files is refused unless ``
 ``--force`` (deletes the benchmark's own outputs, nothing else). Ctrl-C keeps what finished and
 exits with code 130; pool workers ignore SIGINT and exit when the parent is gone.
 
-    riser-gym benchmark                 # full suite, 5 seeds, shipped models
+    riser-gym benchmark                 # full suite, 10 seeds, shipped models
     riser-gym benchmark --quick         # CI: 2 scenarios, 1 seed, 30 s episodes
     riser-gym benchmark --resume --out benchmark_results   # finish an interrupted run
     riser-gym benchmark --controllers mypkg.mod:make_policy,ftc,ppo_sign   # your own controller
@@ -26,7 +26,7 @@ exits with code 130; pool workers ignore SIGINT and exit when the parent is gone
 A controller named ``module:attr`` is imported (that runs the module's code: the import path is
 the explicit opt-in; no other name imports anything): an object with ``predict``/``reset`` or a
 factory called per episode with the scenario's nominal :class:`~baselines.controllers.PlantInfo`
-(:mod:`riser_gym.evaluation`; from Python: :func:`riser_gym.evaluate`). It is checked (module
+(:mod:`riser_gym.policy`; from Python: :func:`riser_gym.evaluate`). It is checked (module
 importable, attribute present, ``predict`` there) before any episode runs, and labelled by its
 ``name`` attribute or its import path.
 """
@@ -36,7 +36,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import shlex
 import signal
@@ -44,51 +43,22 @@ import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import contextmanager
-from dataclasses import dataclass, fields
+from dataclasses import fields
 from pathlib import Path
 from urllib.parse import quote
 
 import numpy as np
 
 from agents.benchmark_figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
+from agents.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
+from agents.labels import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
+from agents.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
+from riser_gym.scenarios import BENCHMARK_SUITE, RANDOMIZED, RANDOMIZED_SEED0, is_randomized, suite_seeds  # noqa: F401
 
-SCENARIO_SUITE = {
-    "paper": dict(scenario="paper"),
-    "sign_flip": dict(scenario="sign_flip"),
-    "intermittent_fault": dict(scenario="intermittent_fault"),
-    "stuck_actuator": dict(scenario="stuck_actuator"),
-    "coarse_quantizer": dict(scenario="coarse_quantizer"),
-    "tight_saturation": dict(scenario="tight_saturation"),
-    "strong_current": dict(scenario="strong_current"),
-    "heldout_T+20%": dict(scenario="paper", T=2.75e8 * 1.2),
-    "heldout_T-20%": dict(scenario="paper", T=2.75e8 * 0.8),
-    "heldout_M+20%": dict(scenario="paper", M=9.6e6 * 1.2),
-    "heldout_M-20%": dict(scenario="paper", M=9.6e6 * 0.8),
-}
-#: the randomised evaluation suite: each named scenario with ``randomize=True`` (T, M, m, EA, c,
-#: current, disturbance means, u_h and the fault timing drawn per seed; DEFAULT_RANDOMIZATION),
-#: key ``<scenario>~rand``; its seeds are RANDOMIZED_SEED0 + i (:func:`suite_seeds`), disjoint
-#: from every tuning (100-105), training (seed + step < 5e6), training-eval (10000 + seed) and
-#: sign-estimator (10000-13063) seed
-RANDOMIZED = "~rand"
-RANDOMIZED_SEED0 = 100_000_000
-SCENARIO_SUITE.update({f"{k}{RANDOMIZED}": dict(v, randomize=True) for k, v in list(SCENARIO_SUITE.items())
-                       if not k.startswith("heldout")})  # held-out physics: randomize already draws T, M
+# the suite lives with the scenarios (riser_gym.scenarios); these names are kept for the callers
+SCENARIO_SUITE = BENCHMARK_SUITE
 
-
-def is_randomized(scenario: str) -> bool:
-    return scenario.endswith(RANDOMIZED)
-
-
-def suite_seeds(scenario: str, n: int) -> list[int]:
-    """The seeds of ``n`` episodes of a suite scenario: 0..n-1, or RANDOMIZED_SEED0 + i if randomised."""
-    return [RANDOMIZED_SEED0 * is_randomized(scenario) + i for i in range(int(n))]
-
-CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
-LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
-          "ppo_sign": "PPO + learned sign estimator", "sac_sign": "SAC + learned sign estimator",
-          "ppo_known": "PPO, omega=+1 known (ablation)"}
 # what --force deletes (globs in --out), the leftovers of an interrupted atomic write included
 OUTPUTS = ("episodes.csv", "results.json", "run.json", "summary.md", "bars.png", "timeseries_*.png",
            "trajectories", ".episodes.csv.*.tmp", ".results.json.*.tmp", ".run.json.*.tmp",
@@ -97,151 +67,6 @@ OUTPUTS = ("episodes.csv", "results.json", "run.json", "summary.md", "bars.png",
            ".profiles.png.*.tmp", ".aggregates.png.*.tmp")
 SETTINGS = {"controllers": "--controllers", "scenarios": "--scenarios", "seeds": "--seeds",
             "episode_seconds": "--seconds"}
-METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
-           "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
-
-
-@dataclass(frozen=True)
-class Job:
-    controller: str
-    scenario: str
-    seed: int
-    episode_seconds: float
-    record_every: int = 1
-
-
-def _make_policy(name: str, env):
-    from agents.policies import is_agent, load_agent
-    from baselines.controllers import make_controller
-
-    return load_agent(name) if is_agent(name) else make_controller(name, env)
-
-
-_POLICIES: dict = {}
-_IMPORT_LABELS: dict = {}  # import path -> label, filled by check_controllers
-
-
-def run_job(job: Job, policy=None) -> tuple[dict, object]:
-    """Run one episode: ``(metrics, trajectory if seed 0 else None)``. ``policy`` (a controller or
-    a factory, :mod:`riser_gym.evaluation`) replaces the one ``job.controller`` names; a
-    ``module:attr`` name is imported."""
-    import gymnasium as gym
-
-    import riser_gym  # noqa: F401
-    from riser_gym.evaluation import import_object, is_import_path, make_policy
-    from riser_gym.metrics import episode_metrics, rollout
-
-    kw = dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
-    env = gym.make("RiserVessel-v0", **kw)
-    from agents.policies import is_agent
-
-    nominal = {k: v for k, v in kw.items() if k not in ("T", "M", "randomize")}
-
-    def nominal_plant():  # a design sees the nominal plant: held-out physics stays unknown to it
-        from baselines.controllers import PlantInfo
-
-        return PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal))
-
-    key = job.controller
-    if policy is None and is_import_path(key):
-        policy = import_object(key)  # the module is imported once per process
-    if policy is not None:
-        policy = make_policy(policy, nominal_plant, what=repr(key))  # a factory: called per job
-    else:
-        if key not in _POLICIES or not is_agent(key):  # agents load once per process; baselines per job
-            _POLICIES[key] = _make_policy(job.controller, env)
-        policy = _POLICIES[key]
-        if hasattr(policy, "plant"):  # a baseline
-            policy.plant = nominal_plant()
-    t0 = time.perf_counter()
-    traj = rollout(policy, env, seed=job.seed, record_every=job.record_every)
-    m = episode_metrics(traj, t0=min(100.0, job.episode_seconds / 2))
-    m.update(controller=job.controller, scenario=job.scenario, seed=job.seed,
-             omega=traj.omega.tolist(), wall_s=time.perf_counter() - t0)
-    from agents.events import episode_event_metrics
-
-    m.update(episode_event_metrics(traj, env, kw, job.episode_seconds))  # columns after wall_s
-    env.close()
-    keep = traj if job.seed == 0 else None
-    return m, keep
-
-
-def t_interval(x) -> tuple[float, float]:
-    """Mean and half-width of the 95 % Student-t interval (nan half-width for one sample)."""
-    from scipy import stats
-
-    x = np.asarray([v for v in x if v is not None and np.isfinite(v)], dtype=float)
-    if len(x) == 0:
-        return float("nan"), float("nan")
-    if len(x) == 1:
-        return float(x[0]), float("nan")
-    half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
-    return float(x.mean()), float(half)
-
-
-def summarize(rows: list[dict]) -> dict:
-    out = {}
-    for r in rows:
-        out.setdefault((r["scenario"], r["controller"]), []).append(r)
-    summary = {}
-    for (scen, ctrl), rs in out.items():
-        s = {"n": len(rs)}
-        for k in METRICS:
-            vals = [float(r[k]) for r in rs]
-            s[k] = t_interval(vals)
-        s["diverged"] = sum(bool(r["diverged"]) for r in rs)
-        summary[f"{scen}|{ctrl}"] = s
-    return summary
-
-
-def label(controller: str, labels: dict | None = None) -> str:
-    """Display name: ``labels``, else a checked import path's (its ``name`` or the path), else LABELS."""
-    return (labels or {}).get(controller) or _IMPORT_LABELS.get(controller) or LABELS.get(controller, controller)
-
-
-def _fmt(m, h, digits=3):
-    if not np.isfinite(m):
-        return "n/a"
-    return f"{m:.{digits}g}" if not np.isfinite(h) else f"{m:.{digits}g} ± {h:.2g}"
-
-
-def markdown(summary: dict, scenarios, controllers, labels: dict | None = None) -> str:
-    cols = [("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"),
-            ("vib_rms_f", "vib. RMS f [m]"), ("peak_top_after_t0", "peak top [m]"),
-            ("settling_time", "settling [s]"), ("control_energy", "ctrl energy [N² s]"),
-            ("peak_u_over_uM", "peak |u|/u_M"), ("saturation_fraction", "sat. frac."),
-            ("quantizer_events_per_s", "quant. ev/s"), ("return", "return"),
-            ("terminated", "terminated")]
-    lines = []
-    for scen in scenarios:
-        lines.append(f"\n### {scen}\n")
-        lines.append("| controller | " + " | ".join(c[1] for c in cols) + " |")
-        lines.append("|---" * (len(cols) + 1) + "|")
-        for ctrl in controllers:
-            s = summary.get(f"{scen}|{ctrl}")
-            if s is None:
-                continue
-            cells = [_fmt(*s[k]) for k, _ in cols]
-            lines.append(f"| {label(ctrl, labels)} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def compact_markdown(rows: list[dict], scenarios, controllers, labels: dict | None = None) -> str:
-    """Scenario x controller: mean transverse RMS (f, g) over the riser and t >= 100 s [m],
-    mean RMS h, and how many episodes terminated (their RMS counts only if they reached 100 s)."""
-    head = "| scenario | " + " | ".join(label(c, labels) for c in controllers) + " |"
-    lines = [head, "|---" * (len(controllers) + 1) + "|"]
-    for scen in scenarios:
-        cells = []
-        for c in controllers:
-            rs = [r for r in rows if r["scenario"] == scen and r["controller"] == c]
-            fg = [0.5 * (r["rms_f"] + r["rms_g"]) for r in rs if np.isfinite(r["rms_f"])]
-            hh = [r["rms_h"] for r in rs if np.isfinite(r["rms_h"])]
-            term = sum(bool(r["terminated"]) for r in rs)
-            txt = (f"{np.mean(fg):.2f} / {np.mean(hh):.2f}" if fg else "-") + (f" ({term}/{len(rs)} failed)" if term else "")
-            cells.append(txt)
-        lines.append(f"| {scen} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
 
 
 class BenchmarkInterrupted(KeyboardInterrupt):
@@ -426,7 +251,7 @@ def check_controllers(controllers) -> list[str]:
     its controller built once, for the paper's nominal plant, to check it has ``predict``)."""
     from agents import policies
     from baselines.controllers import CONTROLLERS as BASELINES
-    from riser_gym.evaluation import is_import_path, label_of, load_controller
+    from riser_gym.policy import is_import_path
 
     controllers = [str(c) for c in controllers]
     baselines = sorted(BASELINES) + ["ftc-table1"]
@@ -436,7 +261,7 @@ def check_controllers(controllers) -> list[str]:
         if c in baselines or c in policies.SHIPPED:
             continue
         if is_import_path(c):  # the explicit opt-in to importing (running) the user's module
-            _IMPORT_LABELS[c] = label_of(load_controller(c), c)
+            _import_label(c)
             continue
         if not Path(c).expanduser().is_dir():
             raise ValueError(f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
@@ -526,7 +351,7 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
               backend: str = "process", address: str | None = None) -> dict:
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
-    Defaults: every controller of ``CONTROLLERS``, every scenario, 5 seeds, 200 s episodes
+    Defaults: every controller of ``CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
     (``quick``: 2 scenarios, 1 seed, at most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
@@ -558,7 +383,7 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
     else:
         s = _check_settings({"controllers": controllers or CONTROLLERS,
                              "scenarios": scenarios or list(SCENARIO_SUITE),
-                             "seeds": 5 if seeds is None else seeds,
+                             "seeds": 10 if seeds is None else seeds,
                              "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
                              "quick": bool(quick)})
     prepare_out_dir(out, resume=resume, force=force, outputs=OUTPUTS)

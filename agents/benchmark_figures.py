@@ -31,9 +31,9 @@ FORCE_WINDOW = 2.0
 
 
 def _label(ctrl: str) -> str:
-    from agents.benchmark import LABELS
+    from agents.labels import label
 
-    return LABELS.get(ctrl, ctrl)
+    return label(ctrl)
 
 
 # ---- scenario events ----------------------------------------------------------------------------
@@ -68,7 +68,7 @@ def scenario_events(scenario: str | dict, t_end: float = 200.0) -> Events:
 
     A loss of effectiveness active all episode (the paper's u_h = 0.7) is a note, not a window.
     """
-    from agents.benchmark import SCENARIO_SUITE
+    from riser_gym.scenarios import BENCHMARK_SUITE as SCENARIO_SUITE
     from riser_gym.scenarios import build_config
 
     if isinstance(scenario, str):

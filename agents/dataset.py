@@ -62,10 +62,10 @@ def _env_and_policy(controller: str, scenario: str, episode_seconds: float):
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.benchmark import SCENARIO_SUITE, _make_policy
+    from agents.jobs import SCENARIO_SUITE, _make_policy
     from agents.policies import is_agent
     from baselines.controllers import PlantInfo
-    from riser_gym.evaluation import import_object, is_import_path, make_policy
+    from riser_gym.policy import import_object, is_import_path, make_policy
 
     kw = dict(SCENARIO_SUITE[scenario], include_action=True, episode_seconds=episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
@@ -125,7 +125,7 @@ def _step_callback(policy):
 def reference_scores(scenario: str, episode_seconds: float, seeds, candidates=REFERENCE_CONTROLLERS):
     """``(ref_min_score, ref_max_score, best controller, {controller: mean return})``: mean
     returns from the benchmark's runner (:func:`agents.benchmark.run_job`)."""
-    from agents.benchmark import Job, run_job
+    from agents.jobs import Job, run_job
 
     def mean_return(c):
         return float(np.mean([run_job(Job(c, scenario, int(s), episode_seconds))[0]["return"] for s in seeds]))

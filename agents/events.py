@@ -71,7 +71,7 @@ def event_onsets(act, t_end: float, t_steady: float) -> list[float]:
 def scenario_onsets(scenario: str, episode_seconds: float = 200.0) -> list[float]:
     """The onsets of a benchmark scenario's nominal parameters (``SCENARIO_SUITE`` name; a
     randomised one's delay not drawn)."""
-    from agents.benchmark import SCENARIO_SUITE
+    from riser_gym.scenarios import BENCHMARK_SUITE as SCENARIO_SUITE
     from riser_gym.scenarios import build_config
 
     kw = {k: v for k, v in SCENARIO_SUITE[scenario].items() if k not in ("randomize",)}

@@ -150,7 +150,7 @@ def _task(job):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker's main thread
         pass
-    from agents.benchmark import run_job
+    from agents.jobs import run_job
 
     return run_job(job)
 

@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.trained import TrainedAgent, model_dir
 from riser_gym import observation
 from riser_gym.policy import BatchedPolicy
 
@@ -85,16 +86,12 @@ class SignAdaptiveAgent(BatchedPolicy):
     while collecting data). ``last_estimate`` and ``last_sign`` hold those of the last ``predict``.
     """
 
-    def __init__(self, run: str | Path = "ppo_sign", torch_threads: int | None = 1, trust_pickle: bool = False):
+    def __init__(self, run: str | Path = "ppo_sign", trust_pickle: bool = False):
         torch = _torch()
-        from agents.policies import TrainedAgent, model_dir
-
-        if torch_threads:
-            torch.set_num_threads(torch_threads)
         self.run = model_dir(run)
         self.config = json.loads((self.run / "config.json").read_text())
         self.window = int(self.config["window"])
-        self.base = TrainedAgent(self.config["base"], torch_threads=torch_threads, trust_pickle=trust_pickle)
+        self.base = TrainedAgent(self.config["base"], trust_pickle=trust_pickle)
         self.estimator = make_estimator(int(self.config["hidden"]))
         source = model_dir(self.config["estimator"]) if "estimator" in self.config else self.run
         self.estimator.load_state_dict(torch.load(source / "estimator.pt", map_location="cpu", weights_only=True))

@@ -285,20 +285,20 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     """summary.md's sections after the compact table: the randomised table, the rliable
     statistics (nominal and randomised suites; profiles.png, aggregates.png in ``out``) and the
     event table. Returns (markdown, numbers for results.json)."""
-    from agents import benchmark as bm
-    from agents import events
+    from agents import events, labels, tables
+    from riser_gym import scenarios as sc
 
-    label = label or bm.label
-    nominal = [s for s in scenarios if not bm.is_randomized(s)]
-    rand = [s for s in scenarios if bm.is_randomized(s)]
+    label = label or labels.label
+    nominal = [s for s in scenarios if not sc.is_randomized(s)]
+    rand = [s for s in scenarios if sc.is_randomized(s)]
     md = []
     if rand:
         n = len({int(r["seed"]) for r in rows if r["scenario"] in rand})
-        md.append(f"\n## Randomised evaluation ({n} seeds from {bm.RANDOMIZED_SEED0}, `randomize=True`)\n\n"
+        md.append(f"\n## Randomised evaluation ({n} seeds from {sc.RANDOMIZED_SEED0}, `randomize=True`)\n\n"
                   "Each seed draws T, M, m, EA, c, the current, the disturbance means, u_h and the fault timing "
                   "(`riser_gym.scenarios.DEFAULT_RANDOMIZATION`) besides the signs of ω; the seeds are disjoint "
                   "from every tuning and training seed. Same cells as above.\n\n"
-                  + bm.compact_markdown(rows, rand, controllers))
+                  + tables.compact_markdown(rows, rand, controllers))
     suites = {"nominal": nominal, "randomised": rand}
     stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
     numbers = {}

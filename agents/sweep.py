@@ -124,7 +124,7 @@ def run_trial(out: Path, algo: str, params: dict, seed: int, timesteps, eval_see
               eval_seconds: float, eval_freq: int, checkpoint_freq: int) -> dict:
     """Train (or resume, or read back) one trial and evaluate it; its result dict."""
     from agents import serialization as ser
-    from agents.benchmark import Job, run_job
+    from agents.jobs import Job, run_job
     from agents.train import train
 
     name = trial_name(algo, params, seed)
@@ -153,7 +153,7 @@ def run_trial(out: Path, algo: str, params: dict, seed: int, timesteps, eval_see
 
 
 def _metric_names():
-    from agents.benchmark import METRICS
+    from agents.tables import METRICS
 
     return [m for m in METRICS]
 
@@ -175,7 +175,7 @@ def _trainable(base: dict):
 
 
 def _t(x):
-    from agents.benchmark import t_interval
+    from agents.tables import t_interval
 
     return t_interval(x)
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from riser_gym.policy import BatchedPolicy
+from riser_gym.policy import BatchedPolicy, PlantInfo  # noqa: F401  (PlantInfo: re-exported)
 
 LOG_FLOAT_MAX = math.log(np.finfo(np.float64).max)  # e^k overflows beyond this (about 709.78)
 
@@ -25,37 +25,6 @@ class NussbaumOverflow(FloatingPointError):
     """The Nussbaum gain e^k cos(pi k / 2) left the float64 range (k > 709.78)."""
 
 
-@dataclass(frozen=True)
-class PlantInfo:
-    """What a controller designer knows about the plant (nominal values, SI units).
-
-    Attributes:
-        l: riser length [m]. M: vessel mass [kg]. u_M: saturation bound per direction [N].
-        action_scale: newtons per unit action, per direction. x_scale, v_scale: observation scales.
-        control_period: sampling period [s].
-    """
-
-    l: float = 1000.0
-    M: float = 9.6e6
-    u_M: tuple = (2e6, 2e6, 2e6)
-    action_scale: tuple = (2e6, 2e6, 2e6)
-    x_scale: float = 5.0
-    v_scale: float = 1.0
-    control_period: float = 0.06
-
-    @classmethod
-    def from_env(cls, env) -> PlantInfo:
-        cfg = env.unwrapped.config if hasattr(env, "unwrapped") else env.config
-        return cls(l=cfg.riser.l, M=cfg.riser.M, u_M=tuple(cfg.actuators.u_M),
-                   action_scale=tuple(cfg.action_scale), x_scale=cfg.task.x_scale,
-                   v_scale=cfg.task.v_scale, control_period=cfg.numerics.control_period)
-
-    def measurements(self, obs):
-        """(x_l, x'_l, v_l) [m, -, m/s], each (n, 3), from the scaled boundary observation."""
-        from riser_gym.observation import decode
-
-        m = decode(np.reshape(obs, (-1, np.shape(obs)[-1])), self.x_scale, self.v_scale, self.l)
-        return m["displacement"], m["slope"], m["velocity"]
 
 
 class Controller(BatchedPolicy):

@@ -9,7 +9,7 @@
     venv = gym.make_vec("RiserVessel-v0", num_envs=256)
 
 ``riser_gym.evaluate(policy, scenarios=..., seeds=..., compare=("zero", "ftc"))`` runs your own
-controller on the benchmark's scenarios beside the shipped ones (:mod:`riser_gym.evaluation`).
+controller on the benchmark's scenarios beside the shipped ones (:mod:`agents.evaluation`).
 """
 
 from riser_gym.params import (
@@ -35,10 +35,10 @@ register_envs()
 
 
 def __getattr__(name):
-    # riser_gym.evaluate (riser_gym.evaluation.evaluate), imported on first use: the benchmark and
+    # riser_gym.evaluate (agents.evaluation.evaluate), imported on first use: the benchmark and
     # the agents behind it stay out of `import riser_gym`
     if name == "evaluate":
-        from riser_gym.evaluation import evaluate
+        from agents.evaluation import evaluate
 
         return evaluate
     raise AttributeError(f"module 'riser_gym' has no attribute {name!r}")

@@ -53,7 +53,7 @@ def _simulate_policy(a, overrides):
 
     from agents.policies import SHIPPED, is_path
     from baselines.controllers import CONTROLLERS, PlantInfo, make_controller
-    from riser_gym.evaluation import is_import_path, load_controller
+    from riser_gym.policy import is_import_path, load_controller
 
     base = {"scenario": a.scenario, "episode_seconds": a.seconds}
     if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
@@ -63,8 +63,9 @@ def _simulate_policy(a, overrides):
         env = gym.make("RiserVessel-v0", **base, **overrides)
         return make_controller(a.controller, env), env
     if a.controller in SHIPPED or is_path(a.controller):
-        from agents.policies import load_agent
+        from agents.policies import limit_torch_threads, load_agent
 
+        limit_torch_threads()  # as in the benchmark's workers
         policy = load_agent(a.controller)
         return policy, gym.make("RiserVessel-v0", **{**policy.env_kwargs, **base, **overrides})
     raise ValueError(f"--controller {a.controller!r} is unknown; allowed: {CONTROLLER_HELP}")
@@ -234,9 +235,9 @@ def _scenario_names() -> list[str]:
 
 
 def _suite_names() -> list[str]:
-    from agents.benchmark import SCENARIO_SUITE
+    from riser_gym.scenarios import BENCHMARK_SUITE
 
-    return list(SCENARIO_SUITE)
+    return list(BENCHMARK_SUITE)
 
 
 CONTROLLER_HELP = ("a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
@@ -279,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenarios", default=None, metavar="LIST",
                    help="comma list of suite scenarios (default: all of them): "
                    + ", ".join(_suite_names()).replace("%", "%%"))
-    b.add_argument("--seeds", type=int, default=None, help="seeds 0..N-1 per scenario and controller (default 5)")
+    b.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller: 0..N-1, randomised scenarios from 1e8 (default 10)")
     b.add_argument("--seconds", type=float, default=None, help="episode length [s] (default 200)")
     b.add_argument("--workers", type=int, default=None,
                    help="processes, or local Ray CPUs (default: min(2, CPU count); on a Ray cluster: all episodes "

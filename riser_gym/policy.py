@@ -1,12 +1,52 @@
 """The controller interface: the :class:`Policy` protocol every controller of the benchmark follows
-(SB3's ``predict``), and :class:`BatchedPolicy`, the one base that handles a single observation or
-a batch and the episode starts, so a controller writes only what it does with a batch."""
+(SB3's ``predict``); :class:`BatchedPolicy`, the one base that handles a single observation or a
+batch and the episode starts, so a controller writes only what it does with a batch; and your own
+controller by import path ``module:attr`` (:func:`load_controller`: importing that module runs its
+code, the explicit opt-in; no other name imports anything) or as a *factory*, a callable that takes
+the plant information (:class:`PlantInfo`) and returns a controller."""
 
 from __future__ import annotations
 
+import importlib
+import re
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class PlantInfo:
+    """What a controller designer knows about the plant (nominal values, SI units).
+
+    Attributes:
+        l: riser length [m]. M: vessel mass [kg]. u_M: saturation bound per direction [N].
+        action_scale: newtons per unit action, per direction. x_scale, v_scale: observation scales.
+        control_period: sampling period [s].
+    """
+
+    l: float = 1000.0
+    M: float = 9.6e6
+    u_M: tuple = (2e6, 2e6, 2e6)
+    action_scale: tuple = (2e6, 2e6, 2e6)
+    x_scale: float = 5.0
+    v_scale: float = 1.0
+    control_period: float = 0.06
+
+    @classmethod
+    def from_env(cls, env) -> PlantInfo:
+        cfg = env.unwrapped.config if hasattr(env, "unwrapped") else env.config
+        return cls(l=cfg.riser.l, M=cfg.riser.M, u_M=tuple(cfg.actuators.u_M),
+                   action_scale=tuple(cfg.action_scale), x_scale=cfg.task.x_scale,
+                   v_scale=cfg.task.v_scale, control_period=cfg.numerics.control_period)
+
+    def measurements(self, obs):
+        """(x_l, x'_l, v_l) [m, -, m/s], each (n, 3), from the scaled boundary observation."""
+        from riser_gym.observation import decode
+
+        m = decode(np.reshape(obs, (-1, np.shape(obs)[-1])), self.x_scale, self.v_scale, self.l)
+        return m["displacement"], m["slope"], m["velocity"]
 
 
 @runtime_checkable
@@ -67,3 +107,102 @@ class BatchedPolicy:
             start = np.broadcast_to(np.asarray(episode_start, bool), (n,))
         action = self._act(batch, start, deterministic)
         return (action[0] if single else action), state
+
+
+# ---- your own controller: import paths and factories ----------------------------------------------
+
+_IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
+_IMPORT_PATH = re.compile(rf"^{_IDENT}(\.{_IDENT})*:{_IDENT}(\.{_IDENT})*$")
+
+
+def is_import_path(spec) -> bool:
+    """Whether ``spec`` is written ``module:attr`` (dotted identifiers on both sides of one ':')."""
+    return isinstance(spec, str) and _IMPORT_PATH.match(spec) is not None
+
+
+def import_object(path: str):
+    """The object named by the import path ``module:attr`` (imports ``module``: runs its code).
+
+    Any failure is a :class:`ValueError` with a one-line message.
+    """
+    if not is_import_path(path):
+        raise ValueError(f"controller {path!r} is not an import path; allowed: 'module:attr', e.g. "
+                         "'mypkg.controllers:make_policy'")
+    mod_name, attr = path.split(":")
+    try:
+        obj = _import(mod_name)
+    except ModuleNotFoundError as e:
+        hint = ""
+        if e.name and mod_name.split(".")[0] == e.name.split(".")[0]:
+            hint = f"; is its folder on PYTHONPATH? (e.g. PYTHONPATH={Path.cwd()})"
+        raise ValueError(f"controller {path!r}: module {mod_name!r} cannot be imported "
+                         f"(ModuleNotFoundError: {e}){hint}") from None
+    except Exception as e:  # the user's module failed while it ran
+        msg = str(e).splitlines()[0] if str(e) else ""
+        raise ValueError(f"controller {path!r}: importing module {mod_name!r} failed "
+                         f"({type(e).__name__}: {msg})") from None
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"controller {path!r}: module {mod_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def _import(mod_name: str):
+    """``importlib.import_module``; a module not found on ``sys.path`` is looked up in the
+    working folder too (appended last, as ``python -m`` would find it), so the console script
+    and ``python -m riser_gym.cli`` resolve the same paths."""
+    import sys
+
+    try:
+        return importlib.import_module(mod_name)
+    except ModuleNotFoundError as e:
+        cwd = str(Path.cwd())
+        if e.name != mod_name.split(".")[0] or cwd in sys.path or "" in sys.path:
+            raise
+        sys.path.append(cwd)
+        return importlib.import_module(mod_name)
+
+
+def is_factory(obj) -> bool:
+    """A factory: a callable that is not itself a controller instance (a class counts as a factory)."""
+    return callable(obj) and (isinstance(obj, type) or not hasattr(obj, "predict"))
+
+
+def make_policy(obj, plant=None, what: str | None = None):
+    """The controller ``obj`` itself, or the one its factory returns for ``plant``
+    (a :class:`PlantInfo`, or a callable returning one, called only for a
+    factory; default ``PlantInfo()``, the paper's nominal plant). ``what`` names it in errors."""
+    what = what or repr(obj)
+    if is_factory(obj):
+        if callable(plant) and not hasattr(plant, "measurements"):
+            plant = plant()
+        if plant is None:
+            plant = PlantInfo()
+        try:
+            policy = obj(plant)
+        except Exception as e:
+            msg = str(e).splitlines()[0] if str(e) else ""
+            raise ValueError(f"controller {what}: calling the factory with the plant information failed "
+                             f"({type(e).__name__}: {msg})") from None
+        if not callable(getattr(policy, "predict", None)):
+            raise ValueError(f"controller {what}: the factory returned {type(policy).__name__}, which has no "
+                             "predict(obs, state=None, episode_start=None, deterministic=True) method")
+        return policy
+    if not callable(getattr(obj, "predict", None)):
+        raise ValueError(f"controller {what}: {type(obj).__name__} has no predict(obs, state=None, "
+                         "episode_start=None, deterministic=True) method and is not a factory (a callable "
+                         "taking the plant information)")
+    return obj
+
+
+def load_controller(path: str, plant=None):
+    """The controller of import path ``module:attr`` (an object with ``predict``, or a factory
+    called with ``plant``); a :class:`ValueError` with a one-line message if it is none."""
+    return make_policy(import_object(path), plant, what=repr(path))
+
+
+def label_of(policy, default: str) -> str:
+    """The controller's ``name`` attribute if it is a non-empty string, else ``default``."""
+    name = getattr(policy, "name", None)
+    return name if isinstance(name, str) and name.strip() else default

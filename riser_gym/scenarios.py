@@ -73,6 +73,37 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
              dict(omega=None, U_bar=3.0, U_amp=0.5)),
 ]}
 
+def _heldout() -> dict:
+    """The paper scenario with T or M shifted by +-20 % from the defaults (held-out physics)."""
+    r = RiserParams()
+    return {f"heldout_{name}{sign}20%": dict(scenario="paper", **{name: getattr(r, name) * f})
+            for name in ("T", "M") for sign, f in (("+", 1.2), ("-", 0.8))}
+
+
+#: the benchmark's suite: name -> env kwargs. The named fault scenarios, held-out physics (no
+#: model was trained on them; the baselines keep their nominal design), and each named scenario
+#: randomised (``<name>~rand``: randomize=True, seeds from :data:`RANDOMIZED_SEED0`)
+BENCHMARK_SUITE: dict[str, dict] = {name: dict(scenario=name) for name in (
+    "paper", "sign_flip", "intermittent_fault", "stuck_actuator", "coarse_quantizer", "tight_saturation",
+    "strong_current")}
+BENCHMARK_SUITE.update(_heldout())
+RANDOMIZED = "~rand"
+#: first seed of the randomised suite, disjoint from every tuning (100-105), training (seed + step
+#: < 5e6), training-eval (10000 + seed) and sign-estimator (10000-13063) seed
+RANDOMIZED_SEED0 = 100_000_000
+BENCHMARK_SUITE.update({f"{k}{RANDOMIZED}": dict(v, randomize=True) for k, v in list(BENCHMARK_SUITE.items())
+                        if not k.startswith("heldout")})  # held-out physics: randomize already draws T, M
+
+
+def is_randomized(scenario: str) -> bool:
+    return scenario.endswith(RANDOMIZED)
+
+
+def suite_seeds(scenario: str, n: int) -> list[int]:
+    """The seeds of ``n`` episodes of a suite scenario: 0..n-1, or RANDOMIZED_SEED0 + i if randomised."""
+    return [RANDOMIZED_SEED0 * is_randomized(scenario) + i for i in range(int(n))]
+
+
 #: relative half-widths of the multiplicative uniform draws used by ``randomize=True``,
 #: plus ``fault_delay`` [s]: a uniform delay in [0, fault_delay] added to every fault window.
 DEFAULT_RANDOMIZATION = {"T": 0.2, "M": 0.2, "m": 0.1, "EA": 0.1, "c": 0.5, "U_bar": 0.25,

@@ -122,8 +122,9 @@ def test_only_the_module_attr_form_imports(tmp_path):
 
 
 def test_import_riser_gym_stays_free_of_agents_and_torch():
-    code = ("import sys, riser_gym; assert riser_gym.evaluate.__module__ == 'riser_gym.evaluation'; "
+    code = ("import sys, riser_gym; "
             "bad = [m for m in ('torch', 'agents', 'agents.benchmark', 'stable_baselines3') if m in sys.modules]; "
-            "assert not bad, bad")
+            "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.evaluation'; "
+            "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; assert not bad, bad")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

@@ -3,7 +3,6 @@ nothing; every accepted value gives finite results in bounded time; the numba ca
 from a private folder; the parallel kernel survives fork; the kernel's arrays are bounds-checked."""
 
 import math
-import multiprocessing as mp
 import os
 import pickle
 import subprocess

@@ -9,7 +9,14 @@ import pytest
 from riser_gym import layout, observation
 from riser_gym import testing as rt
 from riser_gym.info import FULL_ONLY, KEYS, info_arrays, single_builder
-from riser_gym.params import ActuatorParams, FaultSchedule, LoadParams, NumericsParams, RiserParams, TaskSettings
+from riser_gym.params import (
+    ActuatorParams,
+    FaultSchedule,
+    LoadParams,
+    NumericsParams,
+    RiserParams,
+    TaskSettings,
+)
 
 
 def test_every_scalar_record_field_has_its_own_column():

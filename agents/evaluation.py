@@ -33,115 +33,17 @@ path. From Python, :func:`evaluate` takes the object, the factory or the import 
     print(res.markdown)          # the summary table, your controller beside ZeroControl and AdaptiveFTC
     res.episodes                 # one dict per episode, the columns of episodes.csv
 
-``import riser_gym`` imports none of this module's dependencies (the benchmark, the agents,
-torch); they are imported when :func:`evaluate` runs.
+``riser_gym.evaluate`` is this function, imported on first use (``import riser_gym`` imports
+none of the agents, the benchmark or torch).
 """
 
 from __future__ import annotations
 
-import importlib
 import numbers
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-_IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
-_IMPORT_PATH = re.compile(rf"^{_IDENT}(\.{_IDENT})*:{_IDENT}(\.{_IDENT})*$")
-
-
-def is_import_path(spec) -> bool:
-    """Whether ``spec`` is written ``module:attr`` (dotted identifiers on both sides of one ':')."""
-    return isinstance(spec, str) and _IMPORT_PATH.match(spec) is not None
-
-
-def import_object(path: str):
-    """The object named by the import path ``module:attr`` (imports ``module``: runs its code).
-
-    Any failure is a :class:`ValueError` with a one-line message.
-    """
-    if not is_import_path(path):
-        raise ValueError(f"controller {path!r} is not an import path; allowed: 'module:attr', e.g. "
-                         "'mypkg.controllers:make_policy'")
-    mod_name, attr = path.split(":")
-    try:
-        obj = _import(mod_name)
-    except ModuleNotFoundError as e:
-        hint = ""
-        if e.name and mod_name.split(".")[0] == e.name.split(".")[0]:
-            hint = f"; is its folder on PYTHONPATH? (e.g. PYTHONPATH={Path.cwd()})"
-        raise ValueError(f"controller {path!r}: module {mod_name!r} cannot be imported "
-                         f"(ModuleNotFoundError: {e}){hint}") from None
-    except Exception as e:  # the user's module failed while it ran
-        msg = str(e).splitlines()[0] if str(e) else ""
-        raise ValueError(f"controller {path!r}: importing module {mod_name!r} failed "
-                         f"({type(e).__name__}: {msg})") from None
-    for part in attr.split("."):
-        if not hasattr(obj, part):
-            raise ValueError(f"controller {path!r}: module {mod_name!r} has no attribute {attr!r}")
-        obj = getattr(obj, part)
-    return obj
-
-
-def _import(mod_name: str):
-    """``importlib.import_module``; a module not found on ``sys.path`` is looked up in the
-    working folder too (appended last, as ``python -m`` would find it), so the console script
-    and ``python -m riser_gym.cli`` resolve the same paths."""
-    import sys
-
-    try:
-        return importlib.import_module(mod_name)
-    except ModuleNotFoundError as e:
-        cwd = str(Path.cwd())
-        if e.name != mod_name.split(".")[0] or cwd in sys.path or "" in sys.path:
-            raise
-        sys.path.append(cwd)
-        return importlib.import_module(mod_name)
-
-
-def is_factory(obj) -> bool:
-    """A factory: a callable that is not itself a controller instance (a class counts as a factory)."""
-    return callable(obj) and (isinstance(obj, type) or not hasattr(obj, "predict"))
-
-
-def make_policy(obj, plant=None, what: str | None = None):
-    """The controller ``obj`` itself, or the one its factory returns for ``plant``
-    (a :class:`~baselines.controllers.PlantInfo`, or a callable returning one, called only for a
-    factory; default ``PlantInfo()``, the paper's nominal plant). ``what`` names it in errors."""
-    what = what or repr(obj)
-    if is_factory(obj):
-        if callable(plant) and not hasattr(plant, "measurements"):
-            plant = plant()
-        if plant is None:
-            from baselines.controllers import PlantInfo
-
-            plant = PlantInfo()
-        try:
-            policy = obj(plant)
-        except Exception as e:
-            msg = str(e).splitlines()[0] if str(e) else ""
-            raise ValueError(f"controller {what}: calling the factory with the plant information failed "
-                             f"({type(e).__name__}: {msg})") from None
-        if not callable(getattr(policy, "predict", None)):
-            raise ValueError(f"controller {what}: the factory returned {type(policy).__name__}, which has no "
-                             "predict(obs, state=None, episode_start=None, deterministic=True) method")
-        return policy
-    if not callable(getattr(obj, "predict", None)):
-        raise ValueError(f"controller {what}: {type(obj).__name__} has no predict(obs, state=None, "
-                         "episode_start=None, deterministic=True) method and is not a factory (a callable "
-                         "taking the plant information)")
-    return obj
-
-
-def load_controller(path: str, plant=None):
-    """The controller of import path ``module:attr`` (an object with ``predict``, or a factory
-    called with ``plant``); a :class:`ValueError` with a one-line message if it is none."""
-    return make_policy(import_object(path), plant, what=repr(path))
-
-
-def label_of(policy, default: str) -> str:
-    """The controller's ``name`` attribute if it is a non-empty string, else ``default``."""
-    name = getattr(policy, "name", None)
-    return name if isinstance(name, str) and name.strip() else default
+from riser_gym.policy import import_object, is_import_path, label_of, make_policy  # noqa: F401
 
 
 @dataclass

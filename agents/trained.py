@@ -1,0 +1,127 @@
+"""A trained PPO/SAC agent behind the same ``predict``/``reset`` interface as the baselines.
+
+A run folder (``agents/models/<name>`` or a ``riser-gym train`` output) holds ``policy.safetensors``,
+``normalization.json`` and ``config.json`` (:mod:`agents.serialization`). :class:`TrainedAgent`
+rebuilds the observation pipeline of training (frame stacking, frozen normalisation) for plain
+single-env or batched observations.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from agents import serialization as ser
+from riser_gym.policy import BatchedPolicy
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+# ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
+# by a learned sign estimator (agents/sign_adaptive.py)
+SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign")
+
+
+def is_path(name_or_path: str | Path) -> bool:
+    """Whether ``name_or_path`` is written as a path (a separator, or a leading '.' or '~')."""
+    s = os.fspath(name_or_path)
+    return os.sep in s or "/" in s or (os.altsep is not None and os.altsep in s) or s.startswith((".", "~"))
+
+
+def _baselines() -> set[str]:
+    from baselines.controllers import CONTROLLERS
+
+    return set(CONTROLLERS) | {"ftc-table1"}
+
+
+def model_dir(name_or_path: str | Path) -> Path:
+    """The folder of a shipped agent's name, or of a run folder given as a path."""
+    s = os.fspath(name_or_path)
+    if s in SHIPPED:
+        return MODELS_DIR / s
+    if is_path(s):
+        p = Path(s).expanduser()
+        if not p.is_dir():
+            raise ValueError(f"agent {s!r}: no such run folder")
+        return p
+    raise ValueError(f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); to load a run folder, "
+                     f"pass it as a path, e.g. ./{s}")
+
+
+def make_env(env_kwargs: dict, **overrides):
+    """``gym.make("RiserVessel-v0", **{**env_kwargs, **overrides})``."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401  (registers the env)
+
+    return gym.make("RiserVessel-v0", **{**env_kwargs, **overrides})
+
+
+def _agent_make_env(self, **overrides):
+    """The plain env this agent was trained on: ``gym.make("RiserVessel-v0", **{**self.env_kwargs,
+    **overrides})`` (e.g. ``scenario="sign_flip"``, ``episode_seconds=30``). The frame stack and
+    the frozen observation normalisation are inside the agent, so the env has no wrappers."""
+    return make_env(self.env_kwargs, **overrides)
+
+
+class TrainedAgent(BatchedPolicy):
+    """A saved PPO/SAC policy with its frame stack and observation normalisation.
+
+    ``trust_pickle=True`` also loads a legacy pickle-based folder (model.zip, vecnormalize.pkl):
+    unpickling can run code from that folder.
+    """
+
+    def __init__(self, run: str | Path, trust_pickle: bool = False):
+        self.run = model_dir(run)
+        self.config = ser.read_config(self.run)
+        if ser.is_legacy(self.run):
+            model, self.norm = ser.load_legacy(self.run, trust_pickle=trust_pickle, config=self.config)
+            self.policy = model.policy
+            self.policy.set_training_mode(False)
+        else:
+            self.policy, self.norm = ser.load_policy(self.run, self.config)
+        self.n_stack = int(self.config.get("frame_stack", 1))
+        self.obs_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
+        self.env_kwargs = dict(self.config.get("env_kwargs", {}))
+        self.name = self.config["algo"]
+        self.reset()
+
+    make_env = _agent_make_env
+    obs_dtype = np.float32
+
+    def _check(self, batch):
+        if batch.shape[1] != self.obs_dim:
+            raise ValueError(f"observation has {batch.shape[1]} values; this agent was trained on "
+                             f"{self.obs_dim} (env kwargs {self.env_kwargs})")
+
+    def _begin(self, n: int):
+        self._stack = np.zeros((n, self.obs_dim * self.n_stack), np.float32)
+
+    def _act(self, batch, start, deterministic):
+        self._stack[start] = 0.0
+        d = self.obs_dim
+        self._stack[:, :-d] = self._stack[:, d:]
+        self._stack[:, -d:] = batch
+        x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
+        return self._policy_actions(x, deterministic)
+
+    def _policy_actions(self, x, deterministic):
+        """``self.policy.predict(x)[0]`` without SB3's per-call checks and conversions: the same
+        torch operations (``_predict``), then the same clipping or unscaling of the actions."""
+        import torch
+
+        pol = self.policy
+        with torch.no_grad():
+            actions = pol._predict(torch.as_tensor(np.array(x)), deterministic=deterministic)
+        actions = actions.cpu().numpy().reshape((-1, *pol.action_space.shape))
+        if pol.squash_output:
+            return pol.unscale_action(actions)
+        return np.clip(actions, pol.action_space.low, pol.action_space.high)
+
+
+def limit_torch_threads(n: int = 1) -> None:
+    """Run torch on ``n`` threads (the benchmark's workers, training and the CLI call it: the
+    agents' small MLPs only lose by more threads, and the results depend on the thread count)."""
+    import torch
+
+    torch.set_num_threads(n)
