@@ -60,13 +60,33 @@ from riser_gym.scenarios import BENCHMARK_SUITE, RANDOMIZED, RANDOMIZED_SEED0, i
 SCENARIO_SUITE = BENCHMARK_SUITE
 
 # what --force deletes (globs in --out), the leftovers of an interrupted atomic write included
-OUTPUTS = ("episodes.csv", "results.json", "run.json", "summary.md", "bars.png", "timeseries_*.png",
-           "trajectories", ".episodes.csv.*.tmp", ".results.json.*.tmp", ".run.json.*.tmp",
-           ".summary.md.*.tmp", ".bars.png.*.tmp", ".timeseries_*.png.*.tmp",
-           "bars_randomized.png", "profiles.png", "aggregates.png", ".bars_randomized.png.*.tmp",
-           ".profiles.png.*.tmp", ".aggregates.png.*.tmp")
-SETTINGS = {"controllers": "--controllers", "scenarios": "--scenarios", "seeds": "--seeds",
-            "episode_seconds": "--seconds"}
+OUTPUTS = (
+    "episodes.csv",
+    "results.json",
+    "run.json",
+    "summary.md",
+    "bars.png",
+    "timeseries_*.png",
+    "trajectories",
+    ".episodes.csv.*.tmp",
+    ".results.json.*.tmp",
+    ".run.json.*.tmp",
+    ".summary.md.*.tmp",
+    ".bars.png.*.tmp",
+    ".timeseries_*.png.*.tmp",
+    "bars_randomized.png",
+    "profiles.png",
+    "aggregates.png",
+    ".bars_randomized.png.*.tmp",
+    ".profiles.png.*.tmp",
+    ".aggregates.png.*.tmp",
+)
+SETTINGS = {
+    "controllers": "--controllers",
+    "scenarios": "--scenarios",
+    "seeds": "--seeds",
+    "episode_seconds": "--seconds",
+}
 
 
 class BenchmarkInterrupted(KeyboardInterrupt):
@@ -74,11 +94,14 @@ class BenchmarkInterrupted(KeyboardInterrupt):
 
     def __init__(self, kept: int, total: int, out: Path):
         self.kept, self.total, self.out = kept, total, Path(out)
-        super().__init__(f"interrupted: kept {kept} of {total} episodes in {self.out / 'episodes.csv'}; "
-                         f"resume with: riser-gym benchmark --resume --out {shlex.quote(str(out))}")
+        super().__init__(
+            f"interrupted: kept {kept} of {total} episodes in {self.out / 'episodes.csv'}; "
+            f"resume with: riser-gym benchmark --resume --out {shlex.quote(str(out))}"
+        )
 
 
 # ---- pool workers -------------------------------------------------------------------------------
+
 
 def _exit_with_parent(ppid: int, period: float = 0.5) -> None:
     while os.getppid() == ppid:
@@ -90,8 +113,9 @@ def _init_worker() -> None:
     """Pool initializer: ignore SIGINT (the parent handles Ctrl-C) and exit once the parent is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent while forking
-    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True,
-                     name="exit-with-parent").start()
+    threading.Thread(
+        target=_exit_with_parent, args=(os.getppid(),), daemon=True, name="exit-with-parent"
+    ).start()
 
 
 @contextmanager
@@ -118,8 +142,13 @@ def _stop_pool(ex: ProcessPoolExecutor) -> None:
             p.join(5)
 
 
-def _run_jobs(jobs: list[Job], workers: int, policies: dict | None = None, backend: str = "process",
-              address: str | None = None):
+def _run_jobs(
+    jobs: list[Job],
+    workers: int,
+    policies: dict | None = None,
+    backend: str = "process",
+    address: str | None = None,
+):
     """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order). ``policies``:
     live controllers or factories by controller name (run in this process: they need not pickle).
     ``backend="ray"``: Ray tasks (:mod:`agents.ray_backend`; a cluster at ``address``)."""
@@ -154,6 +183,7 @@ def _run_jobs(jobs: list[Job], workers: int, policies: dict | None = None, backe
 
 
 # ---- files of a run -----------------------------------------------------------------------------
+
 
 def _key(job_or_row) -> tuple[str, str, int]:
     if isinstance(job_or_row, Job):
@@ -245,6 +275,7 @@ def load_trajectory(path: Path):
 
 # ---- settings -----------------------------------------------------------------------------------
 
+
 def check_controllers(controllers) -> list[str]:
     """The controller names as a list; unknown ones are a ValueError before any job runs
     (an agent's folder is looked up, not loaded; an import path ``module:attr`` is imported and
@@ -264,9 +295,11 @@ def check_controllers(controllers) -> list[str]:
             _import_label(c)
             continue
         if not Path(c).expanduser().is_dir():
-            raise ValueError(f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
-                             f"{list(policies.SHIPPED)}, a run folder or your own controller as an import "
-                             "path 'module:attr'")
+            raise ValueError(
+                f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
+                f"{list(policies.SHIPPED)}, a run folder or your own controller as an import "
+                "path 'module:attr'"
+            )
         policies.model_dir(c)  # a folder named without a path separator is refused there, with a hint
     if len(set(controllers)) < len(controllers):
         raise ValueError(f"controllers={controllers} repeats a name; allowed: each name once")
@@ -299,16 +332,23 @@ def _resume_settings(out: Path, given: dict) -> dict:
     def show(v):
         return ",".join(v) if isinstance(v, (list, tuple)) else str(v)
 
-    diff = [f"{flag} {show(given[k])} (run.json: {show(stored[k])})" for k, flag in SETTINGS.items()
-            if given[k] is not None
-            and (list(given[k]) if isinstance(given[k], (list, tuple)) else given[k]) != stored[k]]
+    diff = [
+        f"{flag} {show(given[k])} (run.json: {show(stored[k])})"
+        for k, flag in SETTINGS.items()
+        if given[k] is not None
+        and (list(given[k]) if isinstance(given[k], (list, tuple)) else given[k]) != stored[k]
+    ]
     if diff:
-        raise ValueError(f"--resume: settings conflict with {path}: " + "; ".join(diff)
-                         + "; allowed: leave them out or give run.json's values")
+        raise ValueError(
+            f"--resume: settings conflict with {path}: "
+            + "; ".join(diff)
+            + "; allowed: leave them out or give run.json's values"
+        )
     return stored
 
 
 # ---- the run ------------------------------------------------------------------------------------
+
 
 def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_s: float) -> dict:
     """Rebuild episodes.csv (job order), results.json, summary.md, bars.png and timeseries_*.png."""
@@ -317,22 +357,36 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     rows = [_parse_line(header, ln) for ln in lines]
     scenarios, controllers, seeds, secs = s["scenarios"], s["controllers"], s["seeds"], s["episode_seconds"]
     summary = summarize(rows)
-    meta = {"controllers": controllers, "scenarios": scenarios, "seeds": seeds,
-            "episode_seconds": secs, "wall_s": round(wall_s, 1)}
+    meta = {
+        "controllers": controllers,
+        "scenarios": scenarios,
+        "seeds": seeds,
+        "episode_seconds": secs,
+        "wall_s": round(wall_s, 1),
+    }
     from agents.statistics import report_sections
 
     extra, stats = report_sections(rows, scenarios, controllers, out=out)  # + profiles.png, aggregates.png
-    atomic_write(out / "results.json", json.dumps({"meta": meta, "episodes": rows, "summary": summary,
-                                                   "statistics": stats}, indent=1, default=float))
+    atomic_write(
+        out / "results.json",
+        json.dumps(
+            {"meta": meta, "episodes": rows, "summary": summary, "statistics": stats}, indent=1, default=float
+        ),
+    )
     md = markdown(summary, scenarios, controllers)
     nominal = [sc for sc in scenarios if not is_randomized(sc)]
     randomized = [sc for sc in scenarios if is_randomized(sc)]
     compact = compact_markdown(rows, nominal, controllers) if nominal else ""
-    atomic_write(out / "summary.md",
+    atomic_write(
+        out / "summary.md",
         f"# Benchmark ({seeds} seeds, {secs:g} s episodes)\n\n"
         "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
         "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
-        + compact + extra + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n" + md)
+        + compact
+        + extra
+        + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n"
+        + md,
+    )
     if nominal:
         plot_bars(summary, nominal, controllers, out / "bars.png", rows=rows, seconds=secs)
     if randomized:
@@ -345,10 +399,20 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     return summary
 
 
-def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios=None,
-              seeds: int | None = None, episode_seconds: float | None = None, workers: int | None = None,
-              quick: bool = False, progress: bool = True, resume: bool = False, force: bool = False,
-              backend: str = "process", address: str | None = None) -> dict:
+def benchmark(
+    out: str | Path = "benchmark_results",
+    controllers=None,
+    scenarios=None,
+    seeds: int | None = None,
+    episode_seconds: float | None = None,
+    workers: int | None = None,
+    quick: bool = False,
+    progress: bool = True,
+    resume: bool = False,
+    force: bool = False,
+    backend: str = "process",
+    address: str | None = None,
+) -> dict:
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
     Defaults: every controller of ``CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
@@ -375,24 +439,36 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
     if quick:
         scenarios = scenarios or ["paper", "heldout_T+20%"]
         seeds, episode_seconds = 1, min(episode_seconds or 200.0, 30.0)
-    given = {"controllers": controllers, "scenarios": scenarios, "seeds": seeds,
-             "episode_seconds": episode_seconds}
+    given = {
+        "controllers": controllers,
+        "scenarios": scenarios,
+        "seeds": seeds,
+        "episode_seconds": episode_seconds,
+    }
     out = Path(out)
     if resume:
         s = _check_settings(_resume_settings(out, given))
     else:
-        s = _check_settings({"controllers": controllers or CONTROLLERS,
-                             "scenarios": scenarios or list(SCENARIO_SUITE),
-                             "seeds": 10 if seeds is None else seeds,
-                             "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
-                             "quick": bool(quick)})
+        s = _check_settings(
+            {
+                "controllers": controllers or CONTROLLERS,
+                "scenarios": scenarios or list(SCENARIO_SUITE),
+                "seeds": 10 if seeds is None else seeds,
+                "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
+                "quick": bool(quick),
+            }
+        )
     prepare_out_dir(out, resume=resume, force=force, outputs=OUTPUTS)
     tdir = out / "trajectories"
     if tdir.is_symlink():
         raise ValueError(f"{tdir} is a symlink; riser-gym does not write through symlinks")
     tdir.mkdir(exist_ok=True)
-    jobs = [Job(c, sc, seed, s["episode_seconds"]) for sc in s["scenarios"] for c in s["controllers"]
-            for seed in suite_seeds(sc, s["seeds"])]
+    jobs = [
+        Job(c, sc, seed, s["episode_seconds"])
+        for sc in s["scenarios"]
+        for c in s["controllers"]
+        for seed in suite_seeds(sc, s["seeds"])
+    ]
     keys = {_key(j) for j in jobs}
     csv_path = out / "episodes.csv"
     header_line, done = read_episodes(csv_path) if resume else (None, {})
@@ -405,10 +481,19 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
     else:
         atomic_write(out / "run.json", json.dumps(s, indent=1) + "\n")
     todo = [j for j in jobs if _key(j) not in done]
-    cluster = backend == "ray" and address is not None and workers is None  # in flight: all, the cluster schedules
+    cluster = (
+        backend == "ray" and address is not None and workers is None
+    )  # in flight: all, the cluster schedules
     workers = min(workers or (len(todo) if cluster else min(2, os.cpu_count() or 1)), max(1, len(todo)))
-    where = (f"the Ray cluster at {address}" if address else f"local Ray ({workers} CPU{'s' if workers > 1 else ''})") \
-        if backend == "ray" else f"{workers} process{'es' if workers > 1 else ''}"
+    where = (
+        (
+            f"the Ray cluster at {address}"
+            if address
+            else f"local Ray ({workers} CPU{'s' if workers > 1 else ''})"
+        )
+        if backend == "ray"
+        else f"{workers} process{'es' if workers > 1 else ''}"
+    )
     print(f"benchmark: writing {out}/ ({len(todo)} of {len(jobs)} episodes to run on {where})", flush=True)
     t0 = time.time()
     runs = _run_jobs(todo, workers, backend=backend, address=address)
@@ -423,8 +508,10 @@ def benchmark(out: str | Path = "benchmark_results", controllers=None, scenarios
                 header_line = _csv_line(names)
                 append_line(csv_path, header_line)
             elif names != next(csv.reader([header_line])):
-                raise ValueError(f"{csv_path} has the columns of another version of the metrics; "
-                                 "allowed: rerun with --force")
+                raise ValueError(
+                    f"{csv_path} has the columns of another version of the metrics; "
+                    "allowed: rerun with --force"
+                )
             line = _episode_line(names, m)
             append_line(csv_path, line)  # the "\r\n" ending survives: append_line strips only "\n"
             done[_key(job)] = line

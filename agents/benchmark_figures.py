@@ -38,15 +38,16 @@ def _label(ctrl: str) -> str:
 
 # ---- scenario events ----------------------------------------------------------------------------
 
+
 @dataclass
 class Events:
     """What happens when in one scenario, per direction (f, g, h)."""
 
-    flips: list = field(default_factory=lambda: [math.inf] * 3)   # omega_flip_time per direction [s]
-    windows: list = field(default_factory=lambda: [[], [], []])    # [(t_on, t_off, label)] per direction
-    onsets: list = field(default_factory=lambda: [[], [], []])     # [(t, label)]: open-ended faults
-    notes: list = field(default_factory=list)                      # constant conditions, as text
-    omega: tuple | None = None                                     # fixed omega, None: drawn at reset
+    flips: list = field(default_factory=lambda: [math.inf] * 3)  # omega_flip_time per direction [s]
+    windows: list = field(default_factory=lambda: [[], [], []])  # [(t_on, t_off, label)] per direction
+    onsets: list = field(default_factory=lambda: [[], [], []])  # [(t, label)]: open-ended faults
+    notes: list = field(default_factory=list)  # constant conditions, as text
+    omega: tuple | None = None  # fixed omega, None: drawn at reset
     u_M: tuple = (math.inf,) * 3
 
 
@@ -92,8 +93,11 @@ def scenario_events(scenario: str | dict, t_end: float = 200.0) -> Events:
                 ev.onsets[d].append((a, f"{DIRS[d]} actuator {what} from {a:g} s"))
             ev.windows[d].append((a, b, what))
     units = {"T": " N", "M": " kg"}
-    ev.notes = [f"{k} = {v:.4g}{units.get(k, '')} (held-out physics)" for k, v in keep.items() if k != "scenario"
-                and isinstance(v, (int, float))] + fault_text(act, t_end)
+    ev.notes = [
+        f"{k} = {v:.4g}{units.get(k, '')} (held-out physics)"
+        for k, v in keep.items()
+        if k != "scenario" and isinstance(v, (int, float))
+    ] + fault_text(act, t_end)
     return ev
 
 
@@ -104,14 +108,29 @@ def mark_events(ax, ev: Events, d: int, text: bool = False) -> None:
     for t, lab in ev.onsets[d]:
         ax.axvline(t, color="#882255", ls=":", lw=1.3, zorder=3, gid="event:onset")
         if text:
-            ax.annotate(lab, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
-                        textcoords="offset points", va="top", fontsize=7, color="#882255")
+            ax.annotate(
+                lab,
+                (t, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -3),
+                textcoords="offset points",
+                va="top",
+                fontsize=7,
+                color="#882255",
+            )
     t = ev.flips[d]
     if math.isfinite(t):
         ax.axvline(t, color="k", ls="-.", lw=1.1, zorder=3, gid="event:flip")
         if text:
-            ax.annotate(f"ω flips at {t:g} s", (t, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -3),
-                        textcoords="offset points", va="top", fontsize=7)
+            ax.annotate(
+                f"ω flips at {t:g} s",
+                (t, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -3),
+                textcoords="offset points",
+                va="top",
+                fontsize=7,
+            )
 
 
 def event_handles(ev: Events) -> list:
@@ -135,6 +154,7 @@ def event_handles(ev: Events) -> list:
 
 # ---- bars.png -----------------------------------------------------------------------------------
 
+
 def _cells(summary, rows, scenarios, controllers, key):
     """(scenario, controller) -> (values of the episodes that did not fail, failed k, n)."""
     cells = {}
@@ -144,7 +164,9 @@ def _cells(summary, rows, scenarios, controllers, key):
                 rs = [r for r in rows if r["scenario"] == s and r["controller"] == c]
                 if not rs:
                     continue
-                ok = [float(r[key]) for r in rs if not _truthy(r["terminated"]) and np.isfinite(float(r[key]))]
+                ok = [
+                    float(r[key]) for r in rs if not _truthy(r["terminated"]) and np.isfinite(float(r[key]))
+                ]
                 cells[s, c] = (ok, sum(_truthy(r["terminated"]) for r in rs), len(rs))
             else:
                 e = summary.get(f"{s}|{c}")
@@ -175,7 +197,9 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
 
     scenarios, controllers = list(scenarios), list(controllers)
     nc = len(controllers)
-    fig, axes = subplots(3, 1, figsize=(min(24.0, max(9.0, 0.42 * nc * len(scenarios) + 2.5)), 10.5), sharex=True)
+    fig, axes = subplots(
+        3, 1, figsize=(min(24.0, max(9.0, 0.42 * nc * len(scenarios) + 2.5)), 10.5), sharex=True
+    )
     w = 0.8 / nc
     x = np.arange(len(scenarios))
     failed_cells = []
@@ -193,20 +217,56 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
                 if key == BAR_METRICS[0][0] and k:
                     failed_cells.append((s, c, k, n))
                 if not vals:  # every episode failed: no number to draw
-                    ax.bar(xi, 1.25 * top, w, color="white", edgecolor=col, hatch=FAILED_HATCH, lw=1.0,
-                           gid="failed")
-                    ax.text(xi, top * 0.62, f"failed {k}/{n}", rotation=90, ha="center", va="center",
-                            fontsize=7, color="k", gid="failed",
-                            bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.9))
+                    ax.bar(
+                        xi,
+                        1.25 * top,
+                        w,
+                        color="white",
+                        edgecolor=col,
+                        hatch=FAILED_HATCH,
+                        lw=1.0,
+                        gid="failed",
+                    )
+                    ax.text(
+                        xi,
+                        top * 0.62,
+                        f"failed {k}/{n}",
+                        rotation=90,
+                        ha="center",
+                        va="center",
+                        fontsize=7,
+                        color="k",
+                        gid="failed",
+                        bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.9),
+                    )
                     continue
                 m = float(np.mean(vals))
-                ax.bar(xi, m, w, color=col, edgecolor="white", lw=0.5, hatch=PARTIAL_HATCH if k else None,
-                       gid="failed" if k else None)
+                ax.bar(
+                    xi,
+                    m,
+                    w,
+                    color=col,
+                    edgecolor="white",
+                    lw=0.5,
+                    hatch=PARTIAL_HATCH if k else None,
+                    gid="failed" if k else None,
+                )
                 if rows is not None and len(vals) > 1:
-                    ax.plot(np.full(len(vals), xi), vals, "o", ms=2.5, mfc="white", mec="k", mew=0.6, zorder=4)
+                    ax.plot(
+                        np.full(len(vals), xi), vals, "o", ms=2.5, mfc="white", mec="k", mew=0.6, zorder=4
+                    )
                 lab = f"{m:.2g}" + (f"  {k}/{n} failed" if k else "")
-                ax.text(xi, max(m, max(vals)) + 0.035 * top, lab, rotation=90, ha="center", va="bottom",
-                        fontsize=6.5, color="k" if not k else "#882255", gid="failed" if k else None)
+                ax.text(
+                    xi,
+                    max(m, max(vals)) + 0.035 * top,
+                    lab,
+                    rotation=90,
+                    ha="center",
+                    va="bottom",
+                    fontsize=6.5,
+                    color="k" if not k else "#882255",
+                    gid="failed" if k else None,
+                )
         ax.set_ylim(0, top * 1.25)
         ax.set_ylabel(ylab)
         ax.grid(axis="y", color="0.9", lw=0.6)
@@ -224,12 +284,21 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
     n_ep = sorted({v[2] for v in _cells(summary, rows, scenarios, controllers, "rms_f").values()})
     seeds = f"{n_ep[0]} seeds" if len(n_ep) == 1 else f"{n_ep[0]}-{n_ep[-1]} seeds"
     secs = f"{seconds:g} s episodes, " if seconds else ""
-    fig.suptitle("RMS deflection over the whole riser and t ≥ 100 s, per scenario and controller\n"
-                 f"({secs}{seeds}; bar: mean over the episodes that did not fail"
-                 + (", dots: each episode" if rows is not None else "")
-                 + "; failed = terminated beyond the 50 m safety bound)", fontsize=10)
-    fig.legend(handles=handles, loc="upper center", ncol=min(5, len(handles)), fontsize=8,
-               bbox_to_anchor=(0.5, 0.945), frameon=False)
+    fig.suptitle(
+        "RMS deflection over the whole riser and t ≥ 100 s, per scenario and controller\n"
+        f"({secs}{seeds}; bar: mean over the episodes that did not fail"
+        + (", dots: each episode" if rows is not None else "")
+        + "; failed = terminated beyond the 50 m safety bound)",
+        fontsize=10,
+    )
+    fig.legend(
+        handles=handles,
+        loc="upper center",
+        ncol=min(5, len(handles)),
+        fontsize=8,
+        bbox_to_anchor=(0.5, 0.945),
+        frameon=False,
+    )
     top = 0.945 - 0.022 * math.ceil(len(handles) / 5) - 0.005
     fig.tight_layout(rect=(0, 0, 1, top))
     fig.subplots_adjust(top=top - 0.025)  # tight_layout leaves room for the suptitle only
@@ -248,6 +317,7 @@ def plot_bars(summary, scenarios, controllers, path, rows=None, seconds=None):
 
 
 # ---- timeseries_<scenario>.png ------------------------------------------------------------------
+
 
 def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
     """Figure of timeseries_<scenario>.png: one row per controller; columns: top displacements
@@ -289,9 +359,17 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
             if tr.terminated:
                 te = float(tr.t[-1])
                 ax.axvline(te, color="#882255", lw=1.5, gid="failed")
-                ax.text(te, -0.8 * lim[d], f" ✕ terminated at {te:.0f} s \n (|deflection| > 50 m) ", fontsize=7,
-                        color="#882255", va="center", ha="left" if te < 0.6 * t_end else "right",
-                        gid="failed", bbox=dict(fc="white", ec="none", alpha=0.8, pad=1))
+                ax.text(
+                    te,
+                    -0.8 * lim[d],
+                    f" ✕ terminated at {te:.0f} s \n (|deflection| > 50 m) ",
+                    fontsize=7,
+                    color="#882255",
+                    va="center",
+                    ha="left" if te < 0.6 * t_end else "right",
+                    gid="failed",
+                    bbox=dict(fc="white", ec="none", alpha=0.8, pad=1),
+                )
             # forces
             ax = axes[r, 3 + d]
             u = tr.u_applied[:, d] / 1e6
@@ -302,10 +380,18 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
                 for sgn in (1, -1):
                     ax.axhline(sgn * uM[d] / 1e6, color="k", ls="--", lw=0.7, zorder=2)
                 ax.set_ylim(-1.3 * uM[d] / 1e6, 1.3 * uM[d] / 1e6)
-                ax.text(1.0, (uM[d] / 1e6) / (2.6 * uM[d] / 1e6) + 0.5, "+u_M", transform=ax.transAxes,
-                        fontsize=6.5, ha="right", va="bottom")
-                ax.text(1.0, 0.5 - 0.5 / 1.3, "−u_M", transform=ax.transAxes, fontsize=6.5, ha="right",
-                        va="top")
+                ax.text(
+                    1.0,
+                    (uM[d] / 1e6) / (2.6 * uM[d] / 1e6) + 0.5,
+                    "+u_M",
+                    transform=ax.transAxes,
+                    fontsize=6.5,
+                    ha="right",
+                    va="bottom",
+                )
+                ax.text(
+                    1.0, 0.5 - 0.5 / 1.3, "−u_M", transform=ax.transAxes, fontsize=6.5, ha="right", va="top"
+                )
             mark_events(ax, ev, d, text=False)
             if tr.terminated:
                 ax.axvline(float(tr.t[-1]), color="#882255", lw=1.5, gid="failed")
@@ -319,23 +405,45 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
         a.tick_params(labelsize=7)
         a.set_xlim(0, t_end)
     omegas = {tuple(np.asarray(tr.omega, float).round(6)) for tr in trajs.values()}
-    om = (omega_text(next(iter(omegas)), ev.flips) if len(omegas) == 1
-          else "differs between rows: " + "; ".join(omega_text(o, ev.flips) for o in sorted(omegas)))
-    drawn = " (drawn at reset from the seed, unknown to the controllers)" if ev.omega is None else \
-        " (unknown to the controllers)"
+    om = (
+        omega_text(next(iter(omegas)), ev.flips)
+        if len(omegas) == 1
+        else "differs between rows: " + "; ".join(omega_text(o, ev.flips) for o in sorted(omegas))
+    )
+    drawn = (
+        " (drawn at reset from the seed, unknown to the controllers)"
+        if ev.omega is None
+        else " (unknown to the controllers)"
+    )
     cond = [f"ω = {om}{drawn}"]
     if np.all(np.isfinite(uM)):
-        cond.append("u_M = " + (f"{uM[0] / 1e6:g} MN" if np.all(uM == uM[0]) else
-                                ", ".join(f"{v / 1e6:g}" for v in uM) + " MN"))
+        cond.append(
+            "u_M = "
+            + (
+                f"{uM[0] / 1e6:g} MN"
+                if np.all(uM == uM[0])
+                else ", ".join(f"{v / 1e6:g}" for v in uM) + " MN"
+            )
+        )
     cond += ev.notes
-    fig.suptitle(f"Scenario {scenario}, seed {seed}: " + "; ".join(cond), fontsize=10, y=1 - 0.08 / (1.75 * n + 2.3))
+    fig.suptitle(
+        f"Scenario {scenario}, seed {seed}: " + "; ".join(cond), fontsize=10, y=1 - 0.08 / (1.75 * n + 2.3)
+    )
     handles = [Line2D([], [], color=controller_color(c, ctrls), lw=2, label=_label(c)) for c in ctrls]
     if ref is not None and n > 1:
         handles.append(Line2D([], [], color="0.75", lw=1, label="ZeroControl (reference)"))
     handles.append(Line2D([], [], color="k", ls="--", lw=0.7, label="±u_M (saturation bound)"))
     handles += event_handles(ev)
-    handles.append(Line2D([], [], color="0.4", lw=6, alpha=0.35,
-                          label=f"force: min-max over {FORCE_WINDOW:g} s (band), mean (line)"))
+    handles.append(
+        Line2D(
+            [],
+            [],
+            color="0.4",
+            lw=6,
+            alpha=0.35,
+            label=f"force: min-max over {FORCE_WINDOW:g} s (band), mean (line)",
+        )
+    )
     fig.legend(handles=handles, loc="lower center", ncol=min(5, len(handles)), fontsize=8, frameon=False)
     rows_legend = math.ceil(len(handles) / 5)
     height = 1.75 * n + 2.3

@@ -47,6 +47,7 @@ def require_minari():
 
 def default_id(controller: str, scenario: str, noise: float = 0.0) -> str:
     """``riser/<scenario>/<controller>[-noise<sigma>]-v0`` (characters Minari does not allow as ``_``)."""
+
     def clean(s):
         return re.sub(r"[^A-Za-z0-9_]+", "_", s).strip("_") or "x"
 
@@ -88,8 +89,13 @@ def _info_arrays(info: dict) -> dict:
     out = {}
     for k, v in info.items():
         a = np.asarray(v)
-        out[k] = a.astype(bool) if a.dtype == bool else a.astype(np.int64) if a.dtype.kind in "iu" \
+        out[k] = (
+            a.astype(bool)
+            if a.dtype == bool
+            else a.astype(np.int64)
+            if a.dtype.kind in "iu"
             else a.astype(np.float64)
+        )
     return out
 
 
@@ -128,7 +134,9 @@ def reference_scores(scenario: str, episode_seconds: float, seeds, candidates=RE
     from agents.jobs import Job, run_job
 
     def mean_return(c):
-        return float(np.mean([run_job(Job(c, scenario, int(s), episode_seconds))[0]["return"] for s in seeds]))
+        return float(
+            np.mean([run_job(Job(c, scenario, int(s), episode_seconds))[0]["return"] for s in seeds])
+        )
 
     lo = mean_return("zero")
     scores = {c: mean_return(c) for c in candidates}
@@ -136,10 +144,20 @@ def reference_scores(scenario: str, episode_seconds: float, seeds, candidates=RE
     return lo, scores[best], best, {"zero": lo, **scores}
 
 
-def make_dataset(controller: str = "ftc", scenario: str = "paper", episodes: int = 10,
-                 episode_seconds: float = 200.0, seed: int = 0, noise: float = 0.0,
-                 dataset_id: str | None = None, out: str | Path | None = None, ref_episodes: int = 3,
-                 ref_controllers=REFERENCE_CONTROLLERS, force: bool = False, progress: bool = True):
+def make_dataset(
+    controller: str = "ftc",
+    scenario: str = "paper",
+    episodes: int = 10,
+    episode_seconds: float = 200.0,
+    seed: int = 0,
+    noise: float = 0.0,
+    dataset_id: str | None = None,
+    out: str | Path | None = None,
+    ref_episodes: int = 3,
+    ref_controllers=REFERENCE_CONTROLLERS,
+    force: bool = False,
+    progress: bool = True,
+):
     """Record ``episodes`` roll-outs of ``controller`` on ``scenario`` as a Minari dataset;
     returns the :class:`minari.MinariDataset` (see the module docstring)."""
     from agents.benchmark import LABELS, SCENARIO_SUITE, check_controllers
@@ -162,12 +180,15 @@ def make_dataset(controller: str = "ftc", scenario: str = "paper", episodes: int
     dataset_id = dataset_id or default_id(controller, scenario, noise)
     if dataset_id in minari.list_local_datasets():
         if not force:
-            raise ValueError(f"dataset {dataset_id!r} already exists in {_root()}; allowed: another --id, "
-                             "or --force to replace it")
+            raise ValueError(
+                f"dataset {dataset_id!r} already exists in {_root()}; allowed: another --id, "
+                "or --force to replace it"
+            )
         minari.delete_dataset(dataset_id)
 
-    lo, hi, best, ref = reference_scores(scenario, episode_seconds, range(seed, seed + ref_episodes),
-                                         ref_controllers)
+    lo, hi, best, ref = reference_scores(
+        scenario, episode_seconds, range(seed, seed + ref_episodes), ref_controllers
+    )
     env, policy = _env_and_policy(controller, scenario, episode_seconds)
     collector = minari.DataCollector(env, step_data_callback=_step_callback(policy), record_infos=True)
     try:
@@ -191,16 +212,24 @@ def make_dataset(controller: str = "ftc", scenario: str = "paper", episodes: int
                 if terminated or truncated:
                     break
         label = LABELS.get(controller, controller)
-        desc = (f"{episodes} episodes of {label} on the riser-gym scenario {scenario!r} ({episode_seconds:g} s, "
-                f"reset seeds {seed}..{seed + episodes - 1}"
-                + (f", Gaussian action noise std {noise:g}" if noise else "") + "). "
-                f"ref_min_score: ZeroControl, ref_max_score: {LABELS.get(best, best)} (the best of "
-                f"{', '.join(ref_controllers)}), mean returns over seeds {seed}..{seed + ref_episodes - 1}: "
-                + ", ".join(f"{k} {v:.1f}" for k, v in ref.items())
-                + ". Step infos: the env's info and, for AdaptiveFTC, nussbaum_k.")
-        ds = collector.create_dataset(dataset_id=dataset_id, algorithm_name=label + (f" + noise {noise:g}" if noise else ""),
-                                      ref_min_score=lo, ref_max_score=hi, description=desc,
-                                      requirements=["riser-gym"])
+        desc = (
+            f"{episodes} episodes of {label} on the riser-gym scenario {scenario!r} ({episode_seconds:g} s, "
+            f"reset seeds {seed}..{seed + episodes - 1}"
+            + (f", Gaussian action noise std {noise:g}" if noise else "")
+            + "). "
+            f"ref_min_score: ZeroControl, ref_max_score: {LABELS.get(best, best)} (the best of "
+            f"{', '.join(ref_controllers)}), mean returns over seeds {seed}..{seed + ref_episodes - 1}: "
+            + ", ".join(f"{k} {v:.1f}" for k, v in ref.items())
+            + ". Step infos: the env's info and, for AdaptiveFTC, nussbaum_k."
+        )
+        ds = collector.create_dataset(
+            dataset_id=dataset_id,
+            algorithm_name=label + (f" + noise {noise:g}" if noise else ""),
+            ref_min_score=lo,
+            ref_max_score=hi,
+            description=desc,
+            requirements=["riser-gym"],
+        )
     finally:
         collector.close()
         env.close()

@@ -83,8 +83,15 @@ class EvaluationResult:
         return path
 
 
-def evaluate(policy, scenarios=("paper",), seeds=3, episode_seconds: float = 200.0,
-             compare=("zero", "ftc"), workers: int | None = None, progress: bool = False) -> EvaluationResult:
+def evaluate(
+    policy,
+    scenarios=("paper",),
+    seeds=3,
+    episode_seconds: float = 200.0,
+    compare=("zero", "ftc"),
+    workers: int | None = None,
+    progress: bool = False,
+) -> EvaluationResult:
     """Run ``policy`` and the ``compare`` controllers on the same scenarios and seeds.
 
     Args:
@@ -122,15 +129,20 @@ def evaluate(policy, scenarios=("paper",), seeds=3, episode_seconds: float = 200
         built = make_policy(policy, what=type(policy).__name__)  # validates (a factory: with PlantInfo())
         key = label_of(built, label_of(policy, getattr(policy, "__qualname__", type(policy).__name__)))
         if key in compare:
-            raise ValueError(f"policy is named {key!r}, as a controller in compare={compare}; allowed: "
-                             "another name (set its `name` attribute)")
+            raise ValueError(
+                f"policy is named {key!r}, as a controller in compare={compare}; allowed: "
+                "another name (set its `name` attribute)"
+            )
         names = [key] + bm.check_controllers(compare) if compare else [key]
         labels[key] = key
         live[key] = policy
     # the shipped settings checks (scenario names, episode length)
-    bm._check_settings({"controllers": ["zero"], "scenarios": scenarios, "seeds": 1,
-                        "episode_seconds": episode_seconds})
-    jobs = [bm.Job(c, sc, seed, float(episode_seconds)) for sc in scenarios for c in names for seed in seed_list]
+    bm._check_settings(
+        {"controllers": ["zero"], "scenarios": scenarios, "seeds": 1, "episode_seconds": episode_seconds}
+    )
+    jobs = [
+        bm.Job(c, sc, seed, float(episode_seconds)) for sc in scenarios for c in names for seed in seed_list
+    ]
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise ValueError(f"workers={workers!r}; allowed: an integer >= 1 or None")
     import os
@@ -142,17 +154,22 @@ def evaluate(policy, scenarios=("paper",), seeds=3, episode_seconds: float = 200
         for i, (job, m, _traj) in enumerate(runs, 1):
             done[bm._key(job)] = m
             if progress:
-                print(f"evaluate: {i}/{len(jobs)} {job.scenario} {job.controller} seed {job.seed}", flush=True)
+                print(
+                    f"evaluate: {i}/{len(jobs)} {job.scenario} {job.controller} seed {job.seed}", flush=True
+                )
     finally:
         runs.close()
     rows = [done[bm._key(j)] for j in jobs]
     episodes = [{k: m[k] for k in bm._episode_fields(m)} for m in rows]
     summary = bm.summarize(episodes)
     shown = {c: bm.label(c, labels) for c in names}
-    md = (f"RMS deflection over the riser and t >= {min(100.0, float(episode_seconds) / 2):g} s, transverse "
-          f"(mean of f and g) / axial h [m], {len(seed_list)} seed(s), {float(episode_seconds):g} s episodes:\n\n"
-          + bm.compact_markdown(episodes, scenarios, names, labels=labels)
-          + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n"
-          + bm.markdown(summary, scenarios, names, labels=labels))
-    return EvaluationResult(episodes=episodes, summary=summary, markdown=md, controller=key,
-                            controllers=names, labels=shown)
+    md = (
+        f"RMS deflection over the riser and t >= {min(100.0, float(episode_seconds) / 2):g} s, transverse "
+        f"(mean of f and g) / axial h [m], {len(seed_list)} seed(s), {float(episode_seconds):g} s episodes:\n\n"
+        + bm.compact_markdown(episodes, scenarios, names, labels=labels)
+        + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n"
+        + bm.markdown(summary, scenarios, names, labels=labels)
+    )
+    return EvaluationResult(
+        episodes=episodes, summary=summary, markdown=md, controller=key, controllers=names, labels=shown
+    )

@@ -50,8 +50,10 @@ def event_onsets(act, t_end: float, t_steady: float) -> list[float]:
         tf = float(act.omega_flip_time[d])
         if math.isfinite(tf) and tf > 0:
             times.append(tf)
-        for sched, active in ((act.u_h_schedule[d], float(act.u_h[d]) < 1.0),
-                              (act.u_f_schedule[d], float(act.u_f[d]) != 0.0)):
+        for sched, active in (
+            (act.u_h_schedule[d], float(act.u_h[d]) < 1.0),
+            (act.u_f_schedule[d], float(act.u_f[d]) != 0.0),
+        ):
             if not active:
                 continue
             times += [float(a) for a, _ in sched.windows if a > 0]
@@ -96,7 +98,7 @@ def event_response(t, r, t_e: float, t_next: float, dt: float) -> tuple[float, f
         return level, float("nan"), float("nan")
     peak = float(r[post].max())
     n = max(1, int(round(HOLD / dt)))
-    seg = r[post[0]:post[-1] + 1] ** 2
+    seg = r[post[0] : post[-1] + 1] ** 2
     if len(seg) < n or not np.isfinite(level):
         return level, peak, float("nan")
     c = np.concatenate([[0.0], np.cumsum(seg)])
@@ -128,9 +130,13 @@ def event_metrics(traj, onsets) -> dict:
         levels.append(level)
         peaks.append(peak)
         recs.append(rec)
-    out.update(event_t=onsets[0], event_n=len(onsets), event_pre_rms=levels[0],
-               event_peak=float(np.nanmax(peaks)) if np.isfinite(peaks).any() else nan,
-               event_recovery_s=nan if not np.all(np.isfinite(recs)) else float(max(recs)))
+    out.update(
+        event_t=onsets[0],
+        event_n=len(onsets),
+        event_pre_rms=levels[0],
+        event_peak=float(np.nanmax(peaks)) if np.isfinite(peaks).any() else nan,
+        event_recovery_s=nan if not np.all(np.isfinite(recs)) else float(max(recs)),
+    )
     return out
 
 
@@ -151,17 +157,20 @@ def episode_event_metrics(traj, env, scenario_kwargs: dict, episode_seconds: flo
 
 # ---- summary.md ---------------------------------------------------------------------------------
 
+
 def definitions_markdown() -> str:
-    return (f"r(t) = sqrt(f(l,t)² + g(l,t)²), the transverse top displacement. Event onsets t_e from the "
-            "episode's parameters: the sign flip of ω, the start of a fault window (u_h < 1 or u_f ≠ 0) "
-            "after t = 0, and every switch-on of an intermittent fault from t0 = min(100 s, episode/2) "
-            f"on; an onset needs the {PRE_WINDOW:g} s before it in the episode. Pre-event level L = RMS "
-            f"of r over [t_e − {PRE_WINDOW:g} s, t_e). Peak = max r from t_e to the next onset (or the "
-            f"end). Recovery = the first τ ≥ 0 with RMS of r over [t_e + τ, t_e + τ + {HOLD:g} s) ≤ "
-            f"{BAND:g} L, inside that horizon; none = not recovered. Several onsets in one episode: "
-            "the largest peak and the longest recovery. Worst seed: the episode with the largest peak. "
-            "ZeroControl's rows show the uncontrolled variation alone (an event does not change its zero "
-            "command): its beat of about 35-40 s can leave it \"not recovered\" within a 20 s intermittent cycle.")
+    return (
+        f"r(t) = sqrt(f(l,t)² + g(l,t)²), the transverse top displacement. Event onsets t_e from the "
+        "episode's parameters: the sign flip of ω, the start of a fault window (u_h < 1 or u_f ≠ 0) "
+        "after t = 0, and every switch-on of an intermittent fault from t0 = min(100 s, episode/2) "
+        f"on; an onset needs the {PRE_WINDOW:g} s before it in the episode. Pre-event level L = RMS "
+        f"of r over [t_e − {PRE_WINDOW:g} s, t_e). Peak = max r from t_e to the next onset (or the "
+        f"end). Recovery = the first τ ≥ 0 with RMS of r over [t_e + τ, t_e + τ + {HOLD:g} s) ≤ "
+        f"{BAND:g} L, inside that horizon; none = not recovered. Several onsets in one episode: "
+        "the largest peak and the longest recovery. Worst seed: the episode with the largest peak. "
+        "ZeroControl's rows show the uncontrolled variation alone (an event does not change its zero "
+        'command): its beat of about 35-40 s can leave it "not recovered" within a 20 s intermittent cycle.'
+    )
 
 
 def _fmt(v, d=3):
@@ -171,14 +180,19 @@ def _fmt(v, d=3):
 def event_table(rows: list[dict], scenarios, controllers, label=lambda c: c) -> str:
     """Markdown: per (scenario with events, controller) the onsets, mean L, mean and max peak,
     mean recovery (over the recovered episodes) and how many did not recover, and the worst seed."""
-    lines = ["| scenario | controller | onsets [s] | pre-event RMS L [m] | peak [m] (mean / max) | "
-             "recovery [s] (mean of recovered) | not recovered | worst seed: peak [m], recovery [s] |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| scenario | controller | onsets [s] | pre-event RMS L [m] | peak [m] (mean / max) | "
+        "recovery [s] (mean of recovered) | not recovered | worst seed: peak [m], recovery [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     any_row = False
     for sc in scenarios:
         for c in controllers:
-            rs = [r for r in rows if r["scenario"] == sc and r["controller"] == c
-                  and float(r.get("event_n", 0) or 0) > 0]
+            rs = [
+                r
+                for r in rows
+                if r["scenario"] == sc and r["controller"] == c and float(r.get("event_n", 0) or 0) > 0
+            ]
             if not rs:
                 continue
             any_row = True
@@ -198,5 +212,6 @@ def event_table(rows: list[dict], scenarios, controllers, label=lambda c: c) -> 
                 f"{_fmt(np.nanmean(pk) if fin.any() else np.nan)} / {_fmt(np.nanmax(pk) if fin.any() else np.nan)} | "
                 f"{_fmt(np.mean(rec[np.isfinite(rec)]) if np.isfinite(rec).any() else np.nan)} | "
                 f"{int(np.sum(~np.isfinite(rec)))}/{len(rs)} | seed {int(worst['seed'])}: "
-                f"{_fmt(float(worst['event_peak']))}, {_fmt(wrec) if np.isfinite(wrec) else 'not recovered'} |")
+                f"{_fmt(float(worst['event_peak']))}, {_fmt(wrec) if np.isfinite(wrec) else 'not recovered'} |"
+            )
     return "\n".join(lines) + "\n" if any_row else ""

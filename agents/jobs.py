@@ -68,8 +68,13 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
     t0 = time.perf_counter()
     traj = rollout(policy, env, seed=job.seed, record_every=job.record_every)
     m = episode_metrics(traj, t0=min(100.0, job.episode_seconds / 2))
-    m.update(controller=job.controller, scenario=job.scenario, seed=job.seed,
-             omega=traj.omega.tolist(), wall_s=time.perf_counter() - t0)
+    m.update(
+        controller=job.controller,
+        scenario=job.scenario,
+        seed=job.seed,
+        omega=traj.omega.tolist(),
+        wall_s=time.perf_counter() - t0,
+    )
     from agents.events import episode_event_metrics
 
     m.update(episode_event_metrics(traj, env, kw, job.episode_seconds))  # columns after wall_s

@@ -5,9 +5,16 @@ from __future__ import annotations
 import functools
 
 CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
-LABELS = {"zero": "ZeroControl", "pd": "BoundaryPD", "ftc": "AdaptiveFTC (tuned)", "ppo": "PPO", "sac": "SAC",
-          "ppo_sign": "PPO + learned sign estimator", "sac_sign": "SAC + learned sign estimator",
-          "ppo_known": "PPO, omega=+1 known (ablation)"}
+LABELS = {
+    "zero": "ZeroControl",
+    "pd": "BoundaryPD",
+    "ftc": "AdaptiveFTC (tuned)",
+    "ppo": "PPO",
+    "sac": "SAC",
+    "ppo_sign": "PPO + learned sign estimator",
+    "sac_sign": "SAC + learned sign estimator",
+    "ppo_known": "PPO, omega=+1 known (ablation)",
+}
 
 
 @functools.cache

@@ -42,8 +42,7 @@ def load_agent(name_or_path: str | Path, trust_pickle: bool = False):
     return TrainedAgent(name_or_path, trust_pickle=trust_pickle)
 
 
-def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0,
-             **overrides):
+def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrides):
     """``(model, venv)``: the agent's weights in a real Stable-Baselines3 ``PPO``/``SAC`` model, and
     the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
@@ -64,9 +63,11 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0,
     folder = model_dir(name_or_path)
     config = ser.read_config(folder)
     if "base" in config:
-        raise ValueError(f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {config['base']!r} (a policy "
-                         f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
-                         f"load_sb3({config['base']!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift")
+        raise ValueError(
+            f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {config['base']!r} (a policy "
+            f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
+            f"load_sb3({config['base']!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift"
+        )
     if ser.is_legacy(folder):
         raise ser.legacy_error(folder)
     if not (folder / ser.POLICY_FILE).exists():
@@ -74,8 +75,15 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0,
     hp, _, _, _, _ = split_hyperparams(config["hyperparams"])
     norm_path = folder / ser.NORM_FILE
     norm_state = json.loads(norm_path.read_text()) if norm_path.exists() else None
-    venv = make_vec_env(int(n_envs), {**config.get("env_kwargs", {}), **overrides},
-                        int(config.get("frame_stack", 1)), None, seed, training=False, norm_state=norm_state)
+    venv = make_vec_env(
+        int(n_envs),
+        {**config.get("env_kwargs", {}), **overrides},
+        int(config.get("frame_stack", 1)),
+        None,
+        seed,
+        training=False,
+        norm_state=norm_state,
+    )
     cls = ser._algo_classes()[config["algo"]]
     model = cls("MlpPolicy", venv, seed=seed, device="cpu", **hp)
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)

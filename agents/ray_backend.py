@@ -64,7 +64,9 @@ def _sigint_deferred(block: bool = False):
         yield
     finally:
         if mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending SIGINT is delivered (and recorded) here
+            signal.pthread_sigmask(
+                signal.SIG_SETMASK, mask
+            )  # a pending SIGINT is delivered (and recorded) here
         signal.signal(signal.SIGINT, prev)
     if got and prev not in (signal.SIG_IGN, None):
         raise KeyboardInterrupt
@@ -119,12 +121,14 @@ def ray_session(workers: int | None = None, address: str | None = None):
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     groups: list = []  # the process groups of the local Ray's processes
     try:
-        with _sigint_deferred(block=True), (nullcontext() if address else _own_session(groups)):
+        with _sigint_deferred(block=True), nullcontext() if address else _own_session(groups):
             try:
                 ray.init(**kw)
             except (ConnectionError, RuntimeError) as e:
-                raise ValueError(f"Ray could not start or connect (address={address or 'local'}): "
-                                 f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+                raise ValueError(
+                    f"Ray could not start or connect (address={address or 'local'}): "
+                    f"{str(e).splitlines()[0] if str(e) else type(e).__name__}"
+                ) from None
         yield ray
     finally:  # also after a Ctrl-C held back during ray.init
         with _sigint_deferred():

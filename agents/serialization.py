@@ -67,6 +67,7 @@ def activation(name: str):
 
 # ---- spaces and policy description -------------------------------------------------------------
 
+
 def _bound(a: np.ndarray):
     flat = np.asarray(a, np.float64).ravel()
     vals = flat[:1] if np.all(flat == flat[0]) else flat
@@ -79,8 +80,13 @@ def space_to_json(space) -> dict:
 
     if not isinstance(space, spaces.Box):
         raise ValueError(f"space={space!r} is not supported; allowed: gymnasium.spaces.Box")
-    return {"type": "Box", "shape": list(space.shape), "dtype": str(space.dtype),
-            "low": _bound(space.low), "high": _bound(space.high)}
+    return {
+        "type": "Box",
+        "shape": list(space.shape),
+        "dtype": str(space.dtype),
+        "low": _bound(space.low),
+        "high": _bound(space.high),
+    }
 
 
 def space_from_json(d: dict):
@@ -92,7 +98,9 @@ def space_from_json(d: dict):
     def arr(v):
         return np.broadcast_to(np.asarray(v, np.float64), d["shape"]).astype(d["dtype"])
 
-    return spaces.Box(low=arr(d["low"]), high=arr(d["high"]), shape=tuple(d["shape"]), dtype=np.dtype(d["dtype"]))
+    return spaces.Box(
+        low=arr(d["low"]), high=arr(d["high"]), shape=tuple(d["shape"]), dtype=np.dtype(d["dtype"])
+    )
 
 
 def policy_spec(model) -> dict:
@@ -107,8 +115,13 @@ def policy_spec(model) -> dict:
             v = v.__name__
         kwargs[k] = v
     json.dumps(kwargs)  # everything left is plain JSON
-    return {"algo": algo, "policy_class": "MlpPolicy", "observation_space": space_to_json(model.observation_space),
-            "action_space": space_to_json(model.action_space), "kwargs": kwargs}
+    return {
+        "algo": algo,
+        "policy_class": "MlpPolicy",
+        "observation_space": space_to_json(model.observation_space),
+        "action_space": space_to_json(model.action_space),
+        "kwargs": kwargs,
+    }
 
 
 def _resolve_classes(kwargs: dict) -> dict:
@@ -120,12 +133,16 @@ def _resolve_classes(kwargs: dict) -> dict:
         kw["activation_fn"] = activation(kw["activation_fn"])
     if "optimizer_class" in kw:
         if kw["optimizer_class"] not in _OPTIMIZERS:
-            raise ValueError(f"optimizer_class={kw['optimizer_class']!r} is not allowed; allowed: {list(_OPTIMIZERS)}")
+            raise ValueError(
+                f"optimizer_class={kw['optimizer_class']!r} is not allowed; allowed: {list(_OPTIMIZERS)}"
+            )
         kw["optimizer_class"] = getattr(torch.optim, kw["optimizer_class"])
     if "features_extractor_class" in kw:
         if kw["features_extractor_class"] not in _FEATURES:
-            raise ValueError(f"features_extractor_class={kw['features_extractor_class']!r} is not allowed; "
-                             f"allowed: {list(_FEATURES)}")
+            raise ValueError(
+                f"features_extractor_class={kw['features_extractor_class']!r} is not allowed; "
+                f"allowed: {list(_FEATURES)}"
+            )
         kw["features_extractor_class"] = getattr(torch_layers, kw["features_extractor_class"])
     return kw
 
@@ -138,26 +155,41 @@ def build_policy(spec: dict):
     if spec.get("policy_class") != "MlpPolicy":
         raise ValueError(f"policy_class={spec.get('policy_class')!r} is not supported; allowed: 'MlpPolicy'")
     cls = algos[spec["algo"]].policy_aliases["MlpPolicy"]
-    policy = cls(space_from_json(spec["observation_space"]), space_from_json(spec["action_space"]),
-                 lr_schedule=lambda _: 0.0, **_resolve_classes(spec["kwargs"]))
+    policy = cls(
+        space_from_json(spec["observation_space"]),
+        space_from_json(spec["action_space"]),
+        lr_schedule=lambda _: 0.0,
+        **_resolve_classes(spec["kwargs"]),
+    )
     policy.set_training_mode(False)
     return policy
 
 
 # ---- observation normalisation ----------------------------------------------------------------
 
+
 def _rms_to_json(rms) -> dict:
-    return {"mean": np.asarray(rms.mean, np.float64).tolist(), "var": np.asarray(rms.var, np.float64).tolist(),
-            "count": float(rms.count)}
+    return {
+        "mean": np.asarray(rms.mean, np.float64).tolist(),
+        "var": np.asarray(rms.var, np.float64).tolist(),
+        "count": float(rms.count),
+    }
 
 
 def normalization_to_json(vn) -> dict:
     """The statistics and settings of a ``VecNormalize`` (JSON, exact: floats round-trip)."""
     if getattr(vn, "norm_obs_keys", None):
         raise ValueError("VecNormalize with norm_obs_keys (dict observations) is not supported")
-    return {"norm_obs": bool(vn.norm_obs), "norm_reward": bool(vn.norm_reward), "clip_obs": float(vn.clip_obs),
-            "clip_reward": float(vn.clip_reward), "gamma": float(vn.gamma), "epsilon": float(vn.epsilon),
-            "obs_rms": _rms_to_json(vn.obs_rms), "ret_rms": _rms_to_json(vn.ret_rms)}
+    return {
+        "norm_obs": bool(vn.norm_obs),
+        "norm_reward": bool(vn.norm_reward),
+        "clip_obs": float(vn.clip_obs),
+        "clip_reward": float(vn.clip_reward),
+        "gamma": float(vn.gamma),
+        "epsilon": float(vn.epsilon),
+        "obs_rms": _rms_to_json(vn.obs_rms),
+        "ret_rms": _rms_to_json(vn.ret_rms),
+    }
 
 
 class ObsNormalizer:
@@ -173,16 +205,25 @@ class ObsNormalizer:
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
         if not self.norm_obs:
             return obs.copy()
-        return np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs,
-                       self.clip_obs).astype(np.float32)
+        return np.clip(
+            (obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs, self.clip_obs
+        ).astype(np.float32)
 
 
 def vecnormalize_from_json(venv, d: dict, training: bool = True):
     """A ``VecNormalize`` around ``venv`` with the saved settings and statistics."""
     from stable_baselines3.common.vec_env import VecNormalize
 
-    vn = VecNormalize(venv, training=training, norm_obs=d["norm_obs"], norm_reward=d["norm_reward"],
-                      clip_obs=d["clip_obs"], clip_reward=d["clip_reward"], gamma=d["gamma"], epsilon=d["epsilon"])
+    vn = VecNormalize(
+        venv,
+        training=training,
+        norm_obs=d["norm_obs"],
+        norm_reward=d["norm_reward"],
+        clip_obs=d["clip_obs"],
+        clip_reward=d["clip_reward"],
+        gamma=d["gamma"],
+        epsilon=d["epsilon"],
+    )
     for name in ("obs_rms", "ret_rms"):
         rms = getattr(vn, name)
         rms.mean = np.asarray(d[name]["mean"], np.float64).reshape(np.shape(rms.mean))
@@ -203,6 +244,7 @@ def find_vecnormalize(venv):
 
 
 # ---- writing -----------------------------------------------------------------------------------
+
 
 def _json_bytes(d: dict) -> str:
     return json.dumps(d, indent=1, allow_nan=False) + "\n"
@@ -249,9 +291,12 @@ def save_run_state(dest: str | Path, model, norm, config: dict, replay_buffer: b
     buf = io.BytesIO()
     torch.save(state, buf)
     atomic_write(dest / STATE_FILE, buf.getvalue())
-    counters = {"num_timesteps": int(model.num_timesteps), "n_updates": int(getattr(model, "_n_updates", 0)),
-                "episode_num": int(getattr(model, "_episode_num", 0)),
-                "replay_buffer": bool(replay_buffer and (dest / BUFFER_FILE).exists())}
+    counters = {
+        "num_timesteps": int(model.num_timesteps),
+        "n_updates": int(getattr(model, "_n_updates", 0)),
+        "episode_num": int(getattr(model, "_episode_num", 0)),
+        "replay_buffer": bool(replay_buffer and (dest / BUFFER_FILE).exists()),
+    }
     return save_agent(dest, model, norm, {**config, "training_state": counters})
 
 
@@ -279,6 +324,7 @@ def write_folder(dest: str | Path, fill) -> Path:
 
 # ---- reading -----------------------------------------------------------------------------------
 
+
 def read_config(folder: str | Path) -> dict:
     path = Path(folder) / CONFIG_FILE
     if not path.exists():
@@ -296,7 +342,8 @@ def legacy_error(folder: str | Path) -> LegacyRunError:
     return LegacyRunError(
         f"{folder} is a legacy run folder (model.zip/vecnormalize.pkl): loading it unpickles files, which "
         "can run code from the folder. If you trust it, convert it once with "
-        f"`{CONVERT_HINT.format(src=folder)}` (or pass trust_pickle=True)")
+        f"`{CONVERT_HINT.format(src=folder)}` (or pass trust_pickle=True)"
+    )
 
 
 def load_policy(folder: str | Path, config: dict | None = None):
@@ -336,7 +383,7 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
             for f in _BUFFER_FIELDS:
                 if f in d and getattr(rb, f, None) is not None:
                     a = d[f]
-                    getattr(rb, f)[:len(a)] = a
+                    getattr(rb, f)[: len(a)] = a
             rb.pos, rb.full = int(d["pos"]), bool(d["full"])
 
 
@@ -344,7 +391,9 @@ def run_states(run: str | Path) -> list[tuple[int, Path]]:
     """(timesteps, folder) of every complete run state in ``run`` (top level, checkpoints/step_*)."""
     run = Path(run)
     out = []
-    folders = [run] + sorted((run / "checkpoints").glob("step_*")) if (run / "checkpoints").is_dir() else [run]
+    folders = (
+        [run] + sorted((run / "checkpoints").glob("step_*")) if (run / "checkpoints").is_dir() else [run]
+    )
     for f in folders:
         cfg = f / CONFIG_FILE
         if not ((f / STATE_FILE).exists() and (f / POLICY_FILE).exists() and cfg.exists()):
@@ -373,6 +422,7 @@ def prune_replay_buffers(run: str | Path, keep: Path) -> None:
 
 # ---- legacy (pickle) folders -------------------------------------------------------------------
 
+
 def load_legacy(folder: str | Path, trust_pickle: bool = False, config: dict | None = None):
     """(SB3 model, VecNormalize or None) of a legacy folder. Unpickles: needs ``trust_pickle``."""
     import pickle
@@ -390,8 +440,9 @@ def load_legacy(folder: str | Path, trust_pickle: bool = False, config: dict | N
     return model, norm
 
 
-def convert_legacy_run(src: str | Path, dest: str | Path, trust_pickle: bool = False,
-                       training_state: bool = True) -> Path:
+def convert_legacy_run(
+    src: str | Path, dest: str | Path, trust_pickle: bool = False, training_state: bool = True
+) -> Path:
     """Write legacy run folder ``src`` (and its ``best/``) in the safe format to a new folder ``dest``.
 
     Unpickles ``src``: needs ``trust_pickle``. Other files (curve.png, evaluations.npz, monitor.csv,
@@ -400,11 +451,15 @@ def convert_legacy_run(src: str | Path, dest: str | Path, trust_pickle: bool = F
     """
     src, dest = Path(src), Path(dest)
     if not trust_pickle:
-        raise ValueError(f"trust_pickle=False: converting {src} unpickles its model.zip and vecnormalize.pkl, "
-                         "which can run code from that folder; pass --trust-pickle (trust_pickle=True) only for "
-                         "a folder you trust")
+        raise ValueError(
+            f"trust_pickle=False: converting {src} unpickles its model.zip and vecnormalize.pkl, "
+            "which can run code from that folder; pass --trust-pickle (trust_pickle=True) only for "
+            "a folder you trust"
+        )
     if not is_legacy(src):
-        raise ValueError(f"src={str(src)!r} is not a legacy run folder (allowed: a folder with model.zip and config.json)")
+        raise ValueError(
+            f"src={str(src)!r} is not a legacy run folder (allowed: a folder with model.zip and config.json)"
+        )
     if dest.exists() and (dest.is_symlink() or any(dest.iterdir())):
         raise ValueError(f"--out {dest} already exists and is not empty; allowed: a new folder")
 
@@ -424,8 +479,12 @@ def _convert_one(src: Path, dest: Path, training_state: bool, parent_config: dic
     config = json.loads(cfg_path.read_text()) if cfg_path.exists() else dict(parent_config or {})
     model, norm = load_legacy(src, trust_pickle=True, config=config)
     for p in sorted(src.iterdir()):
-        if p.is_file() and not p.is_symlink() and p.name not in LEGACY_FILES + (CONFIG_FILE,) and \
-                p.suffix not in (".pkl", ".zip"):
+        if (
+            p.is_file()
+            and not p.is_symlink()
+            and p.name not in LEGACY_FILES + (CONFIG_FILE,)
+            and p.suffix not in (".pkl", ".zip")
+        ):
             atomic_write(dest / p.name, p.read_bytes())
     config.pop("machine", None)  # old configs claimed a fixed machine string
     if training_state:

@@ -56,8 +56,9 @@ def make_estimator(hidden: int = 64):
     class SignEstimator(nn.Module):
         def __init__(self):
             super().__init__()
-            self.embed = nn.Sequential(nn.Linear(2 * N_OBS + 3, hidden), nn.ReLU(),
-                                       nn.Linear(hidden, hidden), nn.ReLU())
+            self.embed = nn.Sequential(
+                nn.Linear(2 * N_OBS + 3, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU()
+            )
             self.head = nn.Sequential(nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, 3))
             self.register_buffer("mean", torch.zeros(2 * N_OBS + 3))
             self.register_buffer("std", torch.ones(2 * N_OBS + 3))
@@ -75,8 +76,9 @@ def make_estimator(hidden: int = 64):
 def transitions(prev_obs: np.ndarray, obs: np.ndarray) -> np.ndarray:
     """(n, 27): boundary obs before a step, its change over the step (standardised separately:
     the change is what the action moves) and the action of the step (obs[12:15])."""
-    return np.concatenate([prev_obs[:, :N_OBS], obs[:, :N_OBS] - prev_obs[:, :N_OBS],
-                           obs[:, N_OBS:N_OBS + 3]], axis=1)
+    return np.concatenate(
+        [prev_obs[:, :N_OBS], obs[:, :N_OBS] - prev_obs[:, :N_OBS], obs[:, N_OBS : N_OBS + 3]], axis=1
+    )
 
 
 class SignAdaptiveAgent(BatchedPolicy):
@@ -94,7 +96,9 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.base = TrainedAgent(self.config["base"], trust_pickle=trust_pickle)
         self.estimator = make_estimator(int(self.config["hidden"]))
         source = model_dir(self.config["estimator"]) if "estimator" in self.config else self.run
-        self.estimator.load_state_dict(torch.load(source / "estimator.pt", map_location="cpu", weights_only=True))
+        self.estimator.load_state_dict(
+            torch.load(source / "estimator.pt", map_location="cpu", weights_only=True)
+        )
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
@@ -112,8 +116,10 @@ class SignAdaptiveAgent(BatchedPolicy):
 
     def _check(self, batch):
         if batch.shape[1] != N_OBS + 3:
-            raise ValueError(f"observation has {batch.shape[1]} values; this agent needs the boundary "
-                             "observation with include_action=True (15 values)")
+            raise ValueError(
+                f"observation has {batch.shape[1]} values; this agent needs the boundary "
+                "observation with include_action=True (15 values)"
+            )
 
     def _begin(self, n: int):
         self._trans = np.zeros((n, self.window, 2 * N_OBS + 3), np.float32)
@@ -143,11 +149,12 @@ class SignAdaptiveAgent(BatchedPolicy):
         s = est if self.sign_override is None else np.asarray(self.sign_override(est), np.float32)
         self.last_estimate, self.last_sign = est, s
         lifted = batch.copy()
-        lifted[:, N_OBS:N_OBS + 3] *= s  # the action the plant "saw", in the omega = +1 frame
+        lifted[:, N_OBS : N_OBS + 3] *= s  # the action the plant "saw", in the omega = +1 frame
         if self.mirror:  # g from the f channel of the f/g-swapped observation (second stack)
             both = np.concatenate([lifted, lifted[:, _SWAP_FG]])
-            a2, _ = self.base.predict(both, episode_start=np.concatenate([start, start]),
-                                      deterministic=deterministic)
+            a2, _ = self.base.predict(
+                both, episode_start=np.concatenate([start, start]), deterministic=deterministic
+            )
             a2 = np.asarray(a2, np.float32)
             a = np.stack([a2[:n, 0], a2[n:, 0], a2[:n, 2]], axis=1)
         else:
@@ -157,8 +164,16 @@ class SignAdaptiveAgent(BatchedPolicy):
 
 # ---- training (DAgger) ------------------------------------------------------------------------
 
-def collect(agent: SignAdaptiveAgent, n_envs: int, seed: int, steps: int, explore: float,
-            rng: np.random.Generator, use_estimate: bool):
+
+def collect(
+    agent: SignAdaptiveAgent,
+    n_envs: int,
+    seed: int,
+    steps: int,
+    explore: float,
+    rng: np.random.Generator,
+    use_estimate: bool,
+):
     """Roll out ``n_envs`` paper-scenario envs for ``steps`` steps.
 
     The signs used are the estimate with random wrong-sign segments of 1-5 s (``explore``: the
@@ -168,7 +183,9 @@ def collect(agent: SignAdaptiveAgent, n_envs: int, seed: int, steps: int, explor
     """
     from riser_gym.vector import RiserVesselVectorEnv
 
-    venv = RiserVesselVectorEnv(num_envs=n_envs, scenario="paper", include_action=True, autoreset_mode="SAME_STEP")
+    venv = RiserVesselVectorEnv(
+        num_envs=n_envs, scenario="paper", include_action=True, autoreset_mode="SAME_STEP"
+    )
     obs, info = venv.reset(seed=seed)
     agent.reset()
     trans = np.zeros((n_envs, steps, 2 * N_OBS + 3), np.float32)
@@ -228,7 +245,7 @@ def fit(model, data, window: int, epochs: int, rng: np.random.Generator, lr: flo
     for _ in range(epochs):
         rng.shuffle(idx)
         for i in range(0, len(idx), 512):
-            chunk = idx[i:i + 512]
+            chunk = idx[i : i + 512]
             xs, vs, ys = [], [], []
             for k in np.unique(chunk[:, 0]):
                 sel = chunk[chunk[:, 0] == k]
@@ -247,10 +264,20 @@ def fit(model, data, window: int, epochs: int, rng: np.random.Generator, lr: flo
     return float(loss.item())
 
 
-def train(out: str | Path = "runs/sign_adaptive", base: str = "ppo_known", window: int = 32,
-          hidden: int = 64, iterations: int = 4, n_envs: int = 64, steps: int = 3333,
-          epochs: int = 3, seed: int = 10_000, explore: float = 0.2, mirror_fg: bool = True,
-          force: bool = False) -> Path:
+def train(
+    out: str | Path = "runs/sign_adaptive",
+    base: str = "ppo_known",
+    window: int = 32,
+    hidden: int = 64,
+    iterations: int = 4,
+    n_envs: int = 64,
+    steps: int = 3333,
+    epochs: int = 3,
+    seed: int = 10_000,
+    explore: float = 0.2,
+    mirror_fg: bool = True,
+    force: bool = False,
+) -> Path:
     """DAgger training of the sign estimator; writes estimator.pt, config.json and curve.png to
     ``out``. A folder that holds files is refused unless ``force`` (deletes those three first)."""
     from riser_gym.files import prepare_out_dir
@@ -261,9 +288,19 @@ def train(out: str | Path = "runs/sign_adaptive", base: str = "ppo_known", windo
     out = prepare_out_dir(out, force=force, outputs=("estimator.pt", "config.json", "curve.png", ".*.tmp"))
     rng = np.random.default_rng(seed)
     model = make_estimator(hidden)
-    cfg = {"base": base, "mirror_fg": mirror_fg, "window": window, "hidden": hidden,
-           "iterations": iterations, "n_envs": n_envs,
-           "steps": steps, "epochs": epochs, "seed": seed, "explore": explore, "history": []}
+    cfg = {
+        "base": base,
+        "mirror_fg": mirror_fg,
+        "window": window,
+        "hidden": hidden,
+        "iterations": iterations,
+        "n_envs": n_envs,
+        "steps": steps,
+        "epochs": epochs,
+        "seed": seed,
+        "explore": explore,
+        "history": [],
+    }
     _save(out, model, cfg)
     agent = SignAdaptiveAgent(out.resolve())  # a path: never a shipped name
     data = []
@@ -281,8 +318,15 @@ def train(out: str | Path = "runs/sign_adaptive", base: str = "ppo_known", windo
         loss = fit(model, data, window, epochs, rng)
         model.eval()
         agent.estimator.load_state_dict(model.state_dict())
-        cfg["history"].append({"iteration": it, "rollout_sign_accuracy": None if np.isnan(acc) else acc, "loss": loss,
-                               "samples": int(sum(len(d[3]) for d in data)), "wall_s": round(time.time() - t0, 1)})
+        cfg["history"].append(
+            {
+                "iteration": it,
+                "rollout_sign_accuracy": None if np.isnan(acc) else acc,
+                "loss": loss,
+                "samples": int(sum(len(d[3]) for d in data)),
+                "wall_s": round(time.time() - t0, 1),
+            }
+        )
         print(cfg["history"][-1], flush=True)
         _save(out, model, cfg)
     from agents.train import machine_info
@@ -315,9 +359,12 @@ def plot_history(run: str | Path) -> Path:
     it = [h["iteration"] for h in hist]
     fig, ax = subplots(figsize=(6, 3.5))
     ax.semilogy(it, [h["loss"] for h in hist], "-o", label="BCE loss (last batch)")
-    acc = [(h["iteration"], 1.0 - h["rollout_sign_accuracy"]) for h in hist if h["rollout_sign_accuracy"] is not None]
-    ax.semilogy([a[0] for a in acc], [a[1] for a in acc], "-s",
-                label="sign error rate along the rollouts")
+    acc = [
+        (h["iteration"], 1.0 - h["rollout_sign_accuracy"])
+        for h in hist
+        if h["rollout_sign_accuracy"] is not None
+    ]
+    ax.semilogy([a[0] for a in acc], [a[1] for a in acc], "-s", label="sign error rate along the rollouts")
     ax.set_xlabel("DAgger iteration")
     ax.set_title(f"sign estimator ({run.name})")
     ax.legend(fontsize=8)

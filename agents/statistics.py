@@ -29,11 +29,11 @@ import numpy as np
 
 from riser_gym.files import subplots
 
-REFERENCE = "zero"       # the normalising controller
-BASELINE = "ftc"         # probability of improvement over this one
-SCORE_FLOOR = -1.0       # a terminated episode's score, and the clip's lower end
-REPS = 2000              # bootstrap replications (IQM, OG, profiles)
-POI_REPS = 500           # bootstrap replications of the probability of improvement (Mann-Whitney per rep)
+REFERENCE = "zero"  # the normalising controller
+BASELINE = "ftc"  # probability of improvement over this one
+SCORE_FLOOR = -1.0  # a terminated episode's score, and the clip's lower end
+REPS = 2000  # bootstrap replications (IQM, OG, profiles)
+POI_REPS = 500  # bootstrap replications of the probability of improvement (Mann-Whitney per rep)
 TAUS = np.linspace(-1.0, 1.0, 81)
 SEED = 0
 
@@ -47,8 +47,10 @@ def rliable_problem() -> str | None:
     except ImportError:
         return "the `rliable` package is not installed (`pip install riser-gym[stats]`)"
     except Exception as e:  # a dependency that does not import (arch 7 with pandas 3: TypeError)
-        return (f"`rliable` does not import ({type(e).__name__}: {e}; with pandas >= 3 it needs "
-                "`pip install 'arch>=8'`)")
+        return (
+            f"`rliable` does not import ({type(e).__name__}: {e}; with pandas >= 3 it needs "
+            "`pip install 'arch>=8'`)"
+        )
     return None
 
 
@@ -62,7 +64,9 @@ def _truthy(v) -> bool:
     return bool(v)
 
 
-def normalized_score(rms_f: float, rms_g: float, ref_f: float, ref_g: float, terminated: bool = False) -> float:
+def normalized_score(
+    rms_f: float, rms_g: float, ref_f: float, ref_g: float, terminated: bool = False
+) -> float:
     """The score of one episode (module doc); nan when the reference is missing or not positive."""
     if terminated:
         return SCORE_FLOOR
@@ -85,7 +89,12 @@ def episode_scores(rows: list[dict]) -> dict:
         if z is None:
             continue
         out[r["scenario"], r["controller"], int(r["seed"])] = normalized_score(
-            float(r["rms_f"]), float(r["rms_g"]), float(z["rms_f"]), float(z["rms_g"]), _truthy(r["terminated"]))
+            float(r["rms_f"]),
+            float(r["rms_g"]),
+            float(z["rms_f"]),
+            float(z["rms_g"]),
+            _truthy(r["terminated"]),
+        )
     return out
 
 
@@ -125,8 +134,13 @@ def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
 
     with _seeded(seed):
         point, ci = rly.get_interval_estimates(matrices, func, reps=reps)
-    return {c: {"iqm": (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])),
-                "og": (float(point[c][1]), float(ci[c][0, 1]), float(ci[c][1, 1]))} for c in matrices}
+    return {
+        c: {
+            "iqm": (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])),
+            "og": (float(point[c][1]), float(ci[c][0, 1]), float(ci[c][1, 1])),
+        }
+        for c in matrices
+    }
 
 
 def improvement(matrices: dict, over: str = BASELINE, reps: int = POI_REPS, seed: int = SEED) -> dict:
@@ -154,6 +168,7 @@ def profiles(matrices: dict, taus=TAUS, reps: int = REPS, seed: int = SEED):
 
 # ---- figures ------------------------------------------------------------------------------------
 
+
 def draw_profiles(suites: dict, label=lambda c: c, taus=TAUS):
     """profiles.png: one panel per suite (``{title: matrices}``), rliable's
     ``plot_performance_profiles`` with one colour per controller and 95 % bands."""
@@ -167,10 +182,16 @@ def draw_profiles(suites: dict, label=lambda c: c, taus=TAUS):
     for ax, (title, mats) in zip(axes[0], suites.items()):
         prof, cis = profiles(mats, taus)
         plot_utils.plot_performance_profiles(
-            prof, taus, performance_profile_cis=cis, ax=ax,
+            prof,
+            taus,
+            performance_profile_cis=cis,
+            ax=ax,
             colors={c: controller_color(c, names) for c in mats},
             xlabel="normalised score τ (0: ZeroControl, 1: no deflection)",
-            ylabel="fraction of episodes with score > τ", labelsize="medium", ticklabelsize="small")
+            ylabel="fraction of episodes with score > τ",
+            labelsize="medium",
+            ticklabelsize="small",
+        )
         n_runs, n_tasks = next(iter(mats.values())).shape
         ax.set_title(f"{title}: {n_tasks} scenarios x {n_runs} seeds", fontsize=10)
         ax.axvline(0.0, color="0.6", lw=0.8, ls=":")
@@ -178,8 +199,11 @@ def draw_profiles(suites: dict, label=lambda c: c, taus=TAUS):
 
     handles = [Line2D([], [], color=controller_color(c, names), lw=2, label=label(c)) for c in names]
     fig.legend(handles=handles, loc="lower center", ncol=min(4, len(handles)), fontsize=8, frameon=False)
-    fig.suptitle("Performance profiles (rliable): score = mean over f, g of 1 − RMS / RMS of ZeroControl "
-                 "(same scenario and seed); band: 95 % stratified bootstrap", fontsize=10)
+    fig.suptitle(
+        "Performance profiles (rliable): score = mean over f, g of 1 − RMS / RMS of ZeroControl "
+        "(same scenario and seed); band: 95 % stratified bootstrap",
+        fontsize=10,
+    )
     rows = -(-len(handles) // 4)
     fig.tight_layout(rect=(0, 0.045 * rows + 0.02, 1, 0.95))
     return fig
@@ -191,13 +215,15 @@ def draw_aggregates(results: dict, label=lambda c: c):
 
     results = {k: v for k, v in results.items() if v}
     names = list(dict.fromkeys(c for a in results.values() for c in a))
-    fig, axes = subplots(len(results), 2, figsize=(10, 0.42 * len(names) * len(results) + 1.6 * len(results)),
-                             squeeze=False)
+    fig, axes = subplots(
+        len(results), 2, figsize=(10, 0.42 * len(names) * len(results) + 1.6 * len(results)), squeeze=False
+    )
     for r, (title, agg) in enumerate(results.items()):
         ctrls = list(agg)
         y = np.arange(len(ctrls))[::-1]
-        for col, (key, name) in enumerate((("iqm", "IQM (higher is better)"),
-                                           ("og", "optimality gap (lower is better)"))):
+        for col, (key, name) in enumerate(
+            (("iqm", "IQM (higher is better)"), ("og", "optimality gap (lower is better)"))
+        ):
             ax = axes[r, col]
             for yi, c in zip(y, ctrls):
                 p, lo, hi = agg[c][key]
@@ -214,13 +240,16 @@ def draw_aggregates(results: dict, label=lambda c: c):
             ax.tick_params(labelsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("normalised score (0: ZeroControl, 1: no deflection)", fontsize=8)
-    fig.suptitle("Aggregate scores (rliable): point estimate (line) and 95 % stratified bootstrap CI (bar)",
-                 fontsize=10)
+    fig.suptitle(
+        "Aggregate scores (rliable): point estimate (line) and 95 % stratified bootstrap CI (bar)",
+        fontsize=10,
+    )
     fig.tight_layout(rect=(0, 0, 1, 0.96))
     return fig
 
 
 # ---- summary.md ---------------------------------------------------------------------------------
+
 
 def _ci(t, d=3):
     p, lo, hi = t
@@ -228,35 +257,43 @@ def _ci(t, d=3):
 
 
 def definition_markdown() -> str:
-    return ("Normalised score of an episode: the mean over the transverse directions d = f, g of "
-            "1 − rms_d / rms_d(ZeroControl, same scenario and seed), clipped to [−1, 1]; a terminated "
-            "episode scores −1 (0: ZeroControl's level, 1: no deflection). IQM (interquartile mean) and "
-            "optimality gap (γ = 1: mean of 1 − min(score, 1)) over the seeds x scenarios score matrix, "
-            "probability of improvement P(X > AdaptiveFTC) (Mann-Whitney, averaged over the scenarios), "
-            f"with 95 % stratified bootstrap percentile intervals (seeds resampled within each scenario; "
-            f"{REPS} replications, {POI_REPS} for P; rliable).")
+    return (
+        "Normalised score of an episode: the mean over the transverse directions d = f, g of "
+        "1 − rms_d / rms_d(ZeroControl, same scenario and seed), clipped to [−1, 1]; a terminated "
+        "episode scores −1 (0: ZeroControl's level, 1: no deflection). IQM (interquartile mean) and "
+        "optimality gap (γ = 1: mean of 1 − min(score, 1)) over the seeds x scenarios score matrix, "
+        "probability of improvement P(X > AdaptiveFTC) (Mann-Whitney, averaged over the scenarios), "
+        f"with 95 % stratified bootstrap percentile intervals (seeds resampled within each scenario; "
+        f"{REPS} replications, {POI_REPS} for P; rliable)."
+    )
 
 
 def suite_table(matrices: dict, label=lambda c: c, baseline: str = BASELINE, agg: dict | None = None) -> str:
     agg = aggregates(matrices) if agg is None else agg
     poi = improvement(matrices, over=baseline)
-    lines = [f"| controller | IQM [95 % CI] | optimality gap [95 % CI] | P(better than {label(baseline)}) [95 % CI] |",
-             "|---|---|---|---|"]
+    lines = [
+        f"| controller | IQM [95 % CI] | optimality gap [95 % CI] | P(better than {label(baseline)}) [95 % CI] |",
+        "|---|---|---|---|",
+    ]
     for c, a in agg.items():
         p = "—" if c == baseline else (_ci(poi[c], 2) if c in poi else "n/a")
         lines.append(f"| {label(c)} | {_ci(a['iqm'])} | {_ci(a['og'])} | {p} |")
     return "\n".join(lines) + "\n"
 
 
-def rliable_section(rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None) -> tuple[str, list]:
+def rliable_section(
+    rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None
+) -> tuple[str, list]:
     """Markdown of the rliable statistics for ``suites`` (``{title: scenario names}``) and, with
     ``out``, profiles.png and aggregates.png in it. Returns (markdown, figure paths)."""
     problem = rliable_problem()
     if problem:
         return f"Aggregate statistics skipped: {problem}.\n", []
     if REFERENCE not in controllers:
-        return ("Aggregate statistics skipped: the normalised score needs ZeroControl (`zero`) "
-                "among the controllers.\n"), []
+        return (
+            "Aggregate statistics skipped: the normalised score needs ZeroControl (`zero`) "
+            "among the controllers.\n"
+        ), []
     parts = [definition_markdown() + "\n"]
     mats_by, agg_by = {}, {}
     for title, scen in suites.items():
@@ -274,8 +311,10 @@ def rliable_section(rows: list[dict], suites: dict, controllers, label=lambda c:
     if out is not None and mats_by:
         from riser_gym.files import save_figure
 
-        for name, fig in (("profiles.png", draw_profiles(mats_by, label)),
-                          ("aggregates.png", draw_aggregates(agg_by, label))):
+        for name, fig in (
+            ("profiles.png", draw_profiles(mats_by, label)),
+            ("aggregates.png", draw_aggregates(agg_by, label)),
+        ):
             save_figure(fig, out / name, dpi=110)
             paths.append(out / name)
     return "".join(parts), paths
@@ -294,24 +333,36 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     md = []
     if rand:
         n = len({int(r["seed"]) for r in rows if r["scenario"] in rand})
-        md.append(f"\n## Randomised evaluation ({n} seeds from {sc.RANDOMIZED_SEED0}, `randomize=True`)\n\n"
-                  "Each seed draws T, M, m, EA, c, the current, the disturbance means, u_h and the fault timing "
-                  "(`riser_gym.scenarios.DEFAULT_RANDOMIZATION`) besides the signs of ω; the seeds are disjoint "
-                  "from every tuning and training seed. Same cells as above.\n\n"
-                  + tables.compact_markdown(rows, rand, controllers))
+        md.append(
+            f"\n## Randomised evaluation ({n} seeds from {sc.RANDOMIZED_SEED0}, `randomize=True`)\n\n"
+            "Each seed draws T, M, m, EA, c, the current, the disturbance means, u_h and the fault timing "
+            "(`riser_gym.scenarios.DEFAULT_RANDOMIZATION`) besides the signs of ω; the seeds are disjoint "
+            "from every tuning and training seed. Same cells as above.\n\n"
+            + tables.compact_markdown(rows, rand, controllers)
+        )
     suites = {"nominal": nominal, "randomised": rand}
     stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
     numbers = {}
     if have_rliable() and REFERENCE in controllers:
         for title, scen in suites.items():
-            mats = {c: m for c, m in score_matrices(rows, scen, controllers).items() if c != REFERENCE} if scen else {}
+            mats = (
+                {c: m for c, m in score_matrices(rows, scen, controllers).items() if c != REFERENCE}
+                if scen
+                else {}
+            )
             if mats:
                 numbers[title] = {"aggregates": aggregates(mats), "improvement_over_ftc": improvement(mats)}
     sc = episode_scores(rows)
     numbers["scores"] = {f"{k[0]}|{k[1]}|{k[2]}": v for k, v in sc.items()}
-    md.append("\n## Aggregate statistics (rliable)\n\n" + stats_md
-              + ("\nFigures: `profiles.png` (performance profiles), `aggregates.png` (IQM and optimality gap).\n"
-                 if _paths else ""))
+    md.append(
+        "\n## Aggregate statistics (rliable)\n\n"
+        + stats_md
+        + (
+            "\nFigures: `profiles.png` (performance profiles), `aggregates.png` (IQM and optimality gap).\n"
+            if _paths
+            else ""
+        )
+    )
     table = events.event_table(rows, scenarios, controllers, label=label)
     if table:
         md.append("\n## Event metrics\n\n" + events.definitions_markdown() + "\n\n" + table)

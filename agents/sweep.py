@@ -38,8 +38,19 @@ from riser_gym.files import atomic_write, prepare_out_dir
 
 EVAL_SEED0 = 20_000
 ALIASES = {"lr": "learning_rate"}
-OUTPUTS = ("trials", "configs", "tune", "results.csv", "summary.md", "best_config.json", "sweep.json",
-           ".results.csv.*.tmp", ".summary.md.*.tmp", ".best_config.json.*.tmp", ".sweep.json.*.tmp")
+OUTPUTS = (
+    "trials",
+    "configs",
+    "tune",
+    "results.csv",
+    "summary.md",
+    "best_config.json",
+    "sweep.json",
+    ".results.csv.*.tmp",
+    ".summary.md.*.tmp",
+    ".best_config.json.*.tmp",
+    ".sweep.json.*.tmp",
+)
 COLUMNS = ("rms_f", "rms_g", "rms_h", "return", "terminated")
 
 
@@ -54,7 +65,9 @@ def parse_seeds(text) -> list[int]:
         elif re.fullmatch(r"\d+", part):
             seeds.append(int(part))
         else:
-            raise ValueError(f"--seeds {text!r}: {part!r} is invalid; allowed: 0-9, 0,3,7 or a mix like 0-2,5")
+            raise ValueError(
+                f"--seeds {text!r}: {part!r} is invalid; allowed: 0-9, 0,3,7 or a mix like 0-2,5"
+            )
     if len(set(seeds)) < len(seeds):
         raise ValueError(f"--seeds {text!r} repeats a seed")
     return seeds
@@ -94,8 +107,16 @@ def _allowed_keys(algo: str) -> set[str]:
     from agents.train import load_hyperparams
 
     cls = {"ppo": PPO, "sac": SAC}[algo]
-    params = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env", "seed", "device",
-                                                                  "verbose", "tensorboard_log", "_init_setup_model"}
+    params = set(inspect.signature(cls.__init__).parameters) - {
+        "self",
+        "policy",
+        "env",
+        "seed",
+        "device",
+        "verbose",
+        "tensorboard_log",
+        "_init_setup_model",
+    }
     return params | set(load_hyperparams(algo)) | {"n_envs"}
 
 
@@ -120,8 +141,18 @@ def _trial_config(out: Path, algo: str, params: dict, name: str) -> tuple[Path, 
     return path, (int(n_envs) if n_envs is not None else None)
 
 
-def run_trial(out: Path, algo: str, params: dict, seed: int, timesteps, eval_seeds: int, eval_scenario: str,
-              eval_seconds: float, eval_freq: int, checkpoint_freq: int) -> dict:
+def run_trial(
+    out: Path,
+    algo: str,
+    params: dict,
+    seed: int,
+    timesteps,
+    eval_seeds: int,
+    eval_scenario: str,
+    eval_seconds: float,
+    eval_freq: int,
+    checkpoint_freq: int,
+) -> dict:
     """Train (or resume, or read back) one trial and evaluate it; its result dict."""
     from agents import serialization as ser
     from agents.jobs import Job, run_job
@@ -136,14 +167,24 @@ def run_trial(out: Path, algo: str, params: dict, seed: int, timesteps, eval_see
     config, n_envs = _trial_config(out, algo, params, name)
     state = ser.latest_state(run) if run.is_dir() else None
     kw = dict(timesteps=timesteps, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq, progress=False)
-    if state is not None and state[0] < int(float(timesteps or ser.read_config(state[1])["target_timesteps"])):
+    if state is not None and state[0] < int(
+        float(timesteps or ser.read_config(state[1])["target_timesteps"])
+    ):
         train(out=run, resume=True, **kw)  # an interrupted run: from its latest state
     elif state is None:
         train(algo, out=run, seed=seed, config=str(config), n_envs=n_envs, force=True, **kw)
     rows = [run_job(Job(str(run), eval_scenario, EVAL_SEED0 + i, eval_seconds))[0] for i in range(eval_seeds)]
-    res = {"trial": name, "algo": algo, **params, "seed": seed, "run": str(run),
-           "timesteps": int(ser.read_config(run)["timesteps"]), "eval_scenario": eval_scenario,
-           "eval_seeds": [EVAL_SEED0 + i for i in range(eval_seeds)], "eval_seconds": eval_seconds}
+    res = {
+        "trial": name,
+        "algo": algo,
+        **params,
+        "seed": seed,
+        "run": str(run),
+        "timesteps": int(ser.read_config(run)["timesteps"]),
+        "eval_scenario": eval_scenario,
+        "eval_seeds": [EVAL_SEED0 + i for i in range(eval_seeds)],
+        "eval_seconds": eval_seconds,
+    }
     for k in _metric_names():
         vals = [float(r[k]) for r in rows]
         res[k] = float(np.mean(vals)) if vals else float("nan")
@@ -160,15 +201,25 @@ def _metric_names():
 
 def _trainable(base: dict):
     """The Tune function trainable of a sweep (``base``: the settings shared by all trials)."""
+
     def trainable(config):
         import torch
         from ray import tune
 
         torch.set_num_threads(1)
         params = {k: v for k, v in config.items() if k != "seed"}
-        res = run_trial(Path(base["out"]), base["algo"], params, int(config["seed"]), base["timesteps"],
-                        base["eval_seeds"], base["eval_scenario"], base["eval_seconds"], base["eval_freq"],
-                        base["checkpoint_freq"])
+        res = run_trial(
+            Path(base["out"]),
+            base["algo"],
+            params,
+            int(config["seed"]),
+            base["timesteps"],
+            base["eval_seeds"],
+            base["eval_scenario"],
+            base["eval_seconds"],
+            base["eval_freq"],
+            base["checkpoint_freq"],
+        )
         tune.report({k: v for k, v in res.items() if isinstance(v, (int, float)) and not isinstance(v, bool)})
 
     return trainable
@@ -193,15 +244,20 @@ def _tables(results: list[dict], keys: list[str], metric: str, higher: bool):
         groups.setdefault(tuple(json.dumps(r.get(k)) for k in keys), []).append(r)
     agg = []
     for g, rs in groups.items():
-        row = {"config": {k: json.loads(v) for k, v in zip(keys, g)}, "n_seeds": len(rs),
-               "seeds": sorted(r["seed"] for r in rs)}
+        row = {
+            "config": {k: json.loads(v) for k, v in zip(keys, g)},
+            "n_seeds": len(rs),
+            "seeds": sorted(r["seed"] for r in rs),
+        }
         for m in dict.fromkeys([metric, *COLUMNS]):
             row[m] = _t([r[m] for r in rs])
         agg.append(row)
 
     def score(a):
         m = a[metric][0]
-        return (-math.inf if not np.isfinite(m) else m) if higher else (-math.inf if not np.isfinite(m) else -m)
+        return (
+            (-math.inf if not np.isfinite(m) else m) if higher else (-math.inf if not np.isfinite(m) else -m)
+        )
 
     agg.sort(key=score, reverse=True)
 
@@ -221,10 +277,24 @@ def _tables(results: list[dict], keys: list[str], metric: str, higher: bool):
     return buf.getvalue(), "\n".join(md) + "\n", best
 
 
-def sweep(out="sweeps/ppo", algo: str = "ppo", seeds=(0,), grid: dict | None = None, timesteps=None,
-          eval_seeds: int = 3, eval_scenario: str = "paper", eval_seconds: float = 200.0, metric: str = "return",
-          workers: int | None = None, address: str | None = None, resume: bool = False, force: bool = False,
-          eval_freq: int = 0, checkpoint_freq: int | None = None, verbose: int = 0) -> dict:
+def sweep(
+    out="sweeps/ppo",
+    algo: str = "ppo",
+    seeds=(0,),
+    grid: dict | None = None,
+    timesteps=None,
+    eval_seeds: int = 3,
+    eval_scenario: str = "paper",
+    eval_seconds: float = 200.0,
+    metric: str = "return",
+    workers: int | None = None,
+    address: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    eval_freq: int = 0,
+    checkpoint_freq: int | None = None,
+    verbose: int = 0,
+) -> dict:
     """Run the sweep (see the module docstring); returns the best config's row."""
     import os
 
@@ -238,7 +308,9 @@ def sweep(out="sweeps/ppo", algo: str = "ppo", seeds=(0,), grid: dict | None = N
     if resume:
         path = out / "sweep.json"
         if not path.is_file():
-            raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier sweep")
+            raise ValueError(
+                f"--resume: {path} does not exist; allowed: the --out folder of an earlier sweep"
+            )
         s = json.loads(path.read_text())
     else:
         if algo not in ("ppo", "sac"):
@@ -246,7 +318,9 @@ def sweep(out="sweeps/ppo", algo: str = "ppo", seeds=(0,), grid: dict | None = N
         grid = {ALIASES.get(k, k): list(v) for k, v in (grid or {}).items()}
         bad = sorted(set(grid) - _allowed_keys(algo) - {"seed"})
         if bad:
-            raise ValueError(f"--set {bad}: not hyperparameters of {algo}; allowed: {sorted(_allowed_keys(algo))}")
+            raise ValueError(
+                f"--set {bad}: not hyperparameters of {algo}; allowed: {sorted(_allowed_keys(algo))}"
+            )
         if "seed" in grid:
             raise ValueError("--set seed=...: give the seeds with --seeds")
         if eval_scenario not in SCENARIO_SUITE:
@@ -258,10 +332,18 @@ def sweep(out="sweeps/ppo", algo: str = "ppo", seeds=(0,), grid: dict | None = N
         seeds = [int(x) for x in seeds]
         if not seeds:
             raise ValueError("seeds is empty")
-        s = {"algo": algo, "seeds": seeds, "grid": grid, "timesteps": None if timesteps is None else int(float(timesteps)),
-             "eval_seeds": int(eval_seeds), "eval_scenario": eval_scenario, "eval_seconds": float(eval_seconds),
-             "metric": metric, "eval_freq": int(eval_freq),
-             "checkpoint_freq": int(checkpoint_freq) if checkpoint_freq is not None else 50_000}
+        s = {
+            "algo": algo,
+            "seeds": seeds,
+            "grid": grid,
+            "timesteps": None if timesteps is None else int(float(timesteps)),
+            "eval_seeds": int(eval_seeds),
+            "eval_scenario": eval_scenario,
+            "eval_seconds": float(eval_seconds),
+            "metric": metric,
+            "eval_freq": int(eval_freq),
+            "checkpoint_freq": int(checkpoint_freq) if checkpoint_freq is not None else 50_000,
+        }
     prepare_out_dir(out, resume=resume, force=force, outputs=OUTPUTS)
     if not resume:
         atomic_write(out / "sweep.json", json.dumps(s, indent=1) + "\n")
@@ -271,49 +353,86 @@ def sweep(out="sweeps/ppo", algo: str = "ppo", seeds=(0,), grid: dict | None = N
     combos = [dict(zip(keys, vals)) for vals in itertools.product(*(s["grid"][k] for k in keys))]
     n_trials = len(combos) * len(s["seeds"])
     workers = workers or min(2, os.cpu_count() or 1)
-    print(f"sweep: writing {out}/ ({n_trials} trials: {len(s['seeds'])} seeds x {len(combos)} configs, "
-          f"{min(workers, n_trials)} at once, on {'the Ray cluster at ' + address if address else 'local Ray'})",
-          flush=True)
-    base = {"out": str(out), **{k: s[k] for k in ("algo", "timesteps", "eval_seeds", "eval_scenario",
-                                                  "eval_seconds", "eval_freq", "checkpoint_freq")}}
+    print(
+        f"sweep: writing {out}/ ({n_trials} trials: {len(s['seeds'])} seeds x {len(combos)} configs, "
+        f"{min(workers, n_trials)} at once, on {'the Ray cluster at ' + address if address else 'local Ray'})",
+        flush=True,
+    )
+    base = {
+        "out": str(out),
+        **{
+            k: s[k]
+            for k in (
+                "algo",
+                "timesteps",
+                "eval_seeds",
+                "eval_scenario",
+                "eval_seconds",
+                "eval_freq",
+                "checkpoint_freq",
+            )
+        },
+    }
     with ray_session(workers, address):
         from ray import tune
 
         trainable = tune.with_resources(_trainable(base), {"cpu": 1})
-        space = {"seed": tune.grid_search(s["seeds"]), **{k: tune.grid_search(v) for k, v in s["grid"].items()}}
+        space = {
+            "seed": tune.grid_search(s["seeds"]),
+            **{k: tune.grid_search(v) for k, v in s["grid"].items()},
+        }
         exp = out / "tune"
         if resume and tune.Tuner.can_restore(str(exp)):
-            tuner = tune.Tuner.restore(str(exp), trainable, resume_unfinished=True, resume_errored=True,
-                                       param_space=space)
+            tuner = tune.Tuner.restore(
+                str(exp), trainable, resume_unfinished=True, resume_errored=True, param_space=space
+            )
         else:
-            tuner = tune.Tuner(trainable, param_space=space,
-                               tune_config=tune.TuneConfig(max_concurrent_trials=workers,
-                                                           trial_dirname_creator=lambda t: f"trial_{t.trial_id}"),
-                               run_config=tune.RunConfig(name="tune", storage_path=str(out), verbose=verbose,
-                                                         failure_config=tune.FailureConfig(max_failures=0)))
+            tuner = tune.Tuner(
+                trainable,
+                param_space=space,
+                tune_config=tune.TuneConfig(
+                    max_concurrent_trials=workers, trial_dirname_creator=lambda t: f"trial_{t.trial_id}"
+                ),
+                run_config=tune.RunConfig(
+                    name="tune",
+                    storage_path=str(out),
+                    verbose=verbose,
+                    failure_config=tune.FailureConfig(max_failures=0),
+                ),
+            )
         grid_res = tuner.fit()
     results, missing = [], []
     for params in combos:
         for seed in s["seeds"]:
             f = out / "trials" / trial_name(s["algo"], params, seed) / "sweep_result.json"
             (results.append(json.loads(f.read_text())) if f.is_file() else missing.append(f.parent.name))
-    errors = [re.sub(r"\x1b\[[0-9;]*m", "", str(r.error).strip().splitlines()[-1]) for r in grid_res
-              if r.error is not None]
+    errors = [
+        re.sub(r"\x1b\[[0-9;]*m", "", str(r.error).strip().splitlines()[-1])
+        for r in grid_res
+        if r.error is not None
+    ]
     higher = s["metric"] == "return"
     table, md, best = _tables(results, keys, s["metric"], higher)
     atomic_write(out / "results.csv", table)
-    head = (f"# Sweep: {s['algo']}, {len(results)} of {n_trials} trials\n\n"
-            f"Evaluation: {s['eval_seeds']} episodes of {s['eval_scenario']} ({s['eval_seconds']:g} s), reset seeds "
-            f"{EVAL_SEED0}..{EVAL_SEED0 + s['eval_seeds'] - 1}; best by {'highest' if higher else 'lowest'} mean "
-            f"{s['metric']} (mean ± 95 % t-interval over the seeds).\n\n")
+    head = (
+        f"# Sweep: {s['algo']}, {len(results)} of {n_trials} trials\n\n"
+        f"Evaluation: {s['eval_seeds']} episodes of {s['eval_scenario']} ({s['eval_seconds']:g} s), reset seeds "
+        f"{EVAL_SEED0}..{EVAL_SEED0 + s['eval_seeds'] - 1}; best by {'highest' if higher else 'lowest'} mean "
+        f"{s['metric']} (mean ± 95 % t-interval over the seeds).\n\n"
+    )
     atomic_write(out / "summary.md", head + md)
     if best is not None:
-        atomic_write(out / "best_config.json", json.dumps({**best, "metric": s["metric"]}, indent=1, default=float) + "\n")
+        atomic_write(
+            out / "best_config.json",
+            json.dumps({**best, "metric": s["metric"]}, indent=1, default=float) + "\n",
+        )
     if missing:
         msg = f"{len(missing)} of {n_trials} trials did not finish" + (f" ({errors[0]})" if errors else "")
         if errors:
             raise ValueError(msg + f"; rerun with: riser-gym sweep --resume --out {out}")
         raise KeyboardInterrupt(msg)
     print(head + md, flush=True)
-    print(f"best config: {best['config'] if best else None}; wrote {out}/results.csv, summary.md, best_config.json")
+    print(
+        f"best config: {best['config'] if best else None}; wrote {out}/results.csv, summary.md, best_config.json"
+    )
     return best

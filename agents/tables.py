@@ -8,8 +8,20 @@ import numpy as np
 
 from agents.labels import label
 
-METRICS = ("rms_f", "rms_g", "rms_h", "vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
-           "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return", "terminated")
+METRICS = (
+    "rms_f",
+    "rms_g",
+    "rms_h",
+    "vib_rms_f",
+    "peak_top_after_t0",
+    "settling_time",
+    "control_energy",
+    "peak_u_over_uM",
+    "saturation_fraction",
+    "quantizer_events_per_s",
+    "return",
+    "terminated",
+)
 
 
 def t_interval(x) -> tuple[float, float]:
@@ -47,12 +59,20 @@ def _fmt(m, h, digits=3):
 
 
 def markdown(summary: dict, scenarios, controllers, labels: dict | None = None) -> str:
-    cols = [("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"),
-            ("vib_rms_f", "vib. RMS f [m]"), ("peak_top_after_t0", "peak top [m]"),
-            ("settling_time", "settling [s]"), ("control_energy", "ctrl energy [N² s]"),
-            ("peak_u_over_uM", "peak |u|/u_M"), ("saturation_fraction", "sat. frac."),
-            ("quantizer_events_per_s", "quant. ev/s"), ("return", "return"),
-            ("terminated", "terminated")]
+    cols = [
+        ("rms_f", "RMS f [m]"),
+        ("rms_g", "RMS g [m]"),
+        ("rms_h", "RMS h [m]"),
+        ("vib_rms_f", "vib. RMS f [m]"),
+        ("peak_top_after_t0", "peak top [m]"),
+        ("settling_time", "settling [s]"),
+        ("control_energy", "ctrl energy [N² s]"),
+        ("peak_u_over_uM", "peak |u|/u_M"),
+        ("saturation_fraction", "sat. frac."),
+        ("quantizer_events_per_s", "quant. ev/s"),
+        ("return", "return"),
+        ("terminated", "terminated"),
+    ]
     lines = []
     for scen in scenarios:
         lines.append(f"\n### {scen}\n")
@@ -79,7 +99,9 @@ def compact_markdown(rows: list[dict], scenarios, controllers, labels: dict | No
             fg = [0.5 * (r["rms_f"] + r["rms_g"]) for r in rs if np.isfinite(r["rms_f"])]
             hh = [r["rms_h"] for r in rs if np.isfinite(r["rms_h"])]
             term = sum(bool(r["terminated"]) for r in rs)
-            txt = (f"{np.mean(fg):.2f} / {np.mean(hh):.2f}" if fg else "-") + (f" ({term}/{len(rs)} failed)" if term else "")
+            txt = (f"{np.mean(fg):.2f} / {np.mean(hh):.2f}" if fg else "-") + (
+                f" ({term}/{len(rs)} failed)" if term else ""
+            )
             cells.append(txt)
         lines.append(f"| {scen} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

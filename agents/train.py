@@ -60,7 +60,9 @@ def load_training_options(path: str | Path | None = None) -> dict:
 
 
 # names a policy_kwargs string may use: torch.nn activations, as nn.X, th.nn.X or torch.nn.X
-_ALLOWED_NAMES = {f"{prefix}{name}": name for prefix in ("nn.", "th.nn.", "torch.nn.") for name in ACTIVATIONS}
+_ALLOWED_NAMES = {
+    f"{prefix}{name}": name for prefix in ("nn.", "th.nn.", "torch.nn.") for name in ACTIVATIONS
+}
 
 
 def _dotted(node) -> str | None:
@@ -74,9 +76,12 @@ def _dotted(node) -> str | None:
 
 def _literal(node, key: str, text: str):
     """Evaluate an rl-zoo3 policy_kwargs expression node without running code."""
+
     def refuse(what: str):
-        return ValueError(f"{key}={text!r}: {what} is not allowed; allowed: literals (numbers, strings, True/False/None), "
-                          f"lists, tuples, dicts, dict(key=value, ...) and the names {sorted(_ALLOWED_NAMES)}")
+        return ValueError(
+            f"{key}={text!r}: {what} is not allowed; allowed: literals (numbers, strings, True/False/None), "
+            f"lists, tuples, dicts, dict(key=value, ...) and the names {sorted(_ALLOWED_NAMES)}"
+        )
 
     if isinstance(node, ast.Constant):
         if isinstance(node.value, (int, float, str, bool, type(None))):
@@ -96,8 +101,11 @@ def _literal(node, key: str, text: str):
             raise refuse("** unpacking")
         return {_literal(k, key, text): _literal(v, key, text) for k, v in zip(node.keys, node.values)}
     if isinstance(node, ast.Call):
-        if not (isinstance(node.func, ast.Name) and node.func.id == "dict") or node.args or \
-                any(k.arg is None for k in node.keywords):
+        if (
+            not (isinstance(node.func, ast.Name) and node.func.id == "dict")
+            or node.args
+            or any(k.arg is None for k in node.keywords)
+        ):
             raise refuse(f"the call {ast.unparse(node)!r}")
         return {k.arg: _literal(k.value, key, text) for k in node.keywords}
     name = _dotted(node)
@@ -138,17 +146,39 @@ def split_hyperparams(hp: dict):
     for k in ("learning_rate", "buffer_size", "batch_size", "n_steps", "learning_starts"):
         if k in hp and isinstance(hp[k], str):
             hp[k] = float(hp[k])
-    for k in ("buffer_size", "batch_size", "n_steps", "learning_starts", "n_epochs", "train_freq",
-              "gradient_steps"):
+    for k in (
+        "buffer_size",
+        "batch_size",
+        "n_steps",
+        "learning_starts",
+        "n_epochs",
+        "train_freq",
+        "gradient_steps",
+    ):
         if k in hp and not isinstance(hp[k], (list, tuple)):
             hp[k] = int(hp[k])
     return hp, n_envs, n_timesteps, (norm if norm is not False else None), frame_stack
 
 
 # what a run writes (deleted first by force=True); legacy pickles too
-RUN_OUTPUTS = (ser.POLICY_FILE, ser.NORM_FILE, ser.CONFIG_FILE, ser.STATE_FILE, ser.BUFFER_FILE, "best",
-               "checkpoints", "monitor.csv", "evaluations.npz", "curve.png", "model.zip", "vecnormalize.pkl",
-               ".*.tmp-*", ".*.old-*", ".*.tmp", ".buffer.*")
+RUN_OUTPUTS = (
+    ser.POLICY_FILE,
+    ser.NORM_FILE,
+    ser.CONFIG_FILE,
+    ser.STATE_FILE,
+    ser.BUFFER_FILE,
+    "best",
+    "checkpoints",
+    "monitor.csv",
+    "evaluations.npz",
+    "curve.png",
+    "model.zip",
+    "vecnormalize.pkl",
+    ".*.tmp-*",
+    ".*.old-*",
+    ".*.tmp",
+    ".buffer.*",
+)
 DEFAULTS = {"eval_freq": 50_000, "eval_episodes": 2, "checkpoint_freq": 200_000}
 
 
@@ -173,7 +203,8 @@ class _MonitorWriter:
     def write_row(self, epinfo: dict) -> None:
         buf = io.StringIO()
         csv.DictWriter(buf, fieldnames=("r", "l", "t"), lineterminator="\n").writerow(
-            {k: epinfo[k] for k in ("r", "l", "t")})
+            {k: epinfo[k] for k in ("r", "l", "t")}
+        )
         append_line(self.path, buf.getvalue())
 
     def close(self) -> None:
@@ -189,9 +220,18 @@ def _monitor_t_start(path: Path) -> float | None:
         return None
 
 
-def make_vec_env(n_envs: int, env_kwargs: dict, frame_stack: int, norm: dict | None, seed: int,
-                 monitor_file: str | Path | None = None, training: bool = True, norm_state: dict | None = None,
-                 energy_shaping: float = 0.0, gamma: float = 0.99):
+def make_vec_env(
+    n_envs: int,
+    env_kwargs: dict,
+    frame_stack: int,
+    norm: dict | None,
+    seed: int,
+    monitor_file: str | Path | None = None,
+    training: bool = True,
+    norm_state: dict | None = None,
+    energy_shaping: float = 0.0,
+    gamma: float = 0.99,
+):
     """The SB3 training stack: batched env -> VecMonitor -> VecFrameStack -> VecNormalize.
 
     VecMonitor records the env's own reward; shaping (training only) is applied below it. An
@@ -226,15 +266,22 @@ def machine_info() -> dict:
     import stable_baselines3
     import torch
 
-    return {"cpu_count": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-            "torch": torch.__version__, "stable_baselines3": stable_baselines3.__version__,
-            "torch_threads": torch.get_num_threads()}
+    return {
+        "cpu_count": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch_threads": torch.get_num_threads(),
+    }
 
 
 def _same(name: str, given, saved, run: Path) -> None:
     if given is not None and given != saved:
-        raise ValueError(f"{name}={given!r} differs from the run's {saved!r} ({run}/config.json); a resumed "
-                         f"run keeps its settings: leave {name} out")
+        raise ValueError(
+            f"{name}={given!r} differs from the run's {saved!r} ({run}/config.json); a resumed "
+            f"run keeps its settings: leave {name} out"
+        )
 
 
 def _evaluation_history(out: Path, upto: int) -> dict | None:
@@ -246,16 +293,33 @@ def _evaluation_history(out: Path, upto: int) -> dict | None:
     with np.load(ev, allow_pickle=False) as d:
         ts, res, lens = d["timesteps"], d["results"], d["ep_lengths"]
     keep = ts <= upto
-    return {"timesteps": ts[keep].tolist(), "results": res[keep].tolist(), "ep_lengths": lens[keep].tolist(),
-            "best": float(res.mean(axis=1).max()) if len(ts) else -np.inf}
+    return {
+        "timesteps": ts[keep].tolist(),
+        "results": res[keep].tolist(),
+        "ep_lengths": lens[keep].tolist(),
+        "best": float(res.mean(axis=1).max()) if len(ts) else -np.inf,
+    }
 
 
-def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: float | None = None,
-          seed: int | None = None, config: str | None = None, env_kwargs: dict | None = None,
-          n_envs: int | None = None, eval_freq: int | None = None, eval_episodes: int | None = None,
-          checkpoint_freq: int | None = None, tensorboard: str | None = None, resume: bool = False,
-          force: bool = False, progress: bool = True, verbose: int = 0, device: str = "cpu",
-          energy_shaping: float | None = None) -> Path:
+def train(
+    algo: str | None = None,
+    out: str | Path = "runs/ppo",
+    timesteps: float | None = None,
+    seed: int | None = None,
+    config: str | None = None,
+    env_kwargs: dict | None = None,
+    n_envs: int | None = None,
+    eval_freq: int | None = None,
+    eval_episodes: int | None = None,
+    checkpoint_freq: int | None = None,
+    tensorboard: str | None = None,
+    resume: bool = False,
+    force: bool = False,
+    progress: bool = True,
+    verbose: int = 0,
+    device: str = "cpu",
+    energy_shaping: float | None = None,
+) -> Path:
     """Train and save a model; returns the run folder.
 
     ``timesteps`` is the run's total budget (default: the YAML's ``n_timesteps``). A folder that
@@ -280,8 +344,10 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
             raise ser.legacy_error(out)
         found = ser.latest_state(out) if out.is_dir() else None
         if found is None:
-            raise ValueError(f"resume: {out} holds no saved run state (policy.safetensors, training_state.pt, "
-                             "config.json at the top level or in checkpoints/); start it again with --force")
+            raise ValueError(
+                f"resume: {out} holds no saved run state (policy.safetensors, training_state.pt, "
+                "config.json at the top level or in checkpoints/); start it again with --force"
+            )
         done, state_dir = found
         prev = ser.read_config(state_dir)
         _same("algo", algo, prev["algo"], out)
@@ -290,14 +356,23 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
         _same("seed", seed, prev["seed"], out)
         _same("energy_shaping", energy_shaping, prev["energy_shaping"], out)
         if config is not None:
-            raise ValueError(f"config={config!r}: a resumed run keeps the hyperparameters of {out}/config.json; "
-                             "leave config out")
-        algo, hp_raw, n_envs, ekw = prev["algo"], prev["hyperparams"], int(prev["n_envs"]), dict(prev["env_kwargs"])
+            raise ValueError(
+                f"config={config!r}: a resumed run keeps the hyperparameters of {out}/config.json; "
+                "leave config out"
+            )
+        algo, hp_raw, n_envs, ekw = (
+            prev["algo"],
+            prev["hyperparams"],
+            int(prev["n_envs"]),
+            dict(prev["env_kwargs"]),
+        )
         seed, energy_shaping = int(prev["seed"]), float(prev["energy_shaping"])
         total = int(float(timesteps)) if timesteps is not None else int(prev.get("target_timesteps", done))
         if total <= done:
-            raise ValueError(f"timesteps={total}: the run in {out} already has {done} steps; pass a larger "
-                             "--timesteps (the run's total) to train on")
+            raise ValueError(
+                f"timesteps={total}: the run in {out} already has {done} steps; pass a larger "
+                "--timesteps (the run's total) to train on"
+            )
         settings = {k: prev.get(k, v) for k, v in DEFAULTS.items()}
         for k, v in (("eval_freq", eval_freq), ("checkpoint_freq", checkpoint_freq)):
             settings[k] = v if v is not None else settings[k]
@@ -313,7 +388,11 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         if energy_shaping is None:
             energy_shaping = float(load_training_options().get("energy_shaping", 0.0))
-        settings = {"eval_freq": eval_freq, "eval_episodes": eval_episodes, "checkpoint_freq": checkpoint_freq}
+        settings = {
+            "eval_freq": eval_freq,
+            "eval_episodes": eval_episodes,
+            "checkpoint_freq": checkpoint_freq,
+        }
         settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in settings.items()}
     hp, cfg_envs, cfg_steps, norm, frame_stack = split_hyperparams(hp_raw)
     n_envs = n_envs or cfg_envs
@@ -326,12 +405,24 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
     norm_state = None
     if state_dir is not None and (state_dir / ser.NORM_FILE).exists():
         norm_state = json.loads((state_dir / ser.NORM_FILE).read_text())
-    venv = make_vec_env(n_envs, ekw, frame_stack, norm, run_seed, monitor_file=out / "monitor.csv",
-                        norm_state=norm_state, energy_shaping=energy_shaping, gamma=float(hp.get("gamma", 0.99)))
-    eval_env = make_vec_env(1, ekw, frame_stack, norm, seed + 10_000, training=False,
-                            energy_shaping=energy_shaping)
+    venv = make_vec_env(
+        n_envs,
+        ekw,
+        frame_stack,
+        norm,
+        run_seed,
+        monitor_file=out / "monitor.csv",
+        norm_state=norm_state,
+        energy_shaping=energy_shaping,
+        gamma=float(hp.get("gamma", 0.99)),
+    )
+    eval_env = make_vec_env(
+        1, ekw, frame_stack, norm, seed + 10_000, training=False, energy_shaping=energy_shaping
+    )
     cls = algos[algo]
-    model = cls("MlpPolicy", venv, seed=run_seed, verbose=verbose, device=device, tensorboard_log=tensorboard, **hp)
+    model = cls(
+        "MlpPolicy", venv, seed=run_seed, verbose=verbose, device=device, tensorboard_log=tensorboard, **hp
+    )
     if state_dir is not None:
         ser.load_run_state(model, state_dir, prev)
     vn = ser.find_vecnormalize(venv)
@@ -339,11 +430,24 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
     t0 = time.time()
 
     def meta(interrupted: bool = False, **extra) -> dict:
-        return {"algo": algo, "env_id": ENV_ID, "env_kwargs": ekw, "hyperparams": hp_raw, "n_envs": n_envs,
-                "frame_stack": frame_stack, "normalize": norm, "seed": seed, "energy_shaping": energy_shaping,
-                "target_timesteps": total, **settings, "timesteps": int(model.num_timesteps),
-                "interrupted": interrupted, "wall_time_s": round(t_prev + time.time() - t0, 1),
-                "machine": machine_info(), **extra}
+        return {
+            "algo": algo,
+            "env_id": ENV_ID,
+            "env_kwargs": ekw,
+            "hyperparams": hp_raw,
+            "n_envs": n_envs,
+            "frame_stack": frame_stack,
+            "normalize": norm,
+            "seed": seed,
+            "energy_shaping": energy_shaping,
+            "target_timesteps": total,
+            **settings,
+            "timesteps": int(model.num_timesteps),
+            "interrupted": interrupted,
+            "wall_time_s": round(t_prev + time.time() - t0, 1),
+            "machine": machine_info(),
+            **extra,
+        }
 
     def checkpoint() -> None:
         dest = out / "checkpoints" / f"step_{model.num_timesteps}"
@@ -355,7 +459,9 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
 
         def _on_step(self) -> bool:
             step = int(self.model.num_timesteps)
-            ser.write_folder(out / "best", lambda tmp: ser.save_agent(tmp, self.model, vn, meta(best_step=step)))
+            ser.write_folder(
+                out / "best", lambda tmp: ser.save_agent(tmp, self.model, vn, meta(best_step=step))
+            )
             return True
 
     class Checkpoints(BaseCallback):
@@ -383,9 +489,15 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
                 atomic_write(out / "evaluations.npz", buf.getvalue())
             return cont
 
-    evaluation = Evaluation(eval_env, n_eval_episodes=settings["eval_episodes"],
-                            eval_freq=max(1, settings["eval_freq"] // n_envs), log_path=str(out),
-                            callback_on_new_best=SaveBest(), deterministic=True, verbose=0)
+    evaluation = Evaluation(
+        eval_env,
+        n_eval_episodes=settings["eval_episodes"],
+        eval_freq=max(1, settings["eval_freq"] // n_envs),
+        log_path=str(out),
+        callback_on_new_best=SaveBest(),
+        deterministic=True,
+        verbose=0,
+    )
     history = _evaluation_history(out, done) if resume else None
     if history and history["timesteps"]:  # a resumed run keeps its evaluations and its best so far
         evaluation.evaluations_timesteps = history["timesteps"]
@@ -397,8 +509,13 @@ def train(algo: str | None = None, out: str | Path = "runs/ppo", timesteps: floa
         callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
     interrupted = False
     try:
-        model.learn(total - done, callback=CallbackList(callbacks), progress_bar=progress,
-                    reset_num_timesteps=not resume, tb_log_name=algo)
+        model.learn(
+            total - done,
+            callback=CallbackList(callbacks),
+            progress_bar=progress,
+            reset_num_timesteps=not resume,
+            tb_log_name=algo,
+        )
     except KeyboardInterrupt:
         interrupted = True
     main = threading.current_thread() is threading.main_thread()
@@ -431,9 +548,11 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     for k in ("training_state", "interrupted"):
         meta.pop(k, None)
     if which == "best":
-        meta["selected"] = (f"best of the periodic deterministic evaluations (eval env seed {meta['seed'] + 10_000}, "
-                            f"disjoint from the benchmark's seeds), at step {meta['best_step']} of "
-                            f"{ser.read_config(run)['timesteps']}")
+        meta["selected"] = (
+            f"best of the periodic deterministic evaluations (eval env seed {meta['seed'] + 10_000}, "
+            f"disjoint from the benchmark's seeds), at step {meta['best_step']} of "
+            f"{ser.read_config(run)['timesteps']}"
+        )
     else:
         meta["selected"] = "final model"
 
@@ -471,7 +590,7 @@ def plot_curve(run: str | Path) -> Path | None:
             ax.plot(steps, r, ".", ms=2.5, alpha=0.35, color="#8C8C8C", label="training episode (return)")
             k = max(1, min(51, len(r) // 10) | 1)
             if len(r) >= 5:
-                med = np.array([np.median(r[max(0, i - k // 2): i + k // 2 + 1]) for i in range(len(r))])
+                med = np.array([np.median(r[max(0, i - k // 2) : i + k // 2 + 1]) for i in range(len(r))])
                 ax.plot(steps, med, "-", lw=1.2, color="k", label=f"training: moving median of {k} episodes")
             ys.append(r)
     ev = run / "evaluations.npz"
@@ -491,18 +610,25 @@ def plot_curve(run: str | Path) -> Path | None:
     ticks = []
     for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1):
         for m in (1, 2, 5):
-            ticks += [m * 10.0 ** e, -m * 10.0 ** e]
+            ticks += [m * 10.0**e, -m * 10.0**e]
     ticks.append(0.0)
     pad = 0.05 * (np.log10(mag + 1) + 1)
     inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
     if len(inside) < 4:  # a narrow range: 1-9 x 10^k
-        ticks = sorted({s * m * 10.0 ** e for s in (1, -1) for m in range(1, 10)
-                        for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1)})
+        ticks = sorted(
+            {
+                s * m * 10.0**e
+                for s in (1, -1)
+                for m in range(1, 10)
+                for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1)
+            }
+        )
         inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
     ax.yaxis.set_major_locator(FixedLocator(sorted(set(inside))))
     ax.yaxis.set_minor_locator(NullLocator())
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}".replace("-", "\u2212")
-                                               if abs(v) >= 1 or v == 0 else f"{v:g}"))
+    ax.yaxis.set_major_formatter(
+        FuncFormatter(lambda v, _: f"{v:,.0f}".replace("-", "\u2212") if abs(v) >= 1 or v == 0 else f"{v:g}")
+    )
     ax.grid(axis="y", color="0.9", lw=0.6)
     ax.set_axisbelow(True)
     ax.set_title(f"{run.name}: training curve", fontsize=10)

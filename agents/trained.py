@@ -44,8 +44,10 @@ def model_dir(name_or_path: str | Path) -> Path:
         if not p.is_dir():
             raise ValueError(f"agent {s!r}: no such run folder")
         return p
-    raise ValueError(f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); to load a run folder, "
-                     f"pass it as a path, e.g. ./{s}")
+    raise ValueError(
+        f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); to load a run folder, "
+        f"pass it as a path, e.g. ./{s}"
+    )
 
 
 def make_env(env_kwargs: dict, **overrides):
@@ -91,8 +93,10 @@ class TrainedAgent(BatchedPolicy):
 
     def _check(self, batch):
         if batch.shape[1] != self.obs_dim:
-            raise ValueError(f"observation has {batch.shape[1]} values; this agent was trained on "
-                             f"{self.obs_dim} (env kwargs {self.env_kwargs})")
+            raise ValueError(
+                f"observation has {batch.shape[1]} values; this agent was trained on "
+                f"{self.obs_dim} (env kwargs {self.env_kwargs})"
+            )
 
     def _begin(self, n: int):
         self._stack = np.zeros((n, self.obs_dim * self.n_stack), np.float32)

@@ -25,12 +25,16 @@ class RiserSB3VecEnv(VecEnv):
     """``RiserSB3VecEnv(num_envs, **env_kwargs)`` or ``RiserSB3VecEnv(vector_env=...)``."""
 
     def __init__(self, num_envs: int = 8, vector_env: RiserVesselVectorEnv | None = None, **env_kwargs):
-        self.venv = vector_env or RiserVesselVectorEnv(num_envs=num_envs, autoreset_mode="SAME_STEP",
-                                                       **env_kwargs)
+        self.venv = vector_env or RiserVesselVectorEnv(
+            num_envs=num_envs, autoreset_mode="SAME_STEP", **env_kwargs
+        )
         if self.venv.autoreset_mode != AutoresetMode.SAME_STEP:
-            raise ValueError(f"vector_env has autoreset_mode={self.venv.autoreset_mode.name}; SB3 needs SAME_STEP")
-        super().__init__(self.venv.num_envs, self.venv.single_observation_space,
-                         self.venv.single_action_space)
+            raise ValueError(
+                f"vector_env has autoreset_mode={self.venv.autoreset_mode.name}; SB3 needs SAME_STEP"
+            )
+        super().__init__(
+            self.venv.num_envs, self.venv.single_observation_space, self.venv.single_action_space
+        )
         self._actions = None
         self.render_mode = None
 

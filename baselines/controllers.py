@@ -25,8 +25,6 @@ class NussbaumOverflow(FloatingPointError):
     """The Nussbaum gain e^k cos(pi k / 2) left the float64 range (k > 709.78)."""
 
 
-
-
 class Controller(BatchedPolicy):
     """Base of the baselines: a command in newtons per env and direction, converted to actions
     (batching and episode starts: :class:`~riser_gym.policy.BatchedPolicy`)."""
@@ -120,11 +118,17 @@ class FTCGains:
 #: (found by ``python -m baselines.tune``; procedure and evidence in the README).
 FTC_PARAMS = {
     "table1": FTCGains(notes="paper Table I, literal"),
-    "tuned": FTCGains(beta=4.9e-4, k1=(2.0e7, 2.0e7, 2.0e7), k2=(1.0e6, 1.0e6, 1.0e5),
-                      kappa=(1.0, 1.0, 1.0), gamma=(2.0e-6, 2.0e-6, 2.0e-6), k_cap=12.0,
-                      k0=(-1.5, -1.5, 2.0),
-                      notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
-                            "omega = +-1): f, g from the best score, h from the best score_h"),
+    "tuned": FTCGains(
+        beta=4.9e-4,
+        k1=(2.0e7, 2.0e7, 2.0e7),
+        k2=(1.0e6, 1.0e6, 1.0e5),
+        kappa=(1.0, 1.0, 1.0),
+        gamma=(2.0e-6, 2.0e-6, 2.0e-6),
+        k_cap=12.0,
+        k0=(-1.5, -1.5, 2.0),
+        notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
+        "omega = +-1): f, g from the best score, h from the best score_h",
+    ),
 }
 
 
@@ -189,8 +193,10 @@ class AdaptiveFTC(Controller):
         robust = s * D2 / np.sqrt(s * s * D2 + sigma * sigma)
         Pi = p.M * bl * xpdot + np.asarray(g.k1) * s + 2.0 * np.asarray(g.k2) * (v - bl * xp) + robust
         if np.any(np.minimum(self.k, g.k_cap) > LOG_FLOAT_MAX):
-            raise NussbaumOverflow(f"Nussbaum argument k = {self.k.max():.1f} > {LOG_FLOAT_MAX:.2f} "
-                                   f"at t = {self.t.max():.2f} s: e^k overflows float64")
+            raise NussbaumOverflow(
+                f"Nussbaum argument k = {self.k.max():.1f} > {LOG_FLOAT_MAX:.2f} "
+                f"at t = {self.t.max():.2f} s: e^k overflows float64"
+            )
         u_d = -nussbaum(self.k, g.k_cap) * Pi
         uM = np.asarray(p.u_M)
         u = uM * np.tanh(u_d / uM) if g.use_tanh else u_d

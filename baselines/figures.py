@@ -22,14 +22,31 @@ from riser_gym.files import save_figure, subplots
 DIRS = ("f", "g", "h")
 
 #: Okabe & Ito (2008), colour-blind safe
-OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
-             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "purple": "#CC79A7",
-             "grey": "#8C8C8C"}
+OKABE_ITO = {
+    "black": "#000000",
+    "orange": "#E69F00",
+    "sky": "#56B4E9",
+    "green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "purple": "#CC79A7",
+    "grey": "#8C8C8C",
+}
 #: one colour per controller, the same in every figure
-CONTROLLER_COLORS = {"zero": OKABE_ITO["grey"], "none": OKABE_ITO["grey"], "pd": OKABE_ITO["orange"],
-                     "ftc": OKABE_ITO["blue"], "ftc-table1": OKABE_ITO["sky"], "ppo": OKABE_ITO["vermillion"],
-                     "sac": OKABE_ITO["purple"], "ppo_sign": OKABE_ITO["green"], "sac_sign": "#44AA99",
-                     "ppo_known": OKABE_ITO["black"], "sac_known": "#882255"}
+CONTROLLER_COLORS = {
+    "zero": OKABE_ITO["grey"],
+    "none": OKABE_ITO["grey"],
+    "pd": OKABE_ITO["orange"],
+    "ftc": OKABE_ITO["blue"],
+    "ftc-table1": OKABE_ITO["sky"],
+    "ppo": OKABE_ITO["vermillion"],
+    "sac": OKABE_ITO["purple"],
+    "ppo_sign": OKABE_ITO["green"],
+    "sac_sign": "#44AA99",
+    "ppo_known": OKABE_ITO["black"],
+    "sac_known": "#882255",
+}
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)
 EXTRA_COLORS = ("#332288", "#117733", "#DDCC77", "#AA4499", "#88CCEE", "#999933", "#661100")
 #: directions f, g, h inside one controller's figure
@@ -85,7 +102,11 @@ def fault_text(act, t_end: float = math.inf) -> list[str]:
         elif s.period > 0:
             key = f"{what} on for {s.on_time:g} s every {s.period:g} s"
         elif s.windows:
-            key = f"{what} from " + ", ".join(f"{a:g}" + ("" if math.isinf(b) else f"-{b:g}") for a, b in s.windows) + " s"
+            key = (
+                f"{what} from "
+                + ", ".join(f"{a:g}" + ("" if math.isinf(b) else f"-{b:g}") for a, b in s.windows)
+                + " s"
+            )
         else:
             continue
         by.setdefault(key, []).append(d)
@@ -110,19 +131,29 @@ def plot_episode(traj, path, title=""):
     uM = np.asarray(traj.u_M, float)
     if np.isfinite(uM[0]):
         for s in (1, -1):
-            ax[0, 1].axhline(s * uM[0] / 1e6, color="k", ls="--", lw=0.7,
-                             label=f"±u_M = ±{uM[0] / 1e6:g} MN" if s > 0 else None)
+            ax[0, 1].axhline(
+                s * uM[0] / 1e6,
+                color="k",
+                ls="--",
+                lw=0.7,
+                label=f"±u_M = ±{uM[0] / 1e6:g} MN" if s > 0 else None,
+            )
     rms = np.sqrt((traj.x[:, :2] ** 2).mean(axis=(1, 2)))
     ax[1, 1].semilogy(traj.t, rms + 1e-9, color="k", lw=0.8)
     ax[0, 0].set(xlabel="t [s]", ylabel="top displacement [m]", title="top of the riser (vessel end)")
     ax[0, 1].set(xlabel="t [s]", ylabel="applied force [MN]", title="applied boundary forces")
-    ax[1, 0].set(xlabel="displacement [m]", ylabel="z [m] (0: sea floor, l: vessel)",
-                 title=f"riser shape at t = {traj.t[-1]:.0f} s" if len(traj.t) else "riser shape")
+    ax[1, 0].set(
+        xlabel="displacement [m]",
+        ylabel="z [m] (0: sea floor, l: vessel)",
+        title=f"riser shape at t = {traj.t[-1]:.0f} s" if len(traj.t) else "riser shape",
+    )
     ax[1, 1].set(xlabel="t [s]", ylabel="RMS of f, g over the riser [m]", title="transverse deflection")
     for a in ax.flat[:3]:
         a.legend(fontsize=7)
     end = f"terminated at {traj.t[-1]:.1f} s" if traj.terminated else "ran to the end"
-    fig.suptitle(f"{title}: ω = {omega_text(traj.omega)}, {end}" if title else f"ω = {omega_text(traj.omega)}, {end}")
+    fig.suptitle(
+        f"{title}: ω = {omega_text(traj.omega)}, {end}" if title else f"ω = {omega_text(traj.omega)}, {end}"
+    )
     return _save(fig, path)
 
 
@@ -153,9 +184,17 @@ def draw_heatmap(traj, d, title, vmax=None):
     # centred on the samples; z and t are uniform grids
     dt = (t[-1] - t[0]) / max(len(t) - 1, 1)
     dz = (z[-1] - z[0]) / max(len(z) - 1, 1)
-    im = ax.imshow(x, cmap="RdBu_r", vmin=-vmax, vmax=vmax, origin="lower", aspect="auto",
-                   extent=(t[0] - dt / 2, t[-1] + dt / 2, z[0] - dz / 2, z[-1] + dz / 2),
-                   interpolation="auto", interpolation_stage="data")
+    im = ax.imshow(
+        x,
+        cmap="RdBu_r",
+        vmin=-vmax,
+        vmax=vmax,
+        origin="lower",
+        aspect="auto",
+        extent=(t[0] - dt / 2, t[-1] + dt / 2, z[0] - dz / 2, z[-1] + dz / 2),
+        interpolation="auto",
+        interpolation_stage="data",
+    )
     cb = fig.colorbar(im, ax=ax, pad=0.02)
     cb.set_label(f"{DIRS[d]}(z, t) [m]")
     ax.set(xlabel="t [s]", ylabel="z [m] (0: sea floor, l: vessel)")
@@ -179,11 +218,15 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     out.mkdir(parents=True, exist_ok=True)
     env = gym.make("RiserVessel-v0", scenario="paper", omega=omega)
     plant = PlantInfo.from_env(env)
-    runs = {name: rollout(c, env, seed=seed) for name, c in
-            (("none", ZeroControl(plant)), ("ftc", AdaptiveFTC(plant, "tuned")))}
+    runs = {
+        name: rollout(c, env, seed=seed)
+        for name, c in (("none", ZeroControl(plant)), ("ftc", AdaptiveFTC(plant, "tuned")))
+    }
     # the comparison control assumes omega = +1; run it where that holds (it diverges otherwise)
     pd_omega = (1.0, 1.0, 1.0)
-    runs["pd"] = rollout(BoundaryPD(plant), gym.make("RiserVessel-v0", scenario="paper", omega=pd_omega), seed=seed)
+    runs["pd"] = rollout(
+        BoundaryPD(plant), gym.make("RiserVessel-v0", scenario="paper", omega=pd_omega), seed=seed
+    )
     om = omega_text(runs["ftc"].omega)
     plant_txt = f"paper scenario, ω = {om} (unknown to the controller), seed {seed}"
     col = {"none": controller_color("zero"), "ftc": controller_color("ftc"), "pd": controller_color("pd")}
@@ -191,8 +234,13 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     for name, first, what in (("none", 3, "without control"), ("ftc", 6, "with AdaptiveFTC (tuned)")):
         for d in range(3):
             vmax = max(float(np.abs(runs[r].x[:, d]).max()) for r in ("none", "ftc"))
-            fig = draw_heatmap(runs[name], d, f"Fig. {first + d}: {DIRS[d]}(z, t) {what}\n{plant_txt}; "
-                               "same colour scale as Fig. " + f"{(6 if name == 'none' else 3) + d}", vmax=vmax)
+            fig = draw_heatmap(
+                runs[name],
+                d,
+                f"Fig. {first + d}: {DIRS[d]}(z, t) {what}\n{plant_txt}; "
+                "same colour scale as Fig. " + f"{(6 if name == 'none' else 3) + d}",
+                vmax=vmax,
+            )
             suffix = "no_control" if name == "none" else "ftc"
             paths.append(_save(fig, out / f"fig{first + d:02d}_{DIRS[d]}_{suffix}.png", dpi=110))
     for d in range(3):
@@ -210,19 +258,40 @@ def paper_figures(out="figures", seed=0, omega=(-1.0, -1.0, -1.0)):
     for d in range(3):
         fig, ax = subplots(figsize=(7.2, 4.6))
         lo, hi, mean = moving_min_max_mean(ftc.u_quantized[:, d] / 1e6, n)
-        ax.fill_between(ftc.t, lo, hi, color=col["ftc"], alpha=0.3, lw=0,
-                        label=f"AdaptiveFTC (ω = {om} plant), saturated + quantized: min-max over 2 s")
+        ax.fill_between(
+            ftc.t,
+            lo,
+            hi,
+            color=col["ftc"],
+            alpha=0.3,
+            lw=0,
+            label=f"AdaptiveFTC (ω = {om} plant), saturated + quantized: min-max over 2 s",
+        )
         ax.plot(ftc.t, mean, color=col["ftc"], lw=0.9, label="AdaptiveFTC: mean over 2 s")
-        ax.plot(pd.t, pd.u_desired[:, d] / 1e6, lw=1.1, color=col["pd"], zorder=3,
-                label=f"comparison BoundaryPD, commanded; run on the ω = {omega_text(pd_omega)} plant "
-                      "(it assumes ω = +1)")
+        ax.plot(
+            pd.t,
+            pd.u_desired[:, d] / 1e6,
+            lw=1.1,
+            color=col["pd"],
+            zorder=3,
+            label=f"comparison BoundaryPD, commanded; run on the ω = {omega_text(pd_omega)} plant "
+            "(it assumes ω = +1)",
+        )
         for s in (1, -1):
-            ax.axhline(s * uM[d] / 1e6, color="k", ls="--", lw=0.8,
-                       label=f"±u_M = ±{uM[d] / 1e6:g} MN (saturation bound)" if s > 0 else None)
+            ax.axhline(
+                s * uM[d] / 1e6,
+                color="k",
+                ls="--",
+                lw=0.8,
+                label=f"±u_M = ±{uM[d] / 1e6:g} MN (saturation bound)" if s > 0 else None,
+            )
         ax.set(xlabel="t [s]", ylabel=f"u_{DIRS[d]} [MN]")
-        ax.set_title(f"Fig. {12 + d}: control input u_{DIRS[d]}, paper scenario, seed {seed}\n"
-                     f"AdaptiveFTC on ω = {om} (unknown to it); BoundaryPD on ω = +1 (it would push the "
-                     "wrong way on ω = −1)", fontsize=8.5)
+        ax.set_title(
+            f"Fig. {12 + d}: control input u_{DIRS[d]}, paper scenario, seed {seed}\n"
+            f"AdaptiveFTC on ω = {om} (unknown to it); BoundaryPD on ω = +1 (it would push the "
+            "wrong way on ω = −1)",
+            fontsize=8.5,
+        )
         lim = max(3 * uM[d], 1.2 * uM[d]) / 1e6
         ax.set_ylim(-lim, lim)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=1, frameon=False)

@@ -46,15 +46,29 @@ GRID = {
     "k_cap": [12.0],
     "k0": [-1.5, -1.0, -0.5, 2.0],
 }
-QUICK_GRID = {"k1": [1e7], "k2": [1e5], "beta": [1e-3], "gamma": [3e-6], "kappa": [1.0], "k_cap": [12.0],
-              "k0": [-1.0, 0.0]}
+QUICK_GRID = {
+    "k1": [1e7],
+    "k2": [1e5],
+    "beta": [1e-3],
+    "gamma": [3e-6],
+    "kappa": [1.0],
+    "k_cap": [12.0],
+    "k0": [-1.0, 0.0],
+}
 TUNING_SEEDS = (100, 101, 102, 103, 104, 105)
 OMEGAS = ((1.0, 1.0, 1.0), (-1.0, -1.0, -1.0))
 
 
 def gains_of(c: dict) -> FTCGains:
-    return FTCGains(beta=c["beta"], k1=(c["k1"],) * 3, k2=(c["k2"],) * 3, kappa=(c["kappa"],) * 3,
-                    gamma=(c["gamma"],) * 3, k_cap=c["k_cap"], k0=c.get("k0", 0.0))
+    return FTCGains(
+        beta=c["beta"],
+        k1=(c["k1"],) * 3,
+        k2=(c["k2"],) * 3,
+        kappa=(c["kappa"],) * 3,
+        gamma=(c["gamma"],) * 3,
+        k_cap=c["k_cap"],
+        k0=c.get("k0", 0.0),
+    )
 
 
 CASES = [(seed, om) for seed in TUNING_SEEDS for om in OMEGAS]
@@ -94,12 +108,18 @@ def main(argv=None):
     rows = []
     n = len(CASES)
     for i, c in enumerate(combos):
-        ms = res[n * i:n * i + n]
+        ms = res[n * i : n * i + n]
         red = [1 - (m["rms_f"] + m["rms_g"]) / (z["rms_f"] + z["rms_g"]) for m, z in zip(ms, zeros)]
-        rows.append({**c, "score": score(ms, zeros), "score_h": score(ms, zeros, ("rms_h",)),
-                     "worst_reduction_fg": float(min(red)),
-                     "mean_reduction_fg": float(np.mean(red)),
-                     "terminated": sum(m["terminated"] for m in ms)})
+        rows.append(
+            {
+                **c,
+                "score": score(ms, zeros),
+                "score_h": score(ms, zeros, ("rms_h",)),
+                "worst_reduction_fg": float(min(red)),
+                "mean_reduction_fg": float(np.mean(red)),
+                "terminated": sum(m["terminated"] for m in ms),
+            }
+        )
     rows.sort(key=lambda r: r["score"])
     print(f"{len(combos)} combinations x {len(OMEGAS)} omegas in {time.time() - t0:.0f} s; best 10:")
     for r in rows[:10]:

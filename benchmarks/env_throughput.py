@@ -105,14 +105,18 @@ def sb3(n, seconds, **kw):
 
 
 def compile_times():
-    code = ("import time; t0 = time.perf_counter(); import gymnasium as gym, riser_gym; "
-            "e = gym.make('RiserVessel-v0'); e.reset(seed=0); e.step(e.action_space.sample()); "
-            "print(time.perf_counter() - t0)")
+    code = (
+        "import time; t0 = time.perf_counter(); import gymnasium as gym, riser_gym; "
+        "e = gym.make('RiserVessel-v0'); e.reset(seed=0); e.step(e.action_space.sample()); "
+        "print(time.perf_counter() - t0)"
+    )
     out = {}
     with tempfile.TemporaryDirectory() as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
         for label in ("cold (empty cache)", "warm (cache filled)"):
-            r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+            r = subprocess.run(
+                [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+            )
             out[label] = float(r.stdout.strip().splitlines()[-1])
     return out
 
@@ -130,10 +134,12 @@ def main():
     import riser_gym  # noqa: F401
 
     burst = 0.2
-    cart_med, riser_med, ratios = paired(single_stepper("CartPole-v1"), single_stepper("RiserVessel-v0"),
-                                         args.rounds, burst)
-    _, full_med, full_ratios = paired(single_stepper("CartPole-v1"),
-                                      single_stepper("RiserVessel-v0", info="full"), args.rounds, burst)
+    cart_med, riser_med, ratios = paired(
+        single_stepper("CartPole-v1"), single_stepper("RiserVessel-v0"), args.rounds, burst
+    )
+    _, full_med, full_ratios = paired(
+        single_stepper("CartPole-v1"), single_stepper("RiserVessel-v0", info="full"), args.rounds, burst
+    )
     rows = []
     cart = single("CartPole-v1", args.seconds)
     rows.append(("CartPole-v1 gym.make", "-", 1, cart))
@@ -144,8 +150,14 @@ def main():
         for B in (1, 64, 256, 1024):
             rows.append(("batched (make_vec)", n_cells, B, batched(B, args.seconds, **kw)))
         for B in (64, 1024):
-            rows.append((f"batched, parallel=True ({os.environ['NUMBA_NUM_THREADS']} thr)", n_cells, B,
-                         batched(B, args.seconds, parallel=True, **kw)))
+            rows.append(
+                (
+                    f"batched, parallel=True ({os.environ['NUMBA_NUM_THREADS']} thr)",
+                    n_cells,
+                    B,
+                    batched(B, args.seconds, parallel=True, **kw),
+                )
+            )
         if not args.skip_sb3:
             rows.append(("SB3 VecEnv adapter", n_cells, 256, sb3(256, args.seconds, **kw)))
     print(f"BLAS/OpenMP threads pinned to {args.threads}; the serial kernel runs on one thread")
@@ -154,10 +166,14 @@ def main():
         print(f"{name:<34} {n!s:>7} {b:>5} {r:>13.4g} {r / cart:>11.2f}x")
     print(f"\nsingle env, n_cells 20, {args.rounds} interleaved pairs of {burst} s bursts:")
     print(f"  CartPole-v1 median {cart_med:.4g} steps/s; RiserVessel-v0 median {riser_med:.4g} steps/s")
-    print(f"  ratio riser / CartPole: median {np.median(ratios):.2f}x (min {ratios.min():.2f}x, "
-          f"max {ratios.max():.2f}x)")
-    print(f"  with info='full': median {full_med:.4g} steps/s, ratio median {np.median(full_ratios):.2f}x "
-          f"(min {full_ratios.min():.2f}x, max {full_ratios.max():.2f}x)")
+    print(
+        f"  ratio riser / CartPole: median {np.median(ratios):.2f}x (min {ratios.min():.2f}x, "
+        f"max {ratios.max():.2f}x)"
+    )
+    print(
+        f"  with info='full': median {full_med:.4g} steps/s, ratio median {np.median(full_ratios):.2f}x "
+        f"(min {full_ratios.min():.2f}x, max {full_ratios.max():.2f}x)"
+    )
     for k, v in compile_times().items():
         print(f"first make+reset+step in a fresh process, {k}: {v:.2f} s")
     print("targets: single (n_cells 20) >= CartPole; batched n_cells 20, B 1024 >= 1e6 env-steps/s")

@@ -37,8 +37,13 @@ def measure(n_cells: int, n_envs: int, seconds: float) -> dict:
             subs += int(sim.substeps_taken.sum())
         steps += 20
     dt = time.perf_counter() - t0
-    return {"n_cells": n_cells, "n_envs": n_envs, "substeps": int(sim.substeps_taken[0]),
-            "node_substeps_per_s": subs * n_cells / dt, "control_steps_per_s": steps * n_envs / dt}
+    return {
+        "n_cells": n_cells,
+        "n_envs": n_envs,
+        "substeps": int(sim.substeps_taken[0]),
+        "node_substeps_per_s": subs * n_cells / dt,
+        "control_steps_per_s": steps * n_envs / dt,
+    }
 
 
 def main():
@@ -49,7 +54,9 @@ def main():
     print(f"{'n_cells':>8} {'substeps/step':>14} {'node-substeps/s':>16} {'control steps/s':>16}")
     for n in (20, 50, 100, 200):
         r = measure(n, args.n_envs, args.seconds)
-        print(f"{n:>8} {r['substeps']:>14} {r['node_substeps_per_s']:>16.3e} {r['control_steps_per_s']:>16.3e}")
+        print(
+            f"{n:>8} {r['substeps']:>14} {r['node_substeps_per_s']:>16.3e} {r['control_steps_per_s']:>16.3e}"
+        )
     print("target: >= 5e7 node-substeps/s at n_cells = 100")
 
 

@@ -52,10 +52,14 @@ def main(argv=None):
                 frames.append(frame)
     t_loop = time.perf_counter() - t_loop
     times = np.asarray(times)
-    print(f"frame: {frame.shape[1]} x {frame.shape[0]} px, {frame.dtype}, scenario {a.scenario}, "
-          f"render every {a.every} step(s)")
-    print(f"render only: {1 / np.median(times):6.1f} frames/s (median), {1 / times.mean():6.1f} frames/s "
-          f"(mean over {len(times)} frames; slowest {1e3 * times.max():.0f} ms)")
+    print(
+        f"frame: {frame.shape[1]} x {frame.shape[0]} px, {frame.dtype}, scenario {a.scenario}, "
+        f"render every {a.every} step(s)"
+    )
+    print(
+        f"render only: {1 / np.median(times):6.1f} frames/s (median), {1 / times.mean():6.1f} frames/s "
+        f"(mean over {len(times)} frames; slowest {1e3 * times.max():.0f} ms)"
+    )
     print(f"steps + renders: {len(times) / t_loop:6.1f} frames/s")
     if a.video:
         from riser_gym.render import write_video

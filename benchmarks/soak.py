@@ -28,9 +28,41 @@ import riser_gym
 from riser_gym.params import InvalidArgument
 from riser_gym.scenarios import SCENARIOS, accepted_keywords
 
-HOSTILE = [0, 1, -1, 0.5, 2, 1e-308, -1e-308, 1e308, -1e308, 1e12, 1e20, math.inf, -math.inf, math.nan,
-           True, False, "3e8", "", None, 1j, 10**400, -(10**400), [1, 2], [1, 2, 3], [[1, 2, 3]],
-           np.array([1.0, 2.0]), np.float32(7.0), np.int64(50), np.datetime64(1, "s"), (), {}, 1000, 5000]
+HOSTILE = [
+    0,
+    1,
+    -1,
+    0.5,
+    2,
+    1e-308,
+    -1e-308,
+    1e308,
+    -1e308,
+    1e12,
+    1e20,
+    math.inf,
+    -math.inf,
+    math.nan,
+    True,
+    False,
+    "3e8",
+    "",
+    None,
+    1j,
+    10**400,
+    -(10**400),
+    [1, 2],
+    [1, 2, 3],
+    [[1, 2, 3]],
+    np.array([1.0, 2.0]),
+    np.float32(7.0),
+    np.int64(50),
+    np.datetime64(1, "s"),
+    (),
+    {},
+    1000,
+    5000,
+]
 
 
 def rss_mb() -> float:
@@ -85,12 +117,32 @@ def kwarg_fuzz(n_trials, rng):
         if s > slow:
             slow, slow_kw = s, kw
         env.close()
-    return dict(tried=tried, rejected=rejected, accepted=accepted, non_finite=bad, diverged=div,
-                slowest_step_s=slow, slowest_kwargs=slow_kw, unnamed=unnamed)
+    return dict(
+        tried=tried,
+        rejected=rejected,
+        accepted=accepted,
+        non_finite=bad,
+        diverged=div,
+        slowest_step_s=slow,
+        slowest_kwargs=slow_kw,
+        unnamed=unnamed,
+    )
 
 
-BAD_ACTIONS = [[np.nan, 0, 0], [0, np.inf, 0], [0, 0], [[0, 0, 0]], "abc", None, [1j, 0, 0],
-               np.array([1, 0, 0], dtype="datetime64[s]"), [10**400, 0, 0], [True, False, True], {}, object()]
+BAD_ACTIONS = [
+    [np.nan, 0, 0],
+    [0, np.inf, 0],
+    [0, 0],
+    [[0, 0, 0]],
+    "abc",
+    None,
+    [1j, 0, 0],
+    np.array([1, 0, 0], dtype="datetime64[s]"),
+    [10**400, 0, 0],
+    [True, False, True],
+    {},
+    object(),
+]
 
 
 def action_fuzz(rng):
@@ -127,8 +179,14 @@ def soak(total, rng):
             div += d
             slow = max(slow, s)
         env.close()
-    return dict(steps=steps, non_finite=bad, diverged=div, slowest_step_s=slow, rss_before_mb=rss0,
-                rss_after_mb=rss_mb())
+    return dict(
+        steps=steps,
+        non_finite=bad,
+        diverged=div,
+        slowest_step_s=slow,
+        rss_before_mb=rss0,
+        rss_after_mb=rss_mb(),
+    )
 
 
 def main(argv=None):
@@ -147,17 +205,25 @@ def main(argv=None):
     kw = kwarg_fuzz(a.kwargs, rng)
     act = action_fuzz(rng)
     sk = soak(int(a.steps), rng)
-    print("| check | tried | rejected (InvalidArgument) | accepted | non-finite outputs | divergences flagged | "
-          "other |")
+    print(
+        "| check | tried | rejected (InvalidArgument) | accepted | non-finite outputs | divergences flagged | "
+        "other |"
+    )
     print("|---|---|---|---|---|---|---|")
-    print(f"| keyword arguments (1-2 hostile values each) | {kw['tried']} | {kw['rejected']} | {kw['accepted']} | "
-          f"{kw['non_finite']} | {kw['diverged']} | slowest step {kw['slowest_step_s'] * 1e3:.1f} ms; "
-          f"errors not naming the parameter: {len(kw['unnamed'])} |")
-    print(f"| bad actions on a live env | {act['tried']} | {act['rejected']} | 0 | - | - | state changed by a "
-          f"rejected call: {act['state_changed']} |")
-    print(f"| soak: every scenario, fixed and randomised, random and bang-bang | {sk['steps']} steps | - | - | "
-          f"{sk['non_finite']} | {sk['diverged']} | slowest step {sk['slowest_step_s'] * 1e3:.1f} ms; RSS "
-          f"{sk['rss_before_mb']:.0f} -> {sk['rss_after_mb']:.0f} MB |")
+    print(
+        f"| keyword arguments (1-2 hostile values each) | {kw['tried']} | {kw['rejected']} | {kw['accepted']} | "
+        f"{kw['non_finite']} | {kw['diverged']} | slowest step {kw['slowest_step_s'] * 1e3:.1f} ms; "
+        f"errors not naming the parameter: {len(kw['unnamed'])} |"
+    )
+    print(
+        f"| bad actions on a live env | {act['tried']} | {act['rejected']} | 0 | - | - | state changed by a "
+        f"rejected call: {act['state_changed']} |"
+    )
+    print(
+        f"| soak: every scenario, fixed and randomised, random and bang-bang | {sk['steps']} steps | - | - | "
+        f"{sk['non_finite']} | {sk['diverged']} | slowest step {sk['slowest_step_s'] * 1e3:.1f} ms; RSS "
+        f"{sk['rss_before_mb']:.0f} -> {sk['rss_after_mb']:.0f} MB |"
+    )
     print(f"slowest keyword-fuzz step: {kw['slowest_kwargs']}")
     print(f"wall time {time.time() - t0:.0f} s")
     for kwargs, msg in kw["unnamed"][:5]:

@@ -27,9 +27,22 @@ from riser_gym.simulator import SimulationDiverged, Simulator
 
 __version__ = "0.1.0"
 
-__all__ = ["ENV_ID", "SCENARIOS", "ActuatorParams", "FaultSchedule", "InvalidArgument", "LoadParams", "NumericsParams",
-           "RiserParams", "SimulationDiverged", "Simulator", "TaskSettings", "build_config",
-           "evaluate", "register_envs"]
+__all__ = [
+    "ENV_ID",
+    "SCENARIOS",
+    "ActuatorParams",
+    "FaultSchedule",
+    "InvalidArgument",
+    "LoadParams",
+    "NumericsParams",
+    "RiserParams",
+    "SimulationDiverged",
+    "Simulator",
+    "TaskSettings",
+    "build_config",
+    "evaluate",
+    "register_envs",
+]
 
 register_envs()
 

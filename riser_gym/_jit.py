@@ -91,9 +91,13 @@ def _cache_dir() -> str | None:
             return str(chain[-1])
     if not reasons:
         reasons.append(f"NUMBA_CACHE_DIR={os.environ.get('NUMBA_CACHE_DIR')!r} is not an absolute path")
-    warnings.warn("riser_gym: numba caching is off (every new process compiles the kernel again); no "
-                  f"private cache folder: {'; '.join(reasons)}. Set NUMBA_CACHE_DIR to an absolute "
-                  "folder that only you can write.", RuntimeWarning, stacklevel=2)
+    warnings.warn(
+        "riser_gym: numba caching is off (every new process compiles the kernel again); no "
+        f"private cache folder: {'; '.join(reasons)}. Set NUMBA_CACHE_DIR to an absolute "
+        "folder that only you can write.",
+        RuntimeWarning,
+        stacklevel=2,
+    )
     return None
 
 

@@ -55,7 +55,7 @@ def _level_index(a, u_min, rho):
         j = 1
     while j > 1 and u_min * r ** (j - 1) >= a:
         j -= 1
-    while u_min * r ** j < a:
+    while u_min * r**j < a:
         j += 1
     return j
 
@@ -191,6 +191,7 @@ def actuate_batch(commands, t, P, info, force):
 
 # ---- Python components over the same functions --------------------------------------------
 
+
 class Saturation:
     """Stateless hard saturation with bound ``u_M`` [N]."""
 
@@ -253,16 +254,24 @@ class Fault:
 
     stateful = False
 
-    def __init__(self, u_h: float = 0.7, u_f: float = 100.0,
-                 u_h_schedule: FaultSchedule | None = None, u_f_schedule: FaultSchedule | None = None):
+    def __init__(
+        self,
+        u_h: float = 0.7,
+        u_f: float = 100.0,
+        u_h_schedule: FaultSchedule | None = None,
+        u_f_schedule: FaultSchedule | None = None,
+    ):
         ensure_cache()
-        p = ActuatorParams(u_h=u_h, u_f=u_f,
-                           u_h_schedule=u_h_schedule or FaultSchedule.always(),
-                           u_f_schedule=u_f_schedule or FaultSchedule.always())
+        p = ActuatorParams(
+            u_h=u_h,
+            u_f=u_f,
+            u_h_schedule=u_h_schedule or FaultSchedule.always(),
+            u_f_schedule=u_f_schedule or FaultSchedule.always(),
+        )
         self.u_h, self.u_f = p.u_h[0], p.u_f[0]
         self._row = np.zeros(2 * W.size)
-        pack_schedule(p.u_h_schedule[0], self._row[:W.size])
-        pack_schedule(p.u_f_schedule[0], self._row[W.size:])
+        pack_schedule(p.u_h_schedule[0], self._row[: W.size])
+        pack_schedule(p.u_f_schedule[0], self._row[W.size :])
 
     def __call__(self, u: float, t: float) -> float:
         uh_on = schedule_active(t, self._row, 0)

@@ -30,7 +30,9 @@ def _figure_path(out: str) -> Path | None:
         return None
     path = Path(out)
     if path.is_dir():
-        raise ValueError(f"--out {out} is a folder; allowed: a figure file path such as {path / 'simulation.png'}")
+        raise ValueError(
+            f"--out {out} is a folder; allowed: a figure file path such as {path / 'simulation.png'}"
+        )
     if path.suffix.lower() not in (".png", ".pdf", ".svg"):
         raise ValueError(f"--out {out} has no figure suffix; allowed: a path ending in .png, .pdf or .svg")
     _writable_parent(path, "--out")
@@ -57,7 +59,9 @@ def _simulate_policy(a, overrides):
 
     base = {"scenario": a.scenario, "episode_seconds": a.seconds}
     if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
-        env = gym.make("RiserVessel-v0", **{"include_action": True, **base, **overrides})  # as the benchmark's
+        env = gym.make(
+            "RiserVessel-v0", **{"include_action": True, **base, **overrides}
+        )  # as the benchmark's
         return load_controller(a.controller, PlantInfo.from_env(env)), env
     if a.controller in CONTROLLERS or a.controller == "ftc-table1":
         env = gym.make("RiserVessel-v0", **base, **overrides)
@@ -93,13 +97,19 @@ def cmd_simulate(a):
     traj = rollout(policy, env, seed=a.seed)
     m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
     peak = np.abs(traj.x[:, :, :]).max(axis=(0, 2))
-    print(f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, omega {traj.omega.tolist()}, "
-          f"{traj.t[-1]:.1f} s{' (terminated)' if traj.terminated else ''}")
+    print(
+        f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, omega {traj.omega.tolist()}, "
+        f"{traj.t[-1]:.1f} s{' (terminated)' if traj.terminated else ''}"
+    )
     print(f"  peak deflection   f {peak[0]:.3f} m   g {peak[1]:.3f} m   h {peak[2]:.3f} m")
-    print(f"  RMS over riser, t >= {min(100.0, a.seconds / 2):g} s: f {m['rms_f']:.3f} m   "
-          f"g {m['rms_g']:.3f} m   h {m['rms_h']:.3f} m")
-    print(f"  control effort    {m['control_energy']:.3e} N^2 s, peak |u_d|/u_M {m['peak_u_over_uM']:.2f}, "
-          f"saturated {100 * m['saturation_fraction']:.1f} % of samples")
+    print(
+        f"  RMS over riser, t >= {min(100.0, a.seconds / 2):g} s: f {m['rms_f']:.3f} m   "
+        f"g {m['rms_g']:.3f} m   h {m['rms_h']:.3f} m"
+    )
+    print(
+        f"  control effort    {m['control_energy']:.3e} N^2 s, peak |u_d|/u_M {m['peak_u_over_uM']:.2f}, "
+        f"saturated {100 * m['saturation_fraction']:.1f} % of samples"
+    )
     print(f"  quantizer events  {traj.events.tolist()} ({m['quantizer_events_per_s']:.2f} /s)")
     print(f"  episode return    {m['return']:.1f}")
     if figure is not None:
@@ -130,9 +140,20 @@ def cmd_benchmark(a):
     try:
         from agents.benchmark import benchmark
 
-        benchmark(a.out, controllers=ctrls, scenarios=scen, seeds=a.seeds, episode_seconds=a.seconds,
-                  workers=a.workers, quick=a.quick, progress=not a.no_progress, resume=a.resume, force=a.force,
-                  backend=a.backend, address=a.address)
+        benchmark(
+            a.out,
+            controllers=ctrls,
+            scenarios=scen,
+            seeds=a.seeds,
+            episode_seconds=a.seconds,
+            workers=a.workers,
+            quick=a.quick,
+            progress=not a.no_progress,
+            resume=a.resume,
+            force=a.force,
+            backend=a.backend,
+            address=a.address,
+        )
     except KeyboardInterrupt as e:
         msg = str(e) if type(e).__name__ == "BenchmarkInterrupted" else "interrupted before any episode ran"
         print(f"riser-gym: {msg}", file=sys.stderr)
@@ -145,24 +166,51 @@ def cmd_sweep(a):
     from agents.sweep import parse_grid, parse_seeds, sweep
 
     try:
-        sweep(a.out, algo=a.algo, seeds=parse_seeds(a.seeds), grid=parse_grid(a.set), timesteps=a.timesteps,
-              eval_seeds=a.eval_seeds, eval_scenario=a.eval_scenario, eval_seconds=a.eval_seconds,
-              metric=a.metric, workers=a.workers, address=a.address, resume=a.resume, force=a.force)
+        sweep(
+            a.out,
+            algo=a.algo,
+            seeds=parse_seeds(a.seeds),
+            grid=parse_grid(a.set),
+            timesteps=a.timesteps,
+            eval_seeds=a.eval_seeds,
+            eval_scenario=a.eval_scenario,
+            eval_seconds=a.eval_seconds,
+            metric=a.metric,
+            workers=a.workers,
+            address=a.address,
+            resume=a.resume,
+            force=a.force,
+        )
     except KeyboardInterrupt:
-        print(f"riser-gym: sweep interrupted; resume with: riser-gym sweep --resume --out {a.out}", file=sys.stderr)
+        print(
+            f"riser-gym: sweep interrupted; resume with: riser-gym sweep --resume --out {a.out}",
+            file=sys.stderr,
+        )
         raise SystemExit(130) from None
 
 
 def cmd_dataset(a):
     from agents.dataset import make_dataset
 
-    ds = make_dataset(a.controller, a.scenario, episodes=a.episodes, episode_seconds=a.seconds, seed=a.seed,
-                      noise=a.noise, dataset_id=a.id, out=a.out, ref_episodes=a.ref_episodes, force=a.force,
-                      progress=not a.no_progress)
+    ds = make_dataset(
+        a.controller,
+        a.scenario,
+        episodes=a.episodes,
+        episode_seconds=a.seconds,
+        seed=a.seed,
+        noise=a.noise,
+        dataset_id=a.id,
+        out=a.out,
+        ref_episodes=a.ref_episodes,
+        force=a.force,
+        progress=not a.no_progress,
+    )
     meta = ds.storage.metadata
-    print(f"wrote Minari dataset {meta['dataset_id']} ({ds.total_episodes} episodes, {ds.total_steps} steps) in "
-          f"{ds.spec.data_path}; ref_min_score {meta['ref_min_score']:.1f} (ZeroControl), ref_max_score "
-          f"{meta['ref_max_score']:.1f}; load it with minari.load_dataset({meta['dataset_id']!r})")
+    print(
+        f"wrote Minari dataset {meta['dataset_id']} ({ds.total_episodes} episodes, {ds.total_steps} steps) in "
+        f"{ds.spec.data_path}; ref_min_score {meta['ref_min_score']:.1f} (ZeroControl), ref_max_score "
+        f"{meta['ref_max_score']:.1f}; load it with minari.load_dataset({meta['dataset_id']!r})"
+    )
 
 
 def cmd_train(a):
@@ -181,12 +229,28 @@ def cmd_train(a):
     if isinstance(a.resume, str) and a.out and Path(a.out) != Path(a.resume):
         raise ValueError(f"--out {a.out} and --resume {a.resume} name different runs; give one of them")
     try:
-        out = train(a.algo, out=run, timesteps=a.timesteps, seed=a.seed, config=a.config, env_kwargs=ekw,
-                    n_envs=a.n_envs, eval_freq=a.eval_freq, checkpoint_freq=a.checkpoint_freq,
-                    tensorboard=a.tensorboard, resume=resume, force=a.force, progress=not a.no_progress)
+        out = train(
+            a.algo,
+            out=run,
+            timesteps=a.timesteps,
+            seed=a.seed,
+            config=a.config,
+            env_kwargs=ekw,
+            n_envs=a.n_envs,
+            eval_freq=a.eval_freq,
+            checkpoint_freq=a.checkpoint_freq,
+            tensorboard=a.tensorboard,
+            resume=resume,
+            force=a.force,
+            progress=not a.no_progress,
+        )
     except TrainingInterrupted as e:
-        print(f"riser-gym: training interrupted at step {e.timesteps}; saved {e.run} (loadable); "
-              f"resume with: riser-gym train --resume {e.run}", file=sys.stderr, flush=True)
+        print(
+            f"riser-gym: training interrupted at step {e.timesteps}; saved {e.run} (loadable); "
+            f"resume with: riser-gym train --resume {e.run}",
+            file=sys.stderr,
+            flush=True,
+        )
         raise SystemExit(130) from None
     print(f"saved {out}/policy.safetensors, normalization.json, config.json, curve.png")
 
@@ -240,9 +304,11 @@ def _suite_names() -> list[str]:
     return list(BENCHMARK_SUITE)
 
 
-CONTROLLER_HELP = ("a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
-                   "ppo_sign, sac_sign), a run folder given as a path (./run, runs/ppo) or your own controller "
-                   "as module:attr (imports that module)")
+CONTROLLER_HELP = (
+    "a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
+    "ppo_sign, sac_sign), a run folder given as a path (./run, runs/ppo) or your own controller "
+    "as module:attr (imports that module)"
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -253,17 +319,32 @@ def build_parser() -> argparse.ArgumentParser:
         return sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter, **kw)
 
     scen = _scenario_names()
-    s = command("simulate", "run one episode with a controller, print a summary, write a figure (and a video)")
-    s.add_argument("--scenario", default="paper", choices=scen, metavar="NAME", help=f"one of {', '.join(scen)}")
+    s = command(
+        "simulate", "run one episode with a controller, print a summary, write a figure (and a video)"
+    )
+    s.add_argument(
+        "--scenario", default="paper", choices=scen, metavar="NAME", help=f"one of {', '.join(scen)}"
+    )
     s.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
     s.add_argument("--seed", type=int, default=0, help="reset seed (draws omega's sign in 'paper')")
     s.add_argument("--seconds", type=float, default=200.0, help="episode length [s]")
     s.add_argument("--out", default="simulation.png", help="figure file (.png, .pdf or .svg; '' for none)")
-    s.add_argument("--video", default=None, metavar="FILE.mp4",
-                   help="also write a video of the episode (needs pip install -e '.[video]')")
-    s.add_argument("--video-every", type=int, default=2, metavar="K", help="draw every K-th step in the video")
-    s.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None,
-                   help="env keyword overrides, e.g. T=8.11e7 'omega=(-1,1,1)' (values as Python literals)")
+    s.add_argument(
+        "--video",
+        default=None,
+        metavar="FILE.mp4",
+        help="also write a video of the episode (needs pip install -e '.[video]')",
+    )
+    s.add_argument(
+        "--video-every", type=int, default=2, metavar="K", help="draw every K-th step in the video"
+    )
+    s.add_argument(
+        "--set",
+        nargs="*",
+        metavar="KEY=VALUE",
+        default=None,
+        help="env keyword overrides, e.g. T=8.11e7 'omega=(-1,1,1)' (values as Python literals)",
+    )
     s.set_defaults(fn=cmd_simulate)
 
     f = command("figures", "reproduce the paper's Figs. 3-14 for this model as PNG files")
@@ -272,58 +353,122 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(fn=cmd_figures)
 
     b = command("benchmark", "learned vs Nussbaum control over the scenario suite (resumable)")
-    b.add_argument("--out", default="benchmark_results", help="output folder (refused if it holds results, "
-                   "unless --resume or --force)")
-    b.add_argument("--controllers", default=None, metavar="LIST",
-                   help="comma list, each " + CONTROLLER_HELP + " (default: zero,pd,ftc,ppo,sac,ppo_sign,"
-                   "sac_sign,ppo_known)")
-    b.add_argument("--scenarios", default=None, metavar="LIST",
-                   help="comma list of suite scenarios (default: all of them): "
-                   + ", ".join(_suite_names()).replace("%", "%%"))
-    b.add_argument("--seeds", type=int, default=None, help="seeds per scenario and controller: 0..N-1, randomised scenarios from 1e8 (default 10)")
+    b.add_argument(
+        "--out",
+        default="benchmark_results",
+        help="output folder (refused if it holds results, unless --resume or --force)",
+    )
+    b.add_argument(
+        "--controllers",
+        default=None,
+        metavar="LIST",
+        help="comma list, each " + CONTROLLER_HELP + " (default: zero,pd,ftc,ppo,sac,ppo_sign,"
+        "sac_sign,ppo_known)",
+    )
+    b.add_argument(
+        "--scenarios",
+        default=None,
+        metavar="LIST",
+        help="comma list of suite scenarios (default: all of them): "
+        + ", ".join(_suite_names()).replace("%", "%%"),
+    )
+    b.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="seeds per scenario and controller: 0..N-1, randomised scenarios from 1e8 (default 10)",
+    )
     b.add_argument("--seconds", type=float, default=None, help="episode length [s] (default 200)")
-    b.add_argument("--workers", type=int, default=None,
-                   help="processes, or local Ray CPUs (default: min(2, CPU count); on a Ray cluster: all episodes "
-                   "in flight)")
-    b.add_argument("--backend", choices=["process", "ray"], default="process",
-                   help="where the episodes run: a local process pool, or Ray tasks (the same episodes.csv; "
-                   "needs pip install -e '.[ray]')")
-    b.add_argument("--address", default=None, metavar="ADDR",
-                   help="with --backend ray: the Ray cluster to run on (auto, HOST:6379 or ray://HOST:10001; "
-                   "default: an embedded local Ray)")
+    b.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="processes, or local Ray CPUs (default: min(2, CPU count); on a Ray cluster: all episodes "
+        "in flight)",
+    )
+    b.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="where the episodes run: a local process pool, or Ray tasks (the same episodes.csv; "
+        "needs pip install -e '.[ray]')",
+    )
+    b.add_argument(
+        "--address",
+        default=None,
+        metavar="ADDR",
+        help="with --backend ray: the Ray cluster to run on (auto, HOST:6379 or ray://HOST:10001; "
+        "default: an embedded local Ray)",
+    )
     b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s episodes (a smoke run)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = b.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true",
-                   help="finish the interrupted run in --out (settings from its run.json)")
-    g.add_argument("--force", action="store_true",
-                   help="delete the benchmark's own files in --out first (other files stay)")
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the interrupted run in --out (settings from its run.json)",
+    )
+    g.add_argument(
+        "--force",
+        action="store_true",
+        help="delete the benchmark's own files in --out first (other files stay)",
+    )
     b.set_defaults(fn=cmd_benchmark)
 
-    t = command("train", "train PPO or SAC (Stable-Baselines3) on the batched env; Ctrl-C saves a resumable run")
-    t.add_argument("--algo", choices=["ppo", "sac"], default=None, help="algorithm (default ppo; a resumed run: its own)")
-    t.add_argument("--scenario", default=None, choices=scen, metavar="NAME",
-                   help=f"training scenario (default: agents/configs/env.yml, 'paper'): {', '.join(scen)}")
-    t.add_argument("--timesteps", type=float, default=None,
-                   help="the run's total steps (default: n_timesteps of the YAML; resumed: the run's budget)")
+    t = command(
+        "train", "train PPO or SAC (Stable-Baselines3) on the batched env; Ctrl-C saves a resumable run"
+    )
+    t.add_argument(
+        "--algo", choices=["ppo", "sac"], default=None, help="algorithm (default ppo; a resumed run: its own)"
+    )
+    t.add_argument(
+        "--scenario",
+        default=None,
+        choices=scen,
+        metavar="NAME",
+        help=f"training scenario (default: agents/configs/env.yml, 'paper'): {', '.join(scen)}",
+    )
+    t.add_argument(
+        "--timesteps",
+        type=float,
+        default=None,
+        help="the run's total steps (default: n_timesteps of the YAML; resumed: the run's budget)",
+    )
     t.add_argument("--config", default=None, help="rl-zoo3 YAML (default agents/configs/<algo>.yml)")
     t.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: n_envs of the YAML)")
     t.add_argument("--seed", type=int, default=None, help="training seed (default 0)")
     t.add_argument("--out", default=None, help="run folder (default runs/<algo>)")
-    t.add_argument("--eval-freq", type=int, default=None, help="steps between evaluations (default 50000; 0: none)")
-    t.add_argument("--checkpoint-freq", type=int, default=None,
-                   help="steps between checkpoints (default 200000; 0: none)")
+    t.add_argument(
+        "--eval-freq", type=int, default=None, help="steps between evaluations (default 50000; 0: none)"
+    )
+    t.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=None,
+        help="steps between checkpoints (default 200000; 0: none)",
+    )
     t.add_argument("--tensorboard", default=None, help="TensorBoard log folder (needs tensorboard installed)")
-    t.add_argument("--resume", nargs="?", const=True, default=None, metavar="RUN",
-                   help="continue the run in RUN (or --out): its latest state, with its own settings")
+    t.add_argument(
+        "--resume",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="RUN",
+        help="continue the run in RUN (or --out): its latest state, with its own settings",
+    )
     t.add_argument("--force", action="store_true", help="delete the results of a run already in --out first")
     t.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None, help="env keyword overrides")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(fn=cmd_train)
 
-    e = command("train-sign", "train the sign estimator that lifts a known-direction policy to any direction "
-                              "(DAgger; agents/sign_adaptive.py)")
-    e.add_argument("--base", default="ppo_known", help="known-direction agent: shipped name or run folder path")
+    e = command(
+        "train-sign",
+        "train the sign estimator that lifts a known-direction policy to any direction "
+        "(DAgger; agents/sign_adaptive.py)",
+    )
+    e.add_argument(
+        "--base", default="ppo_known", help="known-direction agent: shipped name or run folder path"
+    )
     e.add_argument("--out", default="runs/sign_adaptive", help="output folder")
     e.add_argument("--iterations", type=int, default=4, help="DAgger rounds")
     e.add_argument("--n-envs", type=int, default=64, help="episodes per round")
@@ -331,52 +476,98 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--force", action="store_true", help="delete the results already in --out first")
     e.set_defaults(fn=cmd_train_sign)
 
-    c = command("convert-run", "convert a legacy pickle-based run folder (model.zip, vecnormalize.pkl) to "
-                               "the safe format")
+    c = command(
+        "convert-run",
+        "convert a legacy pickle-based run folder (model.zip, vecnormalize.pkl) to the safe format",
+    )
     c.add_argument("run", metavar="LEGACY_DIR", help="the legacy run folder")
     c.add_argument("--out", required=True, metavar="NEW_DIR", help="new folder for the converted run")
-    c.add_argument("--trust-pickle", action="store_true",
-                   help="required: reading the legacy files unpickles them, which can run code from that folder")
+    c.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="required: reading the legacy files unpickles them, which can run code from that folder",
+    )
     c.set_defaults(fn=cmd_convert_run)
 
-    w = command("sweep", "train over seeds and hyperparameters with Ray Tune, evaluate each run with the "
-                         "benchmark's metrics (resumable; needs pip install -e '.[ray]')")
+    w = command(
+        "sweep",
+        "train over seeds and hyperparameters with Ray Tune, evaluate each run with the "
+        "benchmark's metrics (resumable; needs pip install -e '.[ray]')",
+    )
     w.add_argument("--algo", choices=["ppo", "sac"], default="ppo", help="algorithm")
     w.add_argument("--seeds", default="0", metavar="LIST", help="training seeds: 0-9, 0,3,7 or 2 (one seed)")
-    w.add_argument("--set", nargs="*", metavar="KEY=V1,V2", default=None,
-                   help="hyperparameter grid, e.g. lr=1e-4,3e-4 n_steps=256 (lr: learning_rate; any key of the "
-                   "algorithm's YAML or SB3 constructor, and n_envs)")
-    w.add_argument("--timesteps", type=float, default=None, help="each run's total steps (default: the YAML's)")
-    w.add_argument("--eval-seeds", type=int, default=3,
-                   help="evaluation episodes per run, reset seeds 20000.. (disjoint from the training and benchmark seeds)")
-    w.add_argument("--eval-scenario", default="paper", metavar="NAME", help="suite scenario of the evaluation")
+    w.add_argument(
+        "--set",
+        nargs="*",
+        metavar="KEY=V1,V2",
+        default=None,
+        help="hyperparameter grid, e.g. lr=1e-4,3e-4 n_steps=256 (lr: learning_rate; any key of the "
+        "algorithm's YAML or SB3 constructor, and n_envs)",
+    )
+    w.add_argument(
+        "--timesteps", type=float, default=None, help="each run's total steps (default: the YAML's)"
+    )
+    w.add_argument(
+        "--eval-seeds",
+        type=int,
+        default=3,
+        help="evaluation episodes per run, reset seeds 20000.. (disjoint from the training and benchmark seeds)",
+    )
+    w.add_argument(
+        "--eval-scenario", default="paper", metavar="NAME", help="suite scenario of the evaluation"
+    )
     w.add_argument("--eval-seconds", type=float, default=200.0, help="evaluation episode length [s]")
-    w.add_argument("--metric", default="return", help="benchmark metric that picks the best config (return: "
-                   "highest; any other, e.g. rms_f: lowest)")
+    w.add_argument(
+        "--metric",
+        default="return",
+        help="benchmark metric that picks the best config (return: highest; any other, e.g. rms_f: lowest)",
+    )
     w.add_argument("--workers", type=int, default=None, help="trials at once (default: min(2, CPU count))")
-    w.add_argument("--address", default=None, metavar="ADDR", help="a Ray cluster (default: an embedded local Ray)")
-    w.add_argument("--out", default="sweeps/ppo", help="sweep folder: trials/<trial>/ run folders, results.csv, "
-                   "summary.md, best_config.json")
+    w.add_argument(
+        "--address", default=None, metavar="ADDR", help="a Ray cluster (default: an embedded local Ray)"
+    )
+    w.add_argument(
+        "--out",
+        default="sweeps/ppo",
+        help="sweep folder: trials/<trial>/ run folders, results.csv, summary.md, best_config.json",
+    )
     g = w.add_mutually_exclusive_group()
-    g.add_argument("--resume", action="store_true", help="finish the interrupted sweep in --out (finished trials "
-                   "are kept, interrupted runs continue from their last state)")
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the interrupted sweep in --out (finished trials "
+        "are kept, interrupted runs continue from their last state)",
+    )
     g.add_argument("--force", action="store_true", help="delete the sweep's own files in --out first")
     w.set_defaults(fn=cmd_sweep)
 
-    d = command("dataset", "record roll-outs of a controller as a Minari offline-RL dataset (needs pip install "
-                           "-e '.[dataset]')")
+    d = command(
+        "dataset",
+        "record roll-outs of a controller as a Minari offline-RL dataset (needs pip install -e '.[dataset]')",
+    )
     d.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
-    d.add_argument("--scenario", default="paper", metavar="NAME",
-                   help="suite scenario: " + ", ".join(_suite_names()).replace("%", "%%"))
+    d.add_argument(
+        "--scenario",
+        default="paper",
+        metavar="NAME",
+        help="suite scenario: " + ", ".join(_suite_names()).replace("%", "%%"),
+    )
     d.add_argument("--episodes", type=int, default=10, help="episodes to record")
     d.add_argument("--seconds", type=float, default=200.0, help="episode length [s]")
     d.add_argument("--seed", type=int, default=0, help="episode i is reset with seed SEED + i")
-    d.add_argument("--noise", type=float, default=0.0, help="std of Gaussian action noise (action units, [-1, 1] box)")
-    d.add_argument("--ref-episodes", type=int, default=3,
-                   help="episodes per controller for ref_min_score (ZeroControl) and ref_max_score (best shipped)")
+    d.add_argument(
+        "--noise", type=float, default=0.0, help="std of Gaussian action noise (action units, [-1, 1] box)"
+    )
+    d.add_argument(
+        "--ref-episodes",
+        type=int,
+        default=3,
+        help="episodes per controller for ref_min_score (ZeroControl) and ref_max_score (best shipped)",
+    )
     d.add_argument("--id", default=None, help="Minari dataset id (default riser/<scenario>/<controller>-v0)")
-    d.add_argument("--out", default=None, help="datasets folder (sets MINARI_DATASETS_PATH; default "
-                   "~/.minari/datasets)")
+    d.add_argument(
+        "--out", default=None, help="datasets folder (sets MINARI_DATASETS_PATH; default ~/.minari/datasets)"
+    )
     d.add_argument("--force", action="store_true", help="replace a dataset with the same id")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(fn=cmd_dataset)

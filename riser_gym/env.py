@@ -45,8 +45,9 @@ def checked_actions(action, shape) -> np.ndarray:
 
 def not_finite(action) -> ValueError:
     """The error for an action the kernel refused (NaN or inf); the state was left untouched."""
-    return InvalidArgument(f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite "
-                           "values in [-1, 1]")
+    return InvalidArgument(
+        f"action={np.asarray(action).tolist()} contains NaN or inf; allowed: finite values in [-1, 1]"
+    )
 
 
 def checked_seed(seed, name: str = "seed"):
@@ -73,11 +74,13 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
             f"the initial state needs {need:.3g} Verlet substeps per control period (stability bound "
             f"omega_max = {w:.3g} rad/s from T={riser.T:g}, EA={riser.EA:g}, EI={riser.EI:g}, m={riser.m:g}, "
             f"M={riser.M:g}, n_cells={n.n_cells}); allowed: at most max_substeps={n.max_substeps} (lower "
-            "the stiffness, n_cells or control_period, or raise max_substeps up to 100000)")
+            "the stiffness, n_cells or control_period, or raise max_substeps up to 100000)"
+        )
 
 
-def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator,
-               check_only: bool = False) -> dict | None:
+def reset_slot(
+    sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator, check_only: bool = False
+) -> dict | None:
     """Draw env b's episode from ``rng`` and set its parameters and initial state.
 
     Everything is drawn and checked before env b changes: on an error (a randomised draw outside
@@ -193,14 +196,26 @@ class RiserVesselEnv(gym.Env):
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
-    def __init__(self, scenario: str = "paper", n_cells: int = 20, control_period: float = 0.06,
-                 episode_seconds: float = 200.0, observation: str = "boundary",
-                 render_mode: str | None = None, **kwargs):
+    def __init__(
+        self,
+        scenario: str = "paper",
+        n_cells: int = 20,
+        control_period: float = 0.06,
+        episode_seconds: float = 200.0,
+        observation: str = "boundary",
+        render_mode: str | None = None,
+        **kwargs,
+    ):
         if render_mode is not None:
             choice("render_mode", render_mode, self.metadata["render_modes"])
-        self.config: EnvConfig = build_config(scenario, observation=observation,
-                                              episode_seconds=episode_seconds, n_cells=n_cells,
-                                              control_period=control_period, **kwargs)
+        self.config: EnvConfig = build_config(
+            scenario,
+            observation=observation,
+            episode_seconds=episode_seconds,
+            n_cells=n_cells,
+            control_period=control_period,
+            **kwargs,
+        )
         self.render_mode = render_mode
         cfg = self.config
         self.sim = Simulator(1, cfg.numerics, cfg.task, episode_steps=cfg.max_episode_steps)
@@ -267,8 +282,11 @@ class RiserVesselEnv(gym.Env):
         from riser_gym.render import RiserRenderer
 
         if self._renderer is None:
-            self._renderer = RiserRenderer(human=self.render_mode == "human", label=self.config.scenario,
-                                           t_span=self.config.episode_seconds)
+            self._renderer = RiserRenderer(
+                human=self.render_mode == "human",
+                label=self.config.scenario,
+                t_span=self.config.episode_seconds,
+            )
         return self._renderer.draw(self.sim, 0)
 
     def close(self):

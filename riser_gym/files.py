@@ -24,8 +24,9 @@ class OutputExists(ValueError):
 
 def _no_symlink(path: Path, what: str) -> None:
     if path.is_symlink():
-        raise ValueError(f"{what} {path} is a symlink; riser-gym does not write through symlinks "
-                         "(give the real folder)")
+        raise ValueError(
+            f"{what} {path} is a symlink; riser-gym does not write through symlinks (give the real folder)"
+        )
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:
@@ -77,8 +78,14 @@ def save_figure(fig, path: str | Path, **kwargs) -> Path:
     return atomic_write(path, buf.getvalue())
 
 
-def prepare_out_dir(out: str | Path, *, resume: bool = False, force: bool = False,
-                    outputs: Iterable[str] = (), what: str = "--out") -> Path:
+def prepare_out_dir(
+    out: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    outputs: Iterable[str] = (),
+    what: str = "--out",
+) -> Path:
     """Create or check an output folder before a long job writes to it.
 
     A folder that holds files is refused (:class:`OutputExists`) unless ``resume`` (keep them) or
@@ -106,8 +113,10 @@ def prepare_out_dir(out: str | Path, *, resume: bool = False, force: bool = Fals
                     p.unlink()
         return out
     if any(out.iterdir()):
-        raise OutputExists(f"{what} {out} already holds files; pass --resume to continue that run or "
-                           "--force to replace its results")
+        raise OutputExists(
+            f"{what} {out} already holds files; pass --resume to continue that run or "
+            "--force to replace its results"
+        )
     return out
 
 

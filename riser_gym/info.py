@@ -90,8 +90,10 @@ def single_builder(level: str = "standard") -> Callable[[np.ndarray], tuple[dict
     step's reward and the steps since the reset. Generated from :data:`KEYS` as one dict display,
     because it runs at every env step."""
     items = ", ".join(f"{k.name!r}: {_single_expr(k)}" for k in keys(level))
-    src = (f"def build(row):\n    c = row.copy()\n    s = c[:{Y.N_SCALARS}].tolist()\n"
-           f"    return {{{items}}}, s[{Y.I.reward}], int(s[{Y.I.steps}])\n")
+    src = (
+        f"def build(row):\n    c = row.copy()\n    s = c[:{Y.N_SCALARS}].tolist()\n"
+        f"    return {{{items}}}, s[{Y.I.reward}], int(s[{Y.I.steps}])\n"
+    )
     namespace: dict = {}
     exec(compile(src, f"<riser_gym.info {level}>", "exec"), namespace)  # our own table, no user input
     build = namespace["build"]

@@ -25,8 +25,8 @@ from riser_gym.task import end_of_step, observe, summarize
 def views(S, b):
     """x, v, F (3, N+1), the load cache G (2, N+1) and the info block of env b (views of S[b])."""
     n1 = (S.shape[1] - N_INFO) // 11
-    X = S[b, :11 * n1].reshape((11, n1))  # one reshape; row slices of it are cheap
-    return X[0:3], X[3:6], X[6:9], X[9:11], S[b, 11 * n1:11 * n1 + N_INFO]
+    X = S[b, : 11 * n1].reshape((11, n1))  # one reshape; row slices of it are cheap
+    return X[0:3], X[3:6], X[6:9], X[9:11], S[b, 11 * n1 : 11 * n1 + N_INFO]
 
 
 @njit
@@ -59,13 +59,16 @@ def step_env(S, params, commands, obs, b, scratch):
     n1 = (S.shape[1] - N_INFO) // 11
     L = 3 * n1
     N = n1 - 1
-    backup = scratch[0, :3 * L]
+    backup = scratch[0, : 3 * L]
     x, v, F, G, info = views(S, b)
     p = params[b]
     t = info[I.t]
-    force = (actuate(commands[b, 0], t, p, 0, info), actuate(commands[b, 1], t, p, 1, info),
-             actuate(commands[b, 2], t, p, 2, info))
-    backup[:] = S[b, :3 * L]
+    force = (
+        actuate(commands[b, 0], t, p, 0, info),
+        actuate(commands[b, 1], t, p, 1, info),
+        actuate(commands[b, 2], t, p, 2, info),
+    )
+    backup[:] = S[b, : 3 * L]
     if info[I.load_t] != t:  # cache invalid (NaN) or stale
         distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1])
     ns = substeps_for(math.sqrt(info[I.w2]), p)  # bound of the current state (end of last step)
@@ -80,10 +83,9 @@ def step_env(S, params, commands, obs, b, scratch):
     else:  # too stiff to integrate within the cap: a divergence, the state is not advanced
         st, amax = DIVERGED, 0.0
     if st != OK:
-        S[b, :3 * L] = backup
+        S[b, : 3 * L] = backup
         info[I.load_t] = t
-        V, info[I.w2] = internal_forces(x, N, p[P.dz], p[P.T], p[P.EA], p[P.EI], F, p[P.m],
-                                        p[P.M], True)
+        V, info[I.w2] = internal_forces(x, N, p[P.dz], p[P.T], p[P.EA], p[P.EI], F, p[P.m], p[P.M], True)
     else:
         G[0, :] = g1
         G[1, :] = gh1

@@ -41,23 +41,43 @@ _NOT_COLUMNS = {"n_cells"}
 #: columns computed from the records (and the env) when a row is packed
 DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps")
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
-ACTUATOR_FIELDS = ("u_M", "quantize", "rho", "u_min", "u_h", "u_f", "omega", "omega_flip_time", "action_scale")
+ACTUATOR_FIELDS = (
+    "u_M",
+    "quantize",
+    "rho",
+    "u_min",
+    "u_h",
+    "u_f",
+    "omega",
+    "omega_flip_time",
+    "action_scale",
+)
 #: a schedule block: (t_on, t_off) x max_windows, then these
 SCHEDULE_FIELDS = ("n_windows", "period", "on_time", "start")
 #: info block entries and their sizes, in block order
 INFO_FIELDS = (
     # scalars first (the single env reads them in one conversion)
-    ("t", 1), ("energy", 1), ("max_deflection", 1),
+    ("t", 1),
+    ("energy", 1),
+    ("max_deflection", 1),
     ("reward", 1),  # the step's reward, the termination cost of an early end included
-    ("reward_riser", 1), ("reward_top", 1), ("reward_effort", 1),
+    ("reward_riser", 1),
+    ("reward_top", 1),
+    ("reward_effort", 1),
     ("steps", 1),  # control steps since the reset
-    ("status", 1), ("substeps", 1),
+    ("status", 1),
+    ("substeps", 1),
     ("load_t", 1),  # time of the cached loads G (NaN: recompute)
     ("w2", 1),  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
     ("last", 15),  # 5 x 3, rows LAST: commanded, saturated, quantized, applied, force [N]
-    ("fault_active", 6), ("omega", 3),  # u_h and u_f schedule flags (3 + 3), omega(t)
-    ("events", 3), ("saturated", 3), ("top", 3), ("qcode", 3),
-    ("fault_u_h", 3), ("fault_u_f", 3),  # effectiveness u_h(t) (1: healthy), bias u_f(t) [N]
+    ("fault_active", 6),
+    ("omega", 3),  # u_h and u_f schedule flags (3 + 3), omega(t)
+    ("events", 3),
+    ("saturated", 3),
+    ("top", 3),
+    ("qcode", 3),
+    ("fault_u_h", 3),
+    ("fault_u_f", 3),  # effectiveness u_h(t) (1: healthy), bias u_f(t) [N]
 )
 #: the leading scalar entries
 N_SCALARS = 10
@@ -76,12 +96,16 @@ _COLUMNS = _scalar_columns()
 P = namedtuple("ParamColumns", _COLUMNS)(*range(len(_COLUMNS)))
 #: actuator block: ``p[A.base + A.stride * d + A.<field>]``
 A = namedtuple("ActuatorColumns", ("base", "stride", *ACTUATOR_FIELDS))(
-    len(_COLUMNS), len(ACTUATOR_FIELDS), *range(len(ACTUATOR_FIELDS)))
+    len(_COLUMNS), len(ACTUATOR_FIELDS), *range(len(ACTUATOR_FIELDS))
+)
 _MAXW = FaultSchedule.MAX_WINDOWS
 #: schedule blocks: ``p[W.base + W.size * (3 * kind + d) + ...]``; windows first, then SCHEDULE_FIELDS
 W = namedtuple("ScheduleColumns", ("base", "size", "max_windows", *SCHEDULE_FIELDS))(
-    A.base + 3 * A.stride, 2 * _MAXW + len(SCHEDULE_FIELDS), _MAXW,
-    *range(2 * _MAXW, 2 * _MAXW + len(SCHEDULE_FIELDS)))
+    A.base + 3 * A.stride,
+    2 * _MAXW + len(SCHEDULE_FIELDS),
+    _MAXW,
+    *range(2 * _MAXW, 2 * _MAXW + len(SCHEDULE_FIELDS)),
+)
 N_PARAM = W.base + 6 * W.size
 
 _offsets, _o = [], 0
@@ -108,6 +132,7 @@ def info_slice(name: str) -> slice:
 
 # ---- packing ---------------------------------------------------------------------------------------
 
+
 def pack_schedule(s: FaultSchedule, out) -> None:
     """Write one schedule into its ``W.size`` block."""
     out[:] = 0.0
@@ -121,19 +146,36 @@ def pack_schedule(s: FaultSchedule, out) -> None:
 def pack_actuators(p: ActuatorParams, omega, action_scale, row) -> None:
     """Write the actuator columns and fault schedules of one env into its P row."""
     for d in range(3):
-        values = {"u_M": p.u_M[d], "quantize": float(p.quantize), "rho": p.rho, "u_min": p.u_min,
-                  "u_h": p.u_h[d], "u_f": p.u_f[d], "omega": omega[d], "omega_flip_time": p.omega_flip_time[d],
-                  "action_scale": action_scale[d]}
+        values = {
+            "u_M": p.u_M[d],
+            "quantize": float(p.quantize),
+            "rho": p.rho,
+            "u_min": p.u_min,
+            "u_h": p.u_h[d],
+            "u_f": p.u_f[d],
+            "omega": omega[d],
+            "omega_flip_time": p.omega_flip_time[d],
+            "action_scale": action_scale[d],
+        }
         a0 = A.base + A.stride * d
         for name in ACTUATOR_FIELDS:
             row[a0 + getattr(A, name)] = values[name]
         for kind, sched in enumerate((p.u_h_schedule[d], p.u_f_schedule[d])):
             base = W.base + W.size * (3 * kind + d)
-            pack_schedule(sched, row[base:base + W.size])
+            pack_schedule(sched, row[base : base + W.size])
 
 
-def pack_params(row, riser: RiserParams, loads: LoadParams, numerics: NumericsParams, task: TaskSettings,
-                actuators: ActuatorParams, omega, action_scale, episode_steps: int = 0) -> None:
+def pack_params(
+    row,
+    riser: RiserParams,
+    loads: LoadParams,
+    numerics: NumericsParams,
+    task: TaskSettings,
+    actuators: ActuatorParams,
+    omega,
+    action_scale,
+    episode_steps: int = 0,
+) -> None:
     """Write one env's parameters into its P row: every scalar record field, the derived columns,
     the actuator chain (``omega``: the drawn gain per direction; ``action_scale`` [N])."""
     for rec in (riser, numerics, loads, task):
@@ -158,23 +200,46 @@ def unpack_params(row, n_cells: int) -> dict:
             if f.name in _NOT_COLUMNS:
                 continue
             v = row[getattr(P, f.name)]
-            kw[f.name] = bool(v) if isinstance(f.default, bool) else (int(v) if isinstance(f.default, int) else float(v))
+            kw[f.name] = (
+                bool(v)
+                if isinstance(f.default, bool)
+                else (int(v) if isinstance(f.default, int) else float(v))
+            )
         return rec(**kw, **extra)
 
     def schedule(kind, d):
-        b = row[W.base + W.size * (3 * kind + d):][:W.size]
+        b = row[W.base + W.size * (3 * kind + d) :][: W.size]
         n = int(b[W.n_windows])
-        return FaultSchedule(windows=tuple((float(b[2 * k]), float(b[2 * k + 1])) for k in range(n)),
-                             period=float(b[W.period]), on_time=float(b[W.on_time]), start=float(b[W.start]))
+        return FaultSchedule(
+            windows=tuple((float(b[2 * k]), float(b[2 * k + 1])) for k in range(n)),
+            period=float(b[W.period]),
+            on_time=float(b[W.on_time]),
+            start=float(b[W.start]),
+        )
 
-    per = {name: tuple(float(row[A.base + A.stride * d + getattr(A, name)]) for d in range(3))
-           for name in ACTUATOR_FIELDS}
-    act = ActuatorParams(u_M=per["u_M"], quantize=bool(per["quantize"][0]), rho=per["rho"][0],
-                         u_min=per["u_min"][0], u_h=per["u_h"], u_f=per["u_f"], omega=per["omega"],
-                         omega_flip_time=per["omega_flip_time"],
-                         u_h_schedule=tuple(schedule(0, d) for d in range(3)),
-                         u_f_schedule=tuple(schedule(1, d) for d in range(3)))
-    return {"riser": scalars(RiserParams), "loads": scalars(LoadParams),
-            "numerics": scalars(NumericsParams, n_cells=n_cells), "task": scalars(TaskSettings),
-            "actuators": act, "omega": per["omega"], "action_scale": per["action_scale"],
-            "episode_steps": int(row[P.episode_steps])}
+    per = {
+        name: tuple(float(row[A.base + A.stride * d + getattr(A, name)]) for d in range(3))
+        for name in ACTUATOR_FIELDS
+    }
+    act = ActuatorParams(
+        u_M=per["u_M"],
+        quantize=bool(per["quantize"][0]),
+        rho=per["rho"][0],
+        u_min=per["u_min"][0],
+        u_h=per["u_h"],
+        u_f=per["u_f"],
+        omega=per["omega"],
+        omega_flip_time=per["omega_flip_time"],
+        u_h_schedule=tuple(schedule(0, d) for d in range(3)),
+        u_f_schedule=tuple(schedule(1, d) for d in range(3)),
+    )
+    return {
+        "riser": scalars(RiserParams),
+        "loads": scalars(LoadParams),
+        "numerics": scalars(NumericsParams, n_cells=n_cells),
+        "task": scalars(TaskSettings),
+        "actuators": act,
+        "omega": per["omega"],
+        "action_scale": per["action_scale"],
+        "episode_steps": int(row[P.episode_steps]),
+    }

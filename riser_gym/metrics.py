@@ -40,7 +40,9 @@ class Trajectory:
     omega: np.ndarray
 
 
-def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int = 1, **env_kwargs) -> Trajectory:
+def rollout(
+    policy, env: gym.Env | None = None, seed: int = 0, record_every: int = 1, **env_kwargs
+) -> Trajectory:
     """Run one episode of ``policy`` (anything with ``predict``) and record it."""
     own = env is None
     if own:
@@ -49,8 +51,10 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
     obs, info = env.reset(seed=seed)
     if hasattr(policy, "reset"):
         policy.reset()
-    rec = {k: [] for k in ("t", "x", "u_desired", "u_command", "u_saturated", "u_quantized", "u_applied",
-                           "reward")}
+    rec = {
+        k: []
+        for k in ("t", "x", "u_desired", "u_command", "u_saturated", "u_quantized", "u_applied", "reward")
+    }
     state, start = None, np.ones(1, bool)
     step = 0
     terminated = diverged = False
@@ -72,16 +76,25 @@ def rollout(policy, env: gym.Env | None = None, seed: int = 0, record_every: int
             diverged = info["diverged"]
             break
     cfg = env.unwrapped.config
-    traj = Trajectory(**{k: np.asarray(v) for k, v in rec.items()}, events=sim.events[0],
-                      saturated=sim.saturated[0], z=sim.z(0), u_M=np.asarray(cfg.actuators.u_M),
-                      control_period=cfg.numerics.control_period, terminated=bool(terminated),
-                      diverged=bool(diverged), omega=np.asarray(env.unwrapped.episode_params["omega"]))
+    traj = Trajectory(
+        **{k: np.asarray(v) for k, v in rec.items()},
+        events=sim.events[0],
+        saturated=sim.saturated[0],
+        z=sim.z(0),
+        u_M=np.asarray(cfg.actuators.u_M),
+        control_period=cfg.numerics.control_period,
+        terminated=bool(terminated),
+        diverged=bool(diverged),
+        omega=np.asarray(env.unwrapped.episode_params["omega"]),
+    )
     if own:
         env.close()
     return traj
 
 
-def riser_rms(traj: Trajectory, t0: float = 100.0, t1: float = np.inf, about_mean: bool = False) -> np.ndarray:
+def riser_rms(
+    traj: Trajectory, t0: float = 100.0, t1: float = np.inf, about_mean: bool = False
+) -> np.ndarray:
     """RMS deflection over the riser and over t in [t0, t1] per direction (f, g, h) [m].
 
     ``about_mean=True`` subtracts each node's time mean first: the vibration part only.
@@ -126,11 +139,15 @@ def episode_metrics(traj: Trajectory, t0: float = 100.0) -> dict:
     duration = traj.t[-1] if len(traj.t) else 0.0
     uM = np.where(np.isfinite(traj.u_M), traj.u_M, np.nan)
     return {
-        "rms_f": rms[0], "rms_g": rms[1], "rms_h": rms[2],
-        "vib_rms_f": vib[0], "vib_rms_g": vib[1], "vib_rms_h": vib[2],
+        "rms_f": rms[0],
+        "rms_g": rms[1],
+        "rms_h": rms[2],
+        "vib_rms_f": vib[0],
+        "vib_rms_g": vib[1],
+        "vib_rms_h": vib[2],
         "peak_top_after_t0": top_peak,
         "settling_time": settling_time(traj),
-        "control_energy": float(np.sum(traj.u_applied ** 2) * dt),
+        "control_energy": float(np.sum(traj.u_applied**2) * dt),
         "peak_u_over_uM": float(np.nanmax(np.abs(traj.u_desired) / uM)),
         "saturation_fraction": float(np.mean(np.abs(traj.u_command) >= uM)),
         "quantizer_events_per_s": float(np.sum(traj.events) / max(duration, dt)),

@@ -20,10 +20,16 @@ import numpy as np
 DIRECTIONS = ("f", "g", "h")
 #: the boundary quantities of one direction, in order, and the scale each is divided by
 QUANTITIES = ("displacement", "slope", "velocity", "slope_rate")
-SCALES = {"displacement": "x_scale", "slope": "x_scale / l", "velocity": "v_scale", "slope_rate": "v_scale / l"}
+SCALES = {
+    "displacement": "x_scale",
+    "slope": "x_scale / l",
+    "velocity": "v_scale",
+    "slope_rate": "v_scale / l",
+}
 #: offsets: value q of direction d at ``O.stride * d + O.<q>``; the boundary part has ``O.boundary`` values
 O = namedtuple("ObservationOffsets", (*QUANTITIES, "stride", "boundary"))(
-    *range(len(QUANTITIES)), len(QUANTITIES), len(QUANTITIES) * len(DIRECTIONS))
+    *range(len(QUANTITIES)), len(QUANTITIES), len(QUANTITIES) * len(DIRECTIONS)
+)
 N_BOUNDARY = O.boundary
 N_ACTION = 3
 
@@ -54,8 +60,12 @@ def decode(obs, x_scale: float, v_scale: float, l: float) -> dict[str, np.ndarra
     (..., 3) too when ``obs`` has exactly the boundary values plus the action."""
     obs = np.asarray(obs, dtype=np.float64)
     b = obs[..., :N_BOUNDARY].reshape(obs.shape[:-1] + (len(DIRECTIONS), O.stride))
-    out = {"displacement": b[..., O.displacement] * x_scale, "slope": b[..., O.slope] * x_scale / l,
-           "velocity": b[..., O.velocity] * v_scale, "slope_rate": b[..., O.slope_rate] * v_scale / l}
+    out = {
+        "displacement": b[..., O.displacement] * x_scale,
+        "slope": b[..., O.slope] * x_scale / l,
+        "velocity": b[..., O.velocity] * v_scale,
+        "slope_rate": b[..., O.slope_rate] * v_scale / l,
+    }
     if obs.shape[-1] == N_BOUNDARY + N_ACTION:
         out["action"] = obs[..., N_BOUNDARY:]
     return out
@@ -65,7 +75,10 @@ def swap_fg(n_cells: int = 20, full: bool = False, include_action: bool = False)
     """The permutation of observation indices that exchanges the directions f and g."""
     perm = np.arange(size(n_cells, full, include_action))
     for q in QUANTITIES:
-        perm[boundary_index(q, "f")], perm[boundary_index(q, "g")] = boundary_index(q, "g"), boundary_index(q, "f")
+        perm[boundary_index(q, "f")], perm[boundary_index(q, "g")] = (
+            boundary_index(q, "g"),
+            boundary_index(q, "f"),
+        )
     o = N_BOUNDARY
     if full:
         for block in range(2):  # displacements, velocities: f block then g block of n_cells each

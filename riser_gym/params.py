@@ -64,13 +64,18 @@ def _check_number(name: str, value: Any, allowed: str, ok) -> float:
 def bounded(name: str, value: Any, lo: float, hi: float, lo_open=False, hi_open=False, unit="") -> float:
     """A real number in the interval [lo, hi] (ends open as asked); InvalidArgument otherwise."""
     allowed = f"a real number in {_interval(lo, hi, lo_open, hi_open)}{' ' + unit if unit else ''}"
-    return _check_number(name, value, allowed, lambda x: (lo < x if lo_open else lo <= x)
-                         and (x < hi if hi_open else x <= hi))
+    return _check_number(
+        name, value, allowed, lambda x: (lo < x if lo_open else lo <= x) and (x < hi if hi_open else x <= hi)
+    )
 
 
 def integer(name: str, value: Any, lo: int, hi: int) -> int:
     """An int (Python or numpy, not bool) in [lo, hi]; InvalidArgument otherwise."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+    if (
+        isinstance(value, (bool, np.bool_))
+        or not isinstance(value, (int, np.integer))
+        or not lo <= value <= hi
+    ):
         raise InvalidArgument(f"{name}={value!r} is invalid; allowed: an integer in [{lo}, {hi}]")
     return int(value)
 
@@ -97,8 +102,9 @@ def triple(name: str, value: Any, check) -> tuple:
         value = (value, value, value)
     value = tuple(value)
     if len(value) != 3:
-        raise InvalidArgument(f"{name}={value!r} has {len(value)} entries; allowed: a real number or 3 of "
-                              "them (f, g, h)")
+        raise InvalidArgument(
+            f"{name}={value!r} has {len(value)} entries; allowed: a real number or 3 of them (f, g, h)"
+        )
     return tuple(check(f"{name}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -120,9 +126,7 @@ class Record:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(kwargs) - names)
         if unknown:
-            raise ValueError(
-                f"unknown {cls.__name__} field(s) {unknown}; allowed: {sorted(names)}"
-            )
+            raise ValueError(f"unknown {cls.__name__} field(s) {unknown}; allowed: {sorted(names)}")
         return cls(**kwargs)
 
     def replace(self, **kwargs):
@@ -162,8 +166,15 @@ class RiserParams(Record):
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]): physical riser-vessel systems the kernel can
     #: integrate; combinations too stiff for the substep cap are refused at reset
-    LIMITS = {"l": (1.0, 1e5), "m": (1e-2, 1e6), "M": (1e-3, 1e12), "T": (1e-3, 1e12),
-              "EI": (1e-3, 1e13), "EA": (1e-3, 1e13), "c": (0.0, 1e8)}
+    LIMITS = {
+        "l": (1.0, 1e5),
+        "m": (1e-2, 1e6),
+        "M": (1e-3, 1e12),
+        "T": (1e-3, 1e12),
+        "EI": (1e-3, 1e13),
+        "EA": (1e-3, 1e13),
+        "c": (0.0, 1e8),
+    }
 
 
 @dataclass(frozen=True)
@@ -224,11 +235,25 @@ class LoadParams(Record):
             _set(self, name, flag(name, getattr(self, name)))
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]) [SI units]
-    LIMITS = {"rho_s": (1e-3, 1e5), "C_D": (0.0, 100.0), "C_L": (0.0, 100.0), "D": (1e-3, 100.0),
-              "U_bar": (0.0, 100.0), "U_amp": (0.0, 100.0), "omega_c": (0.0, 1e4), "St": (1e-3, 10.0),
-              "A_D_ratio": (0.0, 100.0), "alpha0": (-1e6, 1e6), "beta0": (-1e6, 1e6),
-              "Theta_fg_mean": (-1e12, 1e12), "Theta_fg_amp": (-1e12, 1e12), "Theta_fg_freq": (-1e4, 1e4),
-              "Theta_h_mean": (-1e12, 1e12), "Theta_h_amp": (-1e12, 1e12), "Theta_h_freq": (-1e4, 1e4)}
+    LIMITS = {
+        "rho_s": (1e-3, 1e5),
+        "C_D": (0.0, 100.0),
+        "C_L": (0.0, 100.0),
+        "D": (1e-3, 100.0),
+        "U_bar": (0.0, 100.0),
+        "U_amp": (0.0, 100.0),
+        "omega_c": (0.0, 1e4),
+        "St": (1e-3, 10.0),
+        "A_D_ratio": (0.0, 100.0),
+        "alpha0": (-1e6, 1e6),
+        "beta0": (-1e6, 1e6),
+        "Theta_fg_mean": (-1e12, 1e12),
+        "Theta_fg_amp": (-1e12, 1e12),
+        "Theta_fg_freq": (-1e4, 1e4),
+        "Theta_h_mean": (-1e12, 1e12),
+        "Theta_h_amp": (-1e12, 1e12),
+        "Theta_h_freq": (-1e4, 1e4),
+    }
 
     @classmethod
     def none(cls) -> LoadParams:
@@ -261,8 +286,11 @@ class NumericsParams(Record):
         _bounds(self, self.LIMITS)
 
     MAX_CELLS = 1000
-    LIMITS = {"control_period": (1e-4, 10.0), "cfl_safety": (0.0, 1.0, True, True),
-              "divergence_bound": (1e-3, 1e6)}
+    LIMITS = {
+        "control_period": (1e-4, 10.0),
+        "cfl_safety": (0.0, 1.0, True, True),
+        "divergence_bound": (1e-3, 1e6),
+    }
 
 
 @dataclass(frozen=True)
@@ -289,11 +317,14 @@ class FaultSchedule(Record):
 
     def __post_init__(self):
         try:
-            wins = tuple((real_number("windows t_on", a), real_number("windows t_off", b))
-                         for a, b in self.windows)
+            wins = tuple(
+                (real_number("windows t_on", a), real_number("windows t_off", b)) for a, b in self.windows
+            )
         except (TypeError, ValueError):
-            raise InvalidArgument(f"windows={self.windows!r} is invalid; allowed: a sequence of "
-                                  "(t_on, t_off) pairs of real numbers") from None
+            raise InvalidArgument(
+                f"windows={self.windows!r} is invalid; allowed: a sequence of "
+                "(t_on, t_off) pairs of real numbers"
+            ) from None
         if len(wins) > self.MAX_WINDOWS:
             raise ValueError(f"windows has {len(wins)} entries; allowed: at most {self.MAX_WINDOWS}")
         wins = tuple(sorted(wins))
@@ -302,7 +333,8 @@ class FaultSchedule(Record):
                 raise ValueError(f"windows[{i}]=({a}, {b}) is invalid; allowed: 0 <= t_on < t_off")
             if i and a < wins[i - 1][1]:
                 raise ValueError(
-                    f"windows {wins[i - 1]} and {(a, b)} overlap; allowed: non-overlapping windows")
+                    f"windows {wins[i - 1]} and {(a, b)} overlap; allowed: non-overlapping windows"
+                )
         object.__setattr__(self, "windows", wins)
         _set(self, "period", bounded("period", self.period, 0.0, 1e9))
         _set(self, "start", bounded("start", self.start, 0.0, 1e9))
@@ -374,8 +406,20 @@ class ActuatorParams(Record):
     omega_flip_time: Any = math.inf
 
     def __post_init__(self):
-        _set(self, "u_M", triple("u_M", self.u_M, lambda n, v: _check_number(
-            n, v, "a real number in (0, 1e12] or inf (no saturation)", lambda x: 0 < x <= 1e12 or x == math.inf)))
+        _set(
+            self,
+            "u_M",
+            triple(
+                "u_M",
+                self.u_M,
+                lambda n, v: _check_number(
+                    n,
+                    v,
+                    "a real number in (0, 1e12] or inf (no saturation)",
+                    lambda x: 0 < x <= 1e12 or x == math.inf,
+                ),
+            ),
+        )
         _set(self, "quantize", flag("quantize", self.quantize))
         _set(self, "rho", bounded("rho", self.rho, 1e-3, 0.999))
         _set(self, "u_min", bounded("u_min", self.u_min, 1e-3, 1e12, unit="N"))
@@ -384,10 +428,31 @@ class ActuatorParams(Record):
         _set(self, "u_h_schedule", _schedules("u_h_schedule", self.u_h_schedule))
         _set(self, "u_f_schedule", _schedules("u_f_schedule", self.u_f_schedule))
         if self.omega is not None:
-            _set(self, "omega", triple("omega", self.omega, lambda n, v: _check_number(
-                n, v, "a nonzero real number with 1e-6 <= |omega| <= 1e6", lambda x: 1e-6 <= abs(x) <= 1e6)))
-        _set(self, "omega_flip_time", triple("omega_flip_time", self.omega_flip_time, lambda n, v: _check_number(
-            n, v, "a real number in [0, 1e9] or inf (never)", lambda x: 0 <= x <= 1e9 or x == math.inf)))
+            _set(
+                self,
+                "omega",
+                triple(
+                    "omega",
+                    self.omega,
+                    lambda n, v: _check_number(
+                        n,
+                        v,
+                        "a nonzero real number with 1e-6 <= |omega| <= 1e6",
+                        lambda x: 1e-6 <= abs(x) <= 1e6,
+                    ),
+                ),
+            )
+        _set(
+            self,
+            "omega_flip_time",
+            triple(
+                "omega_flip_time",
+                self.omega_flip_time,
+                lambda n, v: _check_number(
+                    n, v, "a real number in [0, 1e9] or inf (never)", lambda x: 0 <= x <= 1e9 or x == math.inf
+                ),
+            ),
+        )
 
     @property
     def delta(self) -> float:
@@ -396,8 +461,14 @@ class ActuatorParams(Record):
     @classmethod
     def ideal(cls, u_M=math.inf):
         """No saturation (unless u_M given), no quantizer, no faults, omega = +1."""
-        return cls(u_M=u_M, quantize=False, u_h=1.0, u_f=0.0,
-                   u_h_schedule=FaultSchedule.never(), u_f_schedule=FaultSchedule.never())
+        return cls(
+            u_M=u_M,
+            quantize=False,
+            u_h=1.0,
+            u_f=0.0,
+            u_h_schedule=FaultSchedule.never(),
+            u_f_schedule=FaultSchedule.never(),
+        )
 
 
 @dataclass(frozen=True)
@@ -432,5 +503,12 @@ class TaskSettings(Record):
             _set(self, name, flag(name, getattr(self, name)))
 
     #: accepted ranges (lo, hi): with them every reward and termination cost is finite
-    LIMITS = {"x_scale": (1e-3, 1e3), "v_scale": (1e-3, 1e3), "w_riser": (0.0, 1e6), "w_top": (0.0, 1e6),
-              "w_effort": (0.0, 1e6), "max_displacement": (1e-3, 1e6), "obs_bound": (1e-3, 1e6)}
+    LIMITS = {
+        "x_scale": (1e-3, 1e3),
+        "v_scale": (1e-3, 1e3),
+        "w_riser": (0.0, 1e6),
+        "w_top": (0.0, 1e6),
+        "w_effort": (0.0, 1e6),
+        "max_displacement": (1e-3, 1e6),
+        "obs_bound": (1e-3, 1e6),
+    }

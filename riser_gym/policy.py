@@ -37,9 +37,15 @@ class PlantInfo:
     @classmethod
     def from_env(cls, env) -> PlantInfo:
         cfg = env.unwrapped.config if hasattr(env, "unwrapped") else env.config
-        return cls(l=cfg.riser.l, M=cfg.riser.M, u_M=tuple(cfg.actuators.u_M),
-                   action_scale=tuple(cfg.action_scale), x_scale=cfg.task.x_scale,
-                   v_scale=cfg.task.v_scale, control_period=cfg.numerics.control_period)
+        return cls(
+            l=cfg.riser.l,
+            M=cfg.riser.M,
+            u_M=tuple(cfg.actuators.u_M),
+            action_scale=tuple(cfg.action_scale),
+            x_scale=cfg.task.x_scale,
+            v_scale=cfg.task.v_scale,
+            control_period=cfg.numerics.control_period,
+        )
 
     def measurements(self, obs):
         """(x_l, x'_l, v_l) [m, -, m/s], each (n, 3), from the scaled boundary observation."""
@@ -126,8 +132,10 @@ def import_object(path: str):
     Any failure is a :class:`ValueError` with a one-line message.
     """
     if not is_import_path(path):
-        raise ValueError(f"controller {path!r} is not an import path; allowed: 'module:attr', e.g. "
-                         "'mypkg.controllers:make_policy'")
+        raise ValueError(
+            f"controller {path!r} is not an import path; allowed: 'module:attr', e.g. "
+            "'mypkg.controllers:make_policy'"
+        )
     mod_name, attr = path.split(":")
     try:
         obj = _import(mod_name)
@@ -135,12 +143,14 @@ def import_object(path: str):
         hint = ""
         if e.name and mod_name.split(".")[0] == e.name.split(".")[0]:
             hint = f"; is its folder on PYTHONPATH? (e.g. PYTHONPATH={Path.cwd()})"
-        raise ValueError(f"controller {path!r}: module {mod_name!r} cannot be imported "
-                         f"(ModuleNotFoundError: {e}){hint}") from None
+        raise ValueError(
+            f"controller {path!r}: module {mod_name!r} cannot be imported (ModuleNotFoundError: {e}){hint}"
+        ) from None
     except Exception as e:  # the user's module failed while it ran
         msg = str(e).splitlines()[0] if str(e) else ""
-        raise ValueError(f"controller {path!r}: importing module {mod_name!r} failed "
-                         f"({type(e).__name__}: {msg})") from None
+        raise ValueError(
+            f"controller {path!r}: importing module {mod_name!r} failed ({type(e).__name__}: {msg})"
+        ) from None
     for part in attr.split("."):
         if not hasattr(obj, part):
             raise ValueError(f"controller {path!r}: module {mod_name!r} has no attribute {attr!r}")
@@ -183,16 +193,22 @@ def make_policy(obj, plant=None, what: str | None = None):
             policy = obj(plant)
         except Exception as e:
             msg = str(e).splitlines()[0] if str(e) else ""
-            raise ValueError(f"controller {what}: calling the factory with the plant information failed "
-                             f"({type(e).__name__}: {msg})") from None
+            raise ValueError(
+                f"controller {what}: calling the factory with the plant information failed "
+                f"({type(e).__name__}: {msg})"
+            ) from None
         if not callable(getattr(policy, "predict", None)):
-            raise ValueError(f"controller {what}: the factory returned {type(policy).__name__}, which has no "
-                             "predict(obs, state=None, episode_start=None, deterministic=True) method")
+            raise ValueError(
+                f"controller {what}: the factory returned {type(policy).__name__}, which has no "
+                "predict(obs, state=None, episode_start=None, deterministic=True) method"
+            )
         return policy
     if not callable(getattr(obj, "predict", None)):
-        raise ValueError(f"controller {what}: {type(obj).__name__} has no predict(obs, state=None, "
-                         "episode_start=None, deterministic=True) method and is not a factory (a callable "
-                         "taking the plant information)")
+        raise ValueError(
+            f"controller {what}: {type(obj).__name__} has no predict(obs, state=None, "
+            "episode_start=None, deterministic=True) method and is not a factory (a callable "
+            "taking the plant information)"
+        )
     return obj
 
 

@@ -77,7 +77,9 @@ class _Limit:
 
 def headless_reason() -> str | None:
     """Why a matplotlib window cannot appear here, or None when one can."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
         return "neither DISPLAY nor WAYLAND_DISPLAY is set (no display)"
     import matplotlib
 
@@ -101,9 +103,12 @@ def _warn_headless(reason: str):
     if _HUMAN_WARNED:
         return
     _HUMAN_WARNED = True
-    warnings.warn(f"render_mode='human' shows nothing: {reason}. Use render_mode='rgb_array' and "
-                  "riser_gym.render.write_video (or record_episode) to save a video instead.",
-                  UserWarning, stacklevel=4)
+    warnings.warn(
+        f"render_mode='human' shows nothing: {reason}. Use render_mode='rgb_array' and "
+        "riser_gym.render.write_video (or record_episode) to save a video instead.",
+        UserWarning,
+        stacklevel=4,
+    )
 
 
 class RiserRenderer:
@@ -118,8 +123,14 @@ class RiserRenderer:
         t_span: the history panel's time range [s] (e.g. the episode length); None: it grows.
     """
 
-    def __init__(self, human: bool = False, size=(9.6, 5.4), dpi=100, label: str | None = None,
-                 t_span: float | None = None):
+    def __init__(
+        self,
+        human: bool = False,
+        size=(9.6, 5.4),
+        dpi=100,
+        label: str | None = None,
+        t_span: float | None = None,
+    ):
         self.human = bool(human)
         self.label = label
         self.t_span = t_span
@@ -149,8 +160,17 @@ class RiserRenderer:
     # ---- figure, built once ---------------------------------------------------------------
     def _build(self):
         fig = self.fig
-        gs = fig.add_gridspec(2, 4, width_ratios=[1.0, 0.55, 1.15, 1.15], left=0.07, right=0.985,
-                              bottom=0.1, top=0.9, wspace=0.42, hspace=0.42)
+        gs = fig.add_gridspec(
+            2,
+            4,
+            width_ratios=[1.0, 0.55, 1.15, 1.15],
+            left=0.07,
+            right=0.985,
+            bottom=0.1,
+            top=0.9,
+            wspace=0.42,
+            hspace=0.42,
+        )
         self.ax_side = fig.add_subplot(gs[:, 0])
         self.ax_h = fig.add_subplot(gs[:, 1], sharey=self.ax_side)
         self.ax_top = fig.add_subplot(gs[0, 2])
@@ -200,10 +220,18 @@ class RiserRenderer:
         ax = self.ax_u
         xs = np.arange(3)
         ax.axhline(0.0, color="0.3", lw=0.8)
-        self.bar_cmd = ax.bar(xs - 0.19, np.zeros(3), 0.36, color="0.78", edgecolor="0.4",
-                              lw=0.8, label="commanded").patches
-        self.bar_app = ax.bar(xs + 0.19, np.zeros(3), 0.36, color=list(_COLORS.values()),
-                              edgecolor="0.2", lw=0.8, label="applied").patches
+        self.bar_cmd = ax.bar(
+            xs - 0.19, np.zeros(3), 0.36, color="0.78", edgecolor="0.4", lw=0.8, label="commanded"
+        ).patches
+        self.bar_app = ax.bar(
+            xs + 0.19,
+            np.zeros(3),
+            0.36,
+            color=list(_COLORS.values()),
+            edgecolor="0.2",
+            lw=0.8,
+            label="applied",
+        ).patches
         for p in (*self.bar_cmd, *self.bar_app):
             p.set_animated(True)
             anim.append(p)
@@ -212,8 +240,15 @@ class RiserRenderer:
         ax.set_xlim(-0.6, 2.6)
         ax.set_title("force [MN]", fontsize=9)
         self.ln_um[0].set_label("\u00b1u_M")
-        ax.legend(loc="upper center", fontsize=6.5, handlelength=1.0, framealpha=0.8, ncol=3,
-                  columnspacing=0.8, borderaxespad=0.2)
+        ax.legend(
+            loc="upper center",
+            fontsize=6.5,
+            handlelength=1.0,
+            framealpha=0.8,
+            ncol=3,
+            columnspacing=0.8,
+            borderaxespad=0.2,
+        )
         # history of the top displacements
         ax = self.ax_hist
         ax.axhline(0.0, color="0.75", lw=0.8, ls="--", zorder=0)
@@ -221,15 +256,21 @@ class RiserRenderer:
         self.ln_flip = line(ax, [], [], color="tab:purple", lw=1.0, ls=":", label="\u03c9 sign change")
         ax.set_xlabel("t [s]", labelpad=1)
         ax.set_ylabel("top [m]")
-        ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=7, ncol=4, handlelength=1.5,
-                  frameon=False, borderaxespad=0.1)
+        ax.legend(
+            loc="lower right",
+            bbox_to_anchor=(1.0, 1.0),
+            fontsize=7,
+            ncol=4,
+            handlelength=1.5,
+            frameon=False,
+            borderaxespad=0.1,
+        )
         ax.set_title("top displacements", fontsize=9, loc="left")
         for a in (self.ax_side, self.ax_h, self.ax_top, self.ax_u, self.ax_hist):
             a.tick_params(labelsize=7.5)
             a.xaxis.label.set_size(8.5)
             a.yaxis.label.set_size(8.5)
-        self.txt_head = fig.text(0.012, 0.975, "", fontsize=10, va="top", family="monospace",
-                                 animated=True)
+        self.txt_head = fig.text(0.012, 0.975, "", fontsize=10, va="top", family="monospace", animated=True)
         anim.append(self.txt_head)
         # the state changes rarely: a static text, its changes redraw the figure
         self.txt_state = fig.text(0.988, 0.975, "", fontsize=10, va="top", ha="right", family="monospace")
@@ -378,9 +419,17 @@ class RiserRenderer:
 
         head = f"t = {t:6.1f} s"
         self.txt_head.set_text(f"{self.label}   {head}" if self.label else head)
-        state = ("\u03c9(t) = " + _triple(omega, "{:+.2g}")
-                 + "   fault: u_h = " + _triple(uh_val, "{:.2f}") + _flags(fault[0])
-                 + "  u_f = " + _triple(uf_val, "{:.3g}") + " N" + _flags(fault[1]))
+        state = (
+            "\u03c9(t) = "
+            + _triple(omega, "{:+.2g}")
+            + "   fault: u_h = "
+            + _triple(uh_val, "{:.2f}")
+            + _flags(fault[0])
+            + "  u_f = "
+            + _triple(uf_val, "{:.3g}")
+            + " N"
+            + _flags(fault[1])
+        )
         status = int(sim.status[b])
         if status != Y.OK:
             state += "   " + ("UNSAFE" if status == Y.UNSAFE else "DIVERGED")
@@ -438,8 +487,10 @@ def _imageio():
         import imageio.v2 as iio
         import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary imageio writes videos with)
     except ImportError as e:
-        raise ImportError(f"writing videos needs imageio and imageio-ffmpeg ({e}); install them with "
-                          'pip install "riser-gym[video]"') from e
+        raise ImportError(
+            f"writing videos needs imageio and imageio-ffmpeg ({e}); install them with "
+            'pip install "riser-gym[video]"'
+        ) from e
     return iio
 
 
@@ -466,8 +517,9 @@ def write_video(frames, path, fps: float = 30, macro_block_size: int = 2, **kwar
     if path.parent != Path(""):
         path.parent.mkdir(parents=True, exist_ok=True)
     n = 0
-    with iio.get_writer(path, format="FFMPEG", mode="I", fps=fps, macro_block_size=macro_block_size,
-                        **kwargs) as w:
+    with iio.get_writer(
+        path, format="FFMPEG", mode="I", fps=fps, macro_block_size=macro_block_size, **kwargs
+    ) as w:
         for frame in _chain(first, it):
             w.append_data(np.asarray(frame))
             n += 1
@@ -479,8 +531,15 @@ def _chain(first, rest):
     yield from rest
 
 
-def record_episode(env, policy, path, seed: int | None = 0, every: int = 1, fps: float | None = None,
-                   max_steps: int | None = None) -> dict:
+def record_episode(
+    env,
+    policy,
+    path,
+    seed: int | None = 0,
+    every: int = 1,
+    fps: float | None = None,
+    max_steps: int | None = None,
+) -> dict:
     """Roll out ``policy`` for one episode of ``env`` and write every ``every``-th frame to ``path``.
 
     Args:
@@ -504,14 +563,23 @@ def record_episode(env, policy, path, seed: int | None = 0, every: int = 1, fps:
     if every < 1:
         raise ValueError(f"every must be a positive integer, got {every}")
     if getattr(env, "render_mode", None) != "rgb_array":
-        raise ValueError("record_episode needs an env made with render_mode='rgb_array', got "
-                         f"render_mode={getattr(env, 'render_mode', None)!r}")
+        raise ValueError(
+            "record_episode needs an env made with render_mode='rgb_array', got "
+            f"render_mode={getattr(env, 'render_mode', None)!r}"
+        )
     _imageio()  # fail before the rollout when the video extra is missing
     if fps is None:
         fps = (getattr(env, "metadata", None) or {}).get("render_fps") or 30
     predict = getattr(policy, "predict", None)
-    out = {"path": str(path), "frames": 0, "steps": 0, "return": 0.0, "terminated": False,
-           "truncated": False, "t": 0.0}
+    out = {
+        "path": str(path),
+        "frames": 0,
+        "steps": 0,
+        "return": 0.0,
+        "terminated": False,
+        "truncated": False,
+        "t": 0.0,
+    }
 
     def frames():
         obs, info = env.reset(seed=seed)

@@ -46,53 +46,111 @@ class Scenario:
 
 _NO_FAULT = dict(u_h=1.0, u_f=0.0, u_h_schedule=FaultSchedule.never(), u_f_schedule=FaultSchedule.never())
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in [
-    Scenario("paper", "The paper's Section IV: current, vortex shedding and vessel disturbances; "
-             "u_h = 0.7 and u_f = 100 N from t = 0; quantizer rho = 0.6, u_min = 2e3 N; u_M = 2e6 N; "
-             "sign of omega drawn at reset (unknown control direction).", dict(omega=None)),
-    Scenario("nominal", "Paper loads, quantizer and saturation; no faults; omega = +1.",
-             dict(_NO_FAULT, omega=(1.0, 1.0, 1.0))),
-    Scenario("free", "No loads, no faults, no saturation, no quantizer, omega = +1 (for verification); "
-             "action_scale = 2e6 N.",
-             dict(_NO_FAULT, omega=(1.0, 1.0, 1.0), u_M=math.inf, quantize=False, distributed=False,
-                  vessel=False, action_scale=2.0e6)),
-    Scenario("sign_flip", "Paper, with omega = +1 reversing to -1 at t = 100 s (an aging amplifier).",
-             dict(omega=(1.0, 1.0, 1.0), omega_flip_time=100.0)),
-    Scenario("intermittent_fault", "Paper, but the loss of effectiveness (u_h = 0.3) switches on and "
-             "off: on for 10 s in every 20 s (the paper's open problem, Remark 5).",
-             dict(omega=None, u_h=0.3, u_h_schedule=FaultSchedule.intermittent(period=20.0, on_time=10.0))),
-    Scenario("stuck_actuator", "Paper, with the f-direction actuator stuck (u_h = 0: only the 100 N "
-             "bias passes) from t = 50 s.",
-             dict(omega=None, u_h=(0.0, 0.7, 0.7),
-                  u_h_schedule=(FaultSchedule.onset(50.0), FaultSchedule.always(), FaultSchedule.always()))),
-    Scenario("coarse_quantizer", "Paper, with a coarse quantizer: rho = 0.2 (delta = 0.67), u_min = 2e4 N.",
-             dict(omega=None, rho=0.2, u_min=2.0e4)),
-    Scenario("tight_saturation", "Paper, with u_M = 3e5 N per direction (action_scale follows u_M).",
-             dict(omega=None, u_M=3.0e5)),
-    Scenario("strong_current", "Paper, with a 3 m/s mean current (2.25x the drag) and U' = 0.5 m/s.",
-             dict(omega=None, U_bar=3.0, U_amp=0.5)),
-]}
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in [
+        Scenario(
+            "paper",
+            "The paper's Section IV: current, vortex shedding and vessel disturbances; "
+            "u_h = 0.7 and u_f = 100 N from t = 0; quantizer rho = 0.6, u_min = 2e3 N; u_M = 2e6 N; "
+            "sign of omega drawn at reset (unknown control direction).",
+            dict(omega=None),
+        ),
+        Scenario(
+            "nominal",
+            "Paper loads, quantizer and saturation; no faults; omega = +1.",
+            dict(_NO_FAULT, omega=(1.0, 1.0, 1.0)),
+        ),
+        Scenario(
+            "free",
+            "No loads, no faults, no saturation, no quantizer, omega = +1 (for verification); "
+            "action_scale = 2e6 N.",
+            dict(
+                _NO_FAULT,
+                omega=(1.0, 1.0, 1.0),
+                u_M=math.inf,
+                quantize=False,
+                distributed=False,
+                vessel=False,
+                action_scale=2.0e6,
+            ),
+        ),
+        Scenario(
+            "sign_flip",
+            "Paper, with omega = +1 reversing to -1 at t = 100 s (an aging amplifier).",
+            dict(omega=(1.0, 1.0, 1.0), omega_flip_time=100.0),
+        ),
+        Scenario(
+            "intermittent_fault",
+            "Paper, but the loss of effectiveness (u_h = 0.3) switches on and "
+            "off: on for 10 s in every 20 s (the paper's open problem, Remark 5).",
+            dict(omega=None, u_h=0.3, u_h_schedule=FaultSchedule.intermittent(period=20.0, on_time=10.0)),
+        ),
+        Scenario(
+            "stuck_actuator",
+            "Paper, with the f-direction actuator stuck (u_h = 0: only the 100 N bias passes) from t = 50 s.",
+            dict(
+                omega=None,
+                u_h=(0.0, 0.7, 0.7),
+                u_h_schedule=(FaultSchedule.onset(50.0), FaultSchedule.always(), FaultSchedule.always()),
+            ),
+        ),
+        Scenario(
+            "coarse_quantizer",
+            "Paper, with a coarse quantizer: rho = 0.2 (delta = 0.67), u_min = 2e4 N.",
+            dict(omega=None, rho=0.2, u_min=2.0e4),
+        ),
+        Scenario(
+            "tight_saturation",
+            "Paper, with u_M = 3e5 N per direction (action_scale follows u_M).",
+            dict(omega=None, u_M=3.0e5),
+        ),
+        Scenario(
+            "strong_current",
+            "Paper, with a 3 m/s mean current (2.25x the drag) and U' = 0.5 m/s.",
+            dict(omega=None, U_bar=3.0, U_amp=0.5),
+        ),
+    ]
+}
+
 
 def _heldout() -> dict:
     """The paper scenario with T or M shifted by +-20 % from the defaults (held-out physics)."""
     r = RiserParams()
-    return {f"heldout_{name}{sign}20%": dict(scenario="paper", **{name: getattr(r, name) * f})
-            for name in ("T", "M") for sign, f in (("+", 1.2), ("-", 0.8))}
+    return {
+        f"heldout_{name}{sign}20%": dict(scenario="paper", **{name: getattr(r, name) * f})
+        for name in ("T", "M")
+        for sign, f in (("+", 1.2), ("-", 0.8))
+    }
 
 
 #: the benchmark's suite: name -> env kwargs. The named fault scenarios, held-out physics (no
 #: model was trained on them; the baselines keep their nominal design), and each named scenario
 #: randomised (``<name>~rand``: randomize=True, seeds from :data:`RANDOMIZED_SEED0`)
-BENCHMARK_SUITE: dict[str, dict] = {name: dict(scenario=name) for name in (
-    "paper", "sign_flip", "intermittent_fault", "stuck_actuator", "coarse_quantizer", "tight_saturation",
-    "strong_current")}
+BENCHMARK_SUITE: dict[str, dict] = {
+    name: dict(scenario=name)
+    for name in (
+        "paper",
+        "sign_flip",
+        "intermittent_fault",
+        "stuck_actuator",
+        "coarse_quantizer",
+        "tight_saturation",
+        "strong_current",
+    )
+}
 BENCHMARK_SUITE.update(_heldout())
 RANDOMIZED = "~rand"
 #: first seed of the randomised suite, disjoint from every tuning (100-105), training (seed + step
 #: < 5e6), training-eval (10000 + seed) and sign-estimator (10000-13063) seed
 RANDOMIZED_SEED0 = 100_000_000
-BENCHMARK_SUITE.update({f"{k}{RANDOMIZED}": dict(v, randomize=True) for k, v in list(BENCHMARK_SUITE.items())
-                        if not k.startswith("heldout")})  # held-out physics: randomize already draws T, M
+BENCHMARK_SUITE.update(
+    {
+        f"{k}{RANDOMIZED}": dict(v, randomize=True)
+        for k, v in list(BENCHMARK_SUITE.items())
+        if not k.startswith("heldout")
+    }
+)  # held-out physics: randomize already draws T, M
 
 
 def is_randomized(scenario: str) -> bool:
@@ -106,14 +164,35 @@ def suite_seeds(scenario: str, n: int) -> list[int]:
 
 #: relative half-widths of the multiplicative uniform draws used by ``randomize=True``,
 #: plus ``fault_delay`` [s]: a uniform delay in [0, fault_delay] added to every fault window.
-DEFAULT_RANDOMIZATION = {"T": 0.2, "M": 0.2, "m": 0.1, "EA": 0.1, "c": 0.5, "U_bar": 0.25,
-                         "Theta_fg_mean": 0.5, "Theta_h_mean": 0.5, "u_h": 0.2, "fault_delay": 20.0}
+DEFAULT_RANDOMIZATION = {
+    "T": 0.2,
+    "M": 0.2,
+    "m": 0.1,
+    "EA": 0.1,
+    "c": 0.5,
+    "U_bar": 0.25,
+    "Theta_fg_mean": 0.5,
+    "Theta_h_mean": 0.5,
+    "u_h": 0.2,
+    "fault_delay": 20.0,
+}
 
 #: longest accepted episode [s]
 MAX_EPISODE_SECONDS = 1e7
 
-ENV_OPTIONS = ("scenario", "n_cells", "control_period", "episode_seconds", "observation", "info",
-               "render_mode", "randomize", "initial_shape", "initial_amplitude", "action_scale")
+ENV_OPTIONS = (
+    "scenario",
+    "n_cells",
+    "control_period",
+    "episode_seconds",
+    "observation",
+    "info",
+    "render_mode",
+    "randomize",
+    "initial_shape",
+    "initial_amplitude",
+    "action_scale",
+)
 
 
 @dataclass(frozen=True)
@@ -138,8 +217,13 @@ class EnvConfig:
         return int(round(self.episode_seconds / self.numerics.control_period))
 
 
-_OWNERS = [(RiserParams, "riser"), (LoadParams, "loads"), (ActuatorParams, "actuators"),
-           (NumericsParams, "numerics"), (TaskSettings, "task")]
+_OWNERS = [
+    (RiserParams, "riser"),
+    (LoadParams, "loads"),
+    (ActuatorParams, "actuators"),
+    (NumericsParams, "numerics"),
+    (TaskSettings, "task"),
+]
 
 
 def allowed_names() -> list[str]:
@@ -154,17 +238,27 @@ def accepted_keywords() -> list[str]:
     return sorted(set(allowed_names()) | set(ENV_OPTIONS))
 
 
-def build_config(scenario: str = "paper", *, observation: str = "boundary", info: str = "standard",
-                 episode_seconds: float = 200.0, initial_shape: str = "paper", initial_amplitude=4.0,
-                 randomize=False, action_scale=None, **overrides) -> EnvConfig:
+def build_config(
+    scenario: str = "paper",
+    *,
+    observation: str = "boundary",
+    info: str = "standard",
+    episode_seconds: float = 200.0,
+    initial_shape: str = "paper",
+    initial_amplitude=4.0,
+    randomize=False,
+    action_scale=None,
+    **overrides,
+) -> EnvConfig:
     """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
     choice("scenario", scenario, sorted(SCENARIOS))
     choice("observation", observation, ["boundary", "full"])
     choice("info", info, list(INFO_LEVELS))
     choice("initial_shape", initial_shape, list(INITIAL_SHAPES))
     amp = triple("initial_amplitude", initial_amplitude, lambda n, v: bounded(n, v, -1e6, 1e6, unit="m"))
-    episode_seconds = bounded("episode_seconds", episode_seconds, 0.0, MAX_EPISODE_SECONDS, lo_open=True,
-                              unit="s")
+    episode_seconds = bounded(
+        "episode_seconds", episode_seconds, 0.0, MAX_EPISODE_SECONDS, lo_open=True, unit="s"
+    )
     merged = dict(SCENARIOS[scenario].overrides)
     merged.update(overrides)
     if action_scale is None:
@@ -176,7 +270,9 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", info
         names = accepted_keywords()
         hints = {u: difflib.get_close_matches(u, names, n=1) for u in unknown}
         hint = "; ".join(f"did you mean {h[0]!r} for {u!r}?" for u, h in hints.items() if h)
-        raise InvalidArgument(f"unknown parameter(s) {unknown}; allowed: {names}" + (f" ({hint})" if hint else ""))
+        raise InvalidArgument(
+            f"unknown parameter(s) {unknown}; allowed: {names}" + (f" ({hint})" if hint else "")
+        )
     parts = {}
     for cls, key in _OWNERS:
         names = set(record_fields(cls))
@@ -186,18 +282,37 @@ def build_config(scenario: str = "paper", *, observation: str = "boundary", info
         parts[key] = cls.make(**kw)
     if action_scale is None:
         action_scale = parts["actuators"].u_M
-    scale = triple("action_scale", action_scale, lambda n, v: _check_number(
-        n, v, "a real number in (0, 1e12] N (give it explicitly when u_M is inf)", lambda x: 0 < x <= 1e12))
+    scale = triple(
+        "action_scale",
+        action_scale,
+        lambda n, v: _check_number(
+            n, v, "a real number in (0, 1e12] N (give it explicitly when u_M is inf)", lambda x: 0 < x <= 1e12
+        ),
+    )
     bound = parts["numerics"].divergence_bound
-    if initial_shape != "rest" and max(abs(a) for a in amp) >= bound:  # beyond max_displacement: unsafe at step 1
-        raise InvalidArgument(f"initial_amplitude={initial_amplitude!r} is invalid; allowed: |value| < "
-                              f"divergence_bound={bound:g} m")
+    if (
+        initial_shape != "rest" and max(abs(a) for a in amp) >= bound
+    ):  # beyond max_displacement: unsafe at step 1
+        raise InvalidArgument(
+            f"initial_amplitude={initial_amplitude!r} is invalid; allowed: |value| < "
+            f"divergence_bound={bound:g} m"
+        )
     rand = _randomization(randomize)
-    cfg = EnvConfig(scenario=scenario, episode_seconds=episode_seconds, initial_shape=initial_shape,
-                    initial_amplitude=amp, action_scale=scale, randomize=rand, info=info, **parts)
+    cfg = EnvConfig(
+        scenario=scenario,
+        episode_seconds=episode_seconds,
+        initial_shape=initial_shape,
+        initial_amplitude=amp,
+        action_scale=scale,
+        randomize=rand,
+        info=info,
+        **parts,
+    )
     if cfg.max_episode_steps < 1:
-        raise InvalidArgument(f"episode_seconds={episode_seconds} is invalid; allowed: at least one control "
-                              f"period ({parts['numerics'].control_period} s)")
+        raise InvalidArgument(
+            f"episode_seconds={episode_seconds} is invalid; allowed: at least one control "
+            f"period ({parts['numerics'].control_period} s)"
+        )
     return cfg
 
 
@@ -209,8 +324,9 @@ def _randomization(randomize) -> dict:
     if isinstance(randomize, (bool, np.bool_)):
         return dict(DEFAULT_RANDOMIZATION) if randomize else {}
     if not isinstance(randomize, dict):
-        raise InvalidArgument(f"randomize={randomize!r} is invalid; allowed: False, True or a dict name -> "
-                              "relative range")
+        raise InvalidArgument(
+            f"randomize={randomize!r} is invalid; allowed: False, True or a dict name -> relative range"
+        )
     allowed = set(record_fields(RiserParams)) | set(record_fields(LoadParams)) | {"u_h", "u_f", "fault_delay"}
     allowed -= {"distributed", "vessel"}
     for k, v in randomize.items():
@@ -224,8 +340,12 @@ def _randomization(randomize) -> dict:
 
 
 def _delay(s: FaultSchedule, dt: float) -> FaultSchedule:
-    return FaultSchedule(windows=tuple((a + dt, b + dt) for a, b in s.windows),
-                         period=s.period, on_time=s.on_time, start=s.start + dt)
+    return FaultSchedule(
+        windows=tuple((a + dt, b + dt) for a, b in s.windows),
+        period=s.period,
+        on_time=s.on_time,
+        start=s.start + dt,
+    )
 
 
 def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
@@ -233,6 +353,7 @@ def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
     riser, loads, act = cfg.riser, cfg.loads, cfg.actuators
     r = cfg.randomize
     if r:
+
         def draw(obj, names):
             kw = {}
             for n in names:
@@ -267,5 +388,3 @@ def scenario_table() -> str:
     rows = ["| scenario | what changes |", "|---|---|"]
     rows += [f"| `{s.name}` | {s.description} |" for s in SCENARIOS.values()]
     return "\n".join(rows)
-
-

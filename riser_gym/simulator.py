@@ -60,8 +60,14 @@ class Simulator:
     ``parallel=True`` spreads the envs over numba threads (opt-in).
     """
 
-    def __init__(self, n_envs: int = 1, numerics: NumericsParams | None = None,
-                 task: TaskSettings | None = None, parallel: bool = False, episode_steps: int = 0):
+    def __init__(
+        self,
+        n_envs: int = 1,
+        numerics: NumericsParams | None = None,
+        task: TaskSettings | None = None,
+        parallel: bool = False,
+        episode_steps: int = 0,
+    ):
         ensure_cache()
         self.numerics = numerics or NumericsParams()
         self.task_settings = task or TaskSettings()
@@ -91,9 +97,13 @@ class Simulator:
         """The kernel does not check bounds: every array it writes must have the size the layout
         gives for this n_cells and observation (checked once, here)."""
         B, N, ts = self.n_envs, self.n_cells, self.task_settings
-        want = {"P": (B, Y.N_PARAM), "S": (B, Y.state_width(N)), "_cmd": (B, 3),
-                "obs": (B, observation.size(N, ts.full, ts.include_action)),
-                "_scratch": self._scratch.shape[:-1] + (11 * (N + 1),)}
+        want = {
+            "P": (B, Y.N_PARAM),
+            "S": (B, Y.state_width(N)),
+            "_cmd": (B, 3),
+            "obs": (B, observation.size(N, ts.full, ts.include_action)),
+            "_scratch": self._scratch.shape[:-1] + (11 * (N + 1),),
+        }
         for name, shape in want.items():
             a = getattr(self, name)
             if a.shape != shape or not a.flags.c_contiguous:
@@ -105,9 +115,9 @@ class Simulator:
         B, n1 = self.n_envs, self.n_cells + 1
         L, oi = 3 * n1, 11 * n1
         self.x = self.S[:, 0:L].reshape(B, 3, n1)
-        self.v = self.S[:, L:2 * L].reshape(B, 3, n1)
-        self.F = self.S[:, 2 * L:3 * L].reshape(B, 3, n1)
-        self.info = self.S[:, oi:oi + Y.N_INFO]
+        self.v = self.S[:, L : 2 * L].reshape(B, 3, n1)
+        self.F = self.S[:, 2 * L : 3 * L].reshape(B, 3, n1)
+        self.info = self.S[:, oi : oi + Y.N_INFO]
         assert np.shares_memory(self.x, self.S) and np.shares_memory(self.F, self.S)
 
     # pickling copies every array on its own, so the views are rebuilt on S after unpickling
@@ -149,11 +159,18 @@ class Simulator:
 
     def _actuator(self, name):
         i = Y.A.base + getattr(Y.A, name)
-        return self.P[:, i:i + 3 * Y.A.stride:Y.A.stride].copy()
+        return self.P[:, i : i + 3 * Y.A.stride : Y.A.stride].copy()
 
     # ---- configuration ----------------------------------------------------------------
-    def configure(self, b: int, riser: RiserParams | None = None, loads: LoadParams | None = None,
-                  actuators: ActuatorParams | None = None, omega=None, action_scale=None):
+    def configure(
+        self,
+        b: int,
+        riser: RiserParams | None = None,
+        loads: LoadParams | None = None,
+        actuators: ActuatorParams | None = None,
+        omega=None,
+        action_scale=None,
+    ):
         """Set env b's parameters (defaults: the paper's). ``omega`` overrides ``actuators.omega``."""
         riser = riser or RiserParams()
         loads = loads or LoadParams()
@@ -164,10 +181,21 @@ class Simulator:
             action_scale = actuators.u_M
         scale = np.broadcast_to(np.asarray(action_scale, dtype=np.float64), (3,))
         if not np.all(np.isfinite(scale) & (scale > 0)):
-            raise ValueError(f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0"
-                             " (set it explicitly when u_M is inf)")
-        Y.pack_params(self.P[b], riser, loads, self.numerics, self.task_settings, actuators, omega, scale,
-                      self.episode_steps)
+            raise ValueError(
+                f"action_scale={action_scale!r} is invalid; allowed: finite numbers > 0"
+                " (set it explicitly when u_M is inf)"
+            )
+        Y.pack_params(
+            self.P[b],
+            riser,
+            loads,
+            self.numerics,
+            self.task_settings,
+            actuators,
+            omega,
+            scale,
+            self.episode_steps,
+        )
         self.info[b, Y.I.load_t] = np.nan  # the load cache belongs to the old parameters
 
     def set_state(self, b: int, x, v, t: float = 0.0):

@@ -37,7 +37,9 @@ def check_finite(steps: int = 200, seed: int = 0, **kwargs) -> None:
             obs, r, te, tr, info = env.step(a.astype(np.float32))
             assert np.all(np.isfinite(obs)) and math.isfinite(r), f"{mode} step {k}: obs or reward not finite"
             for key, v in info.items():
-                assert np.all(np.isfinite(np.asarray(v, dtype=float))), f"{mode} step {k}: info[{key!r}] = {v}"
+                assert np.all(np.isfinite(np.asarray(v, dtype=float))), (
+                    f"{mode} step {k}: info[{key!r}] = {v}"
+                )
             if te or tr:
                 env.reset()
 
@@ -58,8 +60,9 @@ def check_rejected_actions_change_nothing(seed: int = 0, **kwargs) -> None:
             pass
         else:
             raise AssertionError(f"action {bad!r} was accepted")
-        assert np.array_equal(env.unwrapped.sim.snapshot(0), twin.unwrapped.sim.snapshot(0)), \
+        assert np.array_equal(env.unwrapped.sim.snapshot(0), twin.unwrapped.sim.snapshot(0)), (
             f"the rejected action {bad!r} changed the env"
+        )
 
 
 def check_vector_matches_single(n_envs: int = 3, steps: int = 120, seed: int = 0, **kwargs) -> None:
@@ -78,7 +81,9 @@ def check_vector_matches_single(n_envs: int = 3, steps: int = 120, seed: int = 0
             o, r, te, tr, _ = e.step(a[i])
             assert (vr[i], vte[i], vtr[i]) == (r, te, tr), f"step {k}, env {i}: reward/termination differ"
             if te or tr:
-                assert np.array_equal(vinfo["final_obs"][i], o), f"step {k}, env {i}: final observation differs"
+                assert np.array_equal(vinfo["final_obs"][i], o), (
+                    f"step {k}, env {i}: final observation differs"
+                )
                 o, _ = e.reset()
             assert np.array_equal(vobs[i], o), f"step {k}, env {i}: observation differs"
 

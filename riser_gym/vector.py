@@ -48,11 +48,20 @@ class RiserVesselVectorEnv(VectorEnv):
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 1, scenario: str = "paper", n_cells: int = 20,
-                 control_period: float = 0.06, episode_seconds: float = 200.0,
-                 observation: str = "boundary", render_mode: str | None = None,
-                 max_episode_steps: int | None = None, parallel: bool = False,
-                 autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP, **kwargs):
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str = "paper",
+        n_cells: int = 20,
+        control_period: float = 0.06,
+        episode_seconds: float = 200.0,
+        observation: str = "boundary",
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        parallel: bool = False,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        **kwargs,
+    ):
         num_envs = integer("num_envs", num_envs, 1, MAX_ENVS)
         if render_mode is not None:
             choice("render_mode", render_mode, ["rgb_array"])
@@ -61,12 +70,20 @@ class RiserVesselVectorEnv(VectorEnv):
         if isinstance(autoreset_mode, str) and autoreset_mode.upper() in modes:
             autoreset_mode = modes[autoreset_mode.upper()]
         if not isinstance(autoreset_mode, AutoresetMode):
-            raise InvalidArgument(f"autoreset_mode={autoreset_mode!r} is unknown; allowed: {list(modes)} "
-                                  "(an AutoresetMode or its name)")
+            raise InvalidArgument(
+                f"autoreset_mode={autoreset_mode!r} is unknown; allowed: {list(modes)} "
+                "(an AutoresetMode or its name)"
+            )
         self.autoreset_mode = autoreset_mode
         self.metadata = {**self.metadata, "autoreset_mode": autoreset_mode}
-        self.config = cfg = build_config(scenario, observation=observation, episode_seconds=episode_seconds,
-                                         n_cells=n_cells, control_period=control_period, **kwargs)
+        self.config = cfg = build_config(
+            scenario,
+            observation=observation,
+            episode_seconds=episode_seconds,
+            n_cells=n_cells,
+            control_period=control_period,
+            **kwargs,
+        )
         if max_episode_steps is not None:
             max_episode_steps = integer("max_episode_steps", max_episode_steps, 1, 10**12)
         x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
@@ -74,8 +91,13 @@ class RiserVesselVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.render_mode = render_mode
         self.max_episode_steps = int(max_episode_steps or self.config.max_episode_steps)
-        self.sim = Simulator(self.num_envs, self.config.numerics, self.config.task, parallel=parallel,
-                             episode_steps=self.max_episode_steps)
+        self.sim = Simulator(
+            self.num_envs,
+            self.config.numerics,
+            self.config.task,
+            parallel=parallel,
+            episode_steps=self.max_episode_steps,
+        )
         b = self.config.task.obs_bound
         self.single_observation_space = spaces.Box(-b, b, (self.sim.n_obs,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
@@ -98,15 +120,18 @@ class RiserVesselVectorEnv(VectorEnv):
         if options and "reset_mask" in options:
             mask = np.asarray(options["reset_mask"])
             if mask.dtype != bool or mask.shape != (self.num_envs,):
-                raise InvalidArgument(f"reset_mask={options['reset_mask']!r} is invalid; allowed: a bool array "
-                                      f"of shape ({self.num_envs},)")
+                raise InvalidArgument(
+                    f"reset_mask={options['reset_mask']!r} is invalid; allowed: a bool array "
+                    f"of shape ({self.num_envs},)"
+                )
         rngs = list(self._rngs)
         if seed is not None:
             if isinstance(seed, (list, tuple, np.ndarray)):
                 seeds = [checked_seed(s, f"seed[{i}]") for i, s in enumerate(seed)]
                 if len(seeds) != self.num_envs:
-                    raise InvalidArgument(f"seed has {len(seeds)} entries; allowed: an int or "
-                                          f"{self.num_envs} ints")
+                    raise InvalidArgument(
+                        f"seed has {len(seeds)} entries; allowed: an int or {self.num_envs} ints"
+                    )
             else:
                 seeds = [checked_seed(seed) + i for i in range(self.num_envs)]
             for i in np.flatnonzero(mask):
@@ -165,7 +190,13 @@ class RiserVesselVectorEnv(VectorEnv):
         terminated[idx] = truncated[idx] = False
         self._autoreset = terminated | truncated
         infos = info_arrays(sim.info, self.config.info)
-        return sim.obs.copy(), rewards, terminated, truncated, self._masked(infos, np.ones(self.num_envs, bool))
+        return (
+            sim.obs.copy(),
+            rewards,
+            terminated,
+            truncated,
+            self._masked(infos, np.ones(self.num_envs, bool)),
+        )
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -173,8 +204,10 @@ class RiserVesselVectorEnv(VectorEnv):
         from riser_gym.render import RiserRenderer
 
         if self._renderer is None:  # env 0
-            self._renderer = RiserRenderer(label=f"{self.config.scenario} (env 0)",
-                                           t_span=self.max_episode_steps * self.config.numerics.control_period)
+            self._renderer = RiserRenderer(
+                label=f"{self.config.scenario} (env 0)",
+                t_span=self.max_episode_steps * self.config.numerics.control_period,
+            )
         return self._renderer.draw(self.sim, 0)
 
     def close_extras(self, **kwargs):

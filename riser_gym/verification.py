@@ -1,6 +1,6 @@
 """Checks of the simulator against independent facts (used by the tests and the physics report).
 
-    python -m riser_gym.verification      # prints the numbers quoted in the README
+python -m riser_gym.verification      # prints the numbers quoted in the README
 """
 
 from __future__ import annotations
@@ -12,11 +12,14 @@ from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, RiserPa
 from riser_gym.simulator import Simulator, fundamental_period
 
 
-def free_simulator(n_cells: int = 20, riser: RiserParams | None = None, cfl: float = 0.9, **numerics) -> Simulator:
+def free_simulator(
+    n_cells: int = 20, riser: RiserParams | None = None, cfl: float = 0.9, **numerics
+) -> Simulator:
     """One env with no loads and an ideal actuator (command = force on the vessel, N)."""
     sim = Simulator(1, NumericsParams(n_cells=n_cells, cfl_safety=cfl, **numerics))
-    sim.configure(0, riser or RiserParams(), loads=LoadParams.none(), actuators=ActuatorParams.ideal(),
-                  action_scale=1.0)
+    sim.configure(
+        0, riser or RiserParams(), loads=LoadParams.none(), actuators=ActuatorParams.ideal(), action_scale=1.0
+    )
     return sim
 
 
@@ -68,8 +71,10 @@ def report() -> None:
     r = RiserParams()
     rel = energy_history()
     n = len(rel) // 10
-    print(f"energy, no loads/damping/force, 1e5 substeps (n_cells 20): max |E/E0 - 1| = {np.abs(rel).max():.2e}, "
-          f"drift (last tenth - first tenth) = {rel[-n:].mean() - rel[:n].mean():.1e}")
+    print(
+        f"energy, no loads/damping/force, 1e5 substeps (n_cells 20): max |E/E0 - 1| = {np.abs(rel).max():.2e}, "
+        f"drift (last tenth - first tenth) = {rel[-n:].mean() - rel[:n].mean():.1e}"
+    )
     T = fundamental_period(r)
     print(f"analytic fundamental period (beta tan beta = m l / M): {T:.6f} s")
     prev = None
@@ -80,10 +85,14 @@ def report() -> None:
         prev = err
     F = 1e5
     h = static_top((0, 0, F), c=1.2e3)[2]
-    print(f"static axial: h_l = {h:.9f} m vs F l / EA = {F * r.l / r.EA:.9f} m (rel {abs(h / (F * r.l / r.EA) - 1):.1e})")
+    print(
+        f"static axial: h_l = {h:.9f} m vs F l / EA = {F * r.l / r.EA:.9f} m (rel {abs(h / (F * r.l / r.EA) - 1):.1e})"
+    )
     F = 1e4
     f = static_top((F, 0, 0))[0]
-    print(f"static transverse: f_l = {f:.9f} m vs F l / T = {F * r.l / r.T:.9f} m (rel {abs(f / (F * r.l / r.T) - 1):.1e})")
+    print(
+        f"static transverse: f_l = {f:.9f} m vs F l / T = {F * r.l / r.T:.9f} m (rel {abs(f / (F * r.l / r.T) - 1):.1e})"
+    )
 
 
 if __name__ == "__main__":

@@ -124,8 +124,12 @@ def test_quantizer_rejects_nan():
 
 
 def test_fault_schedules_take_effect_at_the_right_step():
-    f = Fault(u_h=0.5, u_f=10.0, u_h_schedule=FaultSchedule.onset(1.2),
-              u_f_schedule=FaultSchedule.intermittent(period=1.0, on_time=0.25, start=0.5))
+    f = Fault(
+        u_h=0.5,
+        u_f=10.0,
+        u_h_schedule=FaultSchedule.onset(1.2),
+        u_f_schedule=FaultSchedule.intermittent(period=1.0, on_time=0.25, start=0.5),
+    )
     dt = 0.06
     for k in range(60):
         t = k * dt
@@ -147,8 +151,13 @@ def test_chain_batches_and_counts():
     cmd = np.array([[5e5, 5e3, -3e3], [0.0, 1e3, 2.5e3]])
     force = chain.step(cmd, 0.0)
     q = HysteresisQuantizer(p.rho, p.u_min)
-    expect0 = np.array([0.7 * q(1e5) + 100.0, -(0.7 * HysteresisQuantizer()(5e3) + 100.0),
-                        2.0 * (0.7 * HysteresisQuantizer()(-3e3) + 100.0)])
+    expect0 = np.array(
+        [
+            0.7 * q(1e5) + 100.0,
+            -(0.7 * HysteresisQuantizer()(5e3) + 100.0),
+            2.0 * (0.7 * HysteresisQuantizer()(-3e3) + 100.0),
+        ]
+    )
     np.testing.assert_allclose(force[0], expect0)
     assert chain.saturated.tolist() == [[1, 0, 0], [0, 0, 0]]
     assert chain.events.tolist() == [[1, 1, 1], [0, 0, 1]]

@@ -86,9 +86,14 @@ def test_cli_simulate_uses_the_shipped_model_in_a_planted_cwd(tmp_path):
         _plant(tmp_path / name, marker)
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     for controller in ("ppo", "zero"):
-        r = subprocess.run([*riser_gym_command(), "simulate", "--controller", controller,
-                            "--seconds", "1", "--out", ""], cwd=tmp_path, env=env, capture_output=True,
-                           text=True, timeout=120)
+        r = subprocess.run(
+            [*riser_gym_command(), "simulate", "--controller", controller, "--seconds", "1", "--out", ""],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert r.returncode == 0, r.stderr
         assert f"controller {controller}" in r.stdout
     assert not marker.exists()
@@ -128,13 +133,22 @@ def _tiny_legacy_run(folder: Path) -> Path:
 
     folder.mkdir()
     venv = make_vec_env(2, EK, 2, {"norm_obs": True, "norm_reward": True, "gamma": 0.99}, 0)
-    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu",
-                policy_kwargs={"net_arch": [16], "log_std_init": -1.0})
+    model = PPO(
+        "MlpPolicy",
+        venv,
+        n_steps=64,
+        batch_size=64,
+        n_epochs=1,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [16], "log_std_init": -1.0},
+    )
     model.learn(128)
     model.save(str(folder / "model.zip"))
     venv.save(str(folder / "vecnormalize.pkl"))
-    (folder / "config.json").write_text(json.dumps({"algo": "ppo", "env_kwargs": EK, "frame_stack": 2,
-                                                    "seed": 0, "timesteps": 128}))
+    (folder / "config.json").write_text(
+        json.dumps({"algo": "ppo", "env_kwargs": EK, "frame_stack": 2, "seed": 0, "timesteps": 128})
+    )
     venv.close()
     return folder
 
@@ -188,6 +202,7 @@ def test_config_json_policy_classes_are_allowlisted(tmp_path):
 
 # ---- the YAML's policy_kwargs ------------------------------------------------------------------
 
+
 def _old_parse(s):
     """The previous parser (eval with dict and nn): used here on trusted strings only."""
     import torch.nn as nn
@@ -197,23 +212,27 @@ def _old_parse(s):
 
 def _yaml(tmp_path, policy_kwargs: str) -> Path:
     path = tmp_path / "hp.yml"
-    path.write_text("RiserVessel-v0:\n  n_envs: 2\n  policy: 'MlpPolicy'\n"
-                    f"  policy_kwargs: {json.dumps(policy_kwargs)}\n")
+    path.write_text(
+        f"RiserVessel-v0:\n  n_envs: 2\n  policy: 'MlpPolicy'\n  policy_kwargs: {json.dumps(policy_kwargs)}\n"
+    )
     return path
 
 
-@pytest.mark.parametrize("text", [
-    "__import__('os').system('touch MARKER')",
-    "dict(net_arch=[64], activation_fn=__import__('os').system('touch MARKER'))",
-    "dict(net_arch=[open('MARKER', 'w')])",
-    "dict(**{'net_arch': [64]})",
-    "[x for x in (1, 2)]",
-    "dict(activation_fn=nn.Module)",
-    "dict(activation_fn=os.system)",
-    "(lambda: 1)()",
-    "dict(a=1) if True else 0",
-    "[64, 64]",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "__import__('os').system('touch MARKER')",
+        "dict(net_arch=[64], activation_fn=__import__('os').system('touch MARKER'))",
+        "dict(net_arch=[open('MARKER', 'w')])",
+        "dict(**{'net_arch': [64]})",
+        "[x for x in (1, 2)]",
+        "dict(activation_fn=nn.Module)",
+        "dict(activation_fn=os.system)",
+        "(lambda: 1)()",
+        "dict(a=1) if True else 0",
+        "[64, 64]",
+    ],
+)
 def test_policy_kwargs_that_are_not_data_are_refused(text, tmp_path, monkeypatch):
     from agents.train import load_hyperparams, split_hyperparams
 
@@ -238,11 +257,16 @@ def test_allowed_policy_kwargs_parse_as_before(tmp_path):
     for algo in ("ppo", "sac"):
         raw = load_hyperparams(algo)["policy_kwargs"]
         assert _parse_policy_kwargs(raw) == _old_parse(raw)
-        assert split_hyperparams(load_hyperparams(algo, CONFIG_DIR / f"{algo}.yml"))[0]["policy_kwargs"] == _old_parse(raw)
-    for text in ("dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.Tanh, ortho_init=False, log_std_init=-2.5)",
-                 "{'net_arch': [8, 8], 'activation_fn': nn.ELU, 'squash_output': True}",
-                 "dict(net_arch=(64,), activation_fn=nn.LeakyReLU, optimizer_kwargs=dict(eps=1e-5))",
-                 "dict(activation_fn=nn.GELU)", "dict(activation_fn=nn.SiLU, net_arch=[])"):
+        assert split_hyperparams(load_hyperparams(algo, CONFIG_DIR / f"{algo}.yml"))[0][
+            "policy_kwargs"
+        ] == _old_parse(raw)
+    for text in (
+        "dict(net_arch=dict(pi=[64, 64], vf=[32]), activation_fn=nn.Tanh, ortho_init=False, log_std_init=-2.5)",
+        "{'net_arch': [8, 8], 'activation_fn': nn.ELU, 'squash_output': True}",
+        "dict(net_arch=(64,), activation_fn=nn.LeakyReLU, optimizer_kwargs=dict(eps=1e-5))",
+        "dict(activation_fn=nn.GELU)",
+        "dict(activation_fn=nn.SiLU, net_arch=[])",
+    ):
         assert _parse_policy_kwargs(text) == _old_parse(text)
     assert _parse_policy_kwargs("dict(activation_fn=th.nn.ReLU)") == {"activation_fn": nn.ReLU}
     assert _parse_policy_kwargs("dict(activation_fn=torch.nn.Tanh)") == {"activation_fn": nn.Tanh}

@@ -43,11 +43,25 @@ def test_training_smoke_and_reload(algo, tmp_path):
     from agents.policies import load_agent
     from agents.train import train
 
-    out = train(algo, out=tmp_path / algo, timesteps=600, n_envs=2, eval_freq=300, eval_episodes=1,
-                checkpoint_freq=0, progress=False,
-                env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0})
-    for f in ("policy.safetensors", "normalization.json", "config.json", "training_state.pt", "curve.png",
-              "evaluations.npz"):
+    out = train(
+        algo,
+        out=tmp_path / algo,
+        timesteps=600,
+        n_envs=2,
+        eval_freq=300,
+        eval_episodes=1,
+        checkpoint_freq=0,
+        progress=False,
+        env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0},
+    )
+    for f in (
+        "policy.safetensors",
+        "normalization.json",
+        "config.json",
+        "training_state.pt",
+        "curve.png",
+        "evaluations.npz",
+    ):
         assert (out / f).exists(), f
     meta = json.loads((out / "config.json").read_text())
     assert meta["algo"] == algo and meta["timesteps"] >= 600 and meta["wall_time_s"] > 0
@@ -58,11 +72,24 @@ def test_training_smoke_and_reload(algo, tmp_path):
     before = np.load(out / "evaluations.npz")["timesteps"]
     episodes = len((out / "monitor.csv").read_text().splitlines())
     done = meta["timesteps"]
-    train(algo, out=out, timesteps=done + 400, n_envs=2, eval_freq=200, checkpoint_freq=0, progress=False,
-          resume=True, env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0})
+    train(
+        algo,
+        out=out,
+        timesteps=done + 400,
+        n_envs=2,
+        eval_freq=200,
+        checkpoint_freq=0,
+        progress=False,
+        resume=True,
+        env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 3.0},
+    )
     assert json.loads((out / "config.json").read_text())["timesteps"] >= done + 400
     after = np.load(out / "evaluations.npz")["timesteps"]
-    assert len(after) > len(before) and np.array_equal(after[:len(before)], before) and np.all(np.diff(after) > 0)
+    assert (
+        len(after) > len(before)
+        and np.array_equal(after[: len(before)], before)
+        and np.all(np.diff(after) > 0)
+    )
     assert len((out / "monitor.csv").read_text().splitlines()) > episodes
 
 
@@ -94,8 +121,13 @@ def test_shipped_models_load_and_run_in_the_env(name):
 def test_benchmark_quick_writes_its_files(tmp_path):
     from agents.benchmark import benchmark
 
-    summary = benchmark(tmp_path, controllers=("zero", "pd", "ftc", "ppo", "sac", "ppo_sign"),
-                        quick=True, workers=1, progress=False)
+    summary = benchmark(
+        tmp_path,
+        controllers=("zero", "pd", "ftc", "ppo", "sac", "ppo_sign"),
+        quick=True,
+        workers=1,
+        progress=False,
+    )
     for f in ("episodes.csv", "results.json", "summary.md", "bars.png", "timeseries_paper.png"):
         assert (tmp_path / f).exists(), f
     assert "paper|ftc" in summary and summary["paper|zero"]["n"] == 1
@@ -113,10 +145,18 @@ def test_package_data_ships_every_model_file():
     tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
 
     root = Path(__file__).resolve().parents[1]
-    globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["agents"]
-    files = [p.relative_to(root / "agents").as_posix() for p in (root / "agents" / "models").rglob("*") if p.is_file()]
+    globs = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"][
+        "agents"
+    ]
+    files = [
+        p.relative_to(root / "agents").as_posix()
+        for p in (root / "agents" / "models").rglob("*")
+        if p.is_file()
+    ]
     assert files
-    missing = [f for f in files if not any(fnmatch.fnmatch(f, g) and f.count("/") == g.count("/") for g in globs)]
+    missing = [
+        f for f in files if not any(fnmatch.fnmatch(f, g) and f.count("/") == g.count("/") for g in globs)
+    ]
     assert not missing, missing
 
 

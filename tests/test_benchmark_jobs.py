@@ -22,13 +22,20 @@ RUN = SMALL + ["--seeds", "4", "--seconds", "20"]  # 8 episodes
 
 def start(out, *args):
     """The benchmark in its own session (a process group of its own), so signals stay there."""
-    return subprocess.Popen(CLI + ["--out", str(out), *args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        CLI + ["--out", str(out), *args],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def run(out, *args, timeout=120):
-    return subprocess.run(CLI + ["--out", str(out), *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout)
+    return subprocess.run(
+        CLI + ["--out", str(out), *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
 def finish(p, timeout=60):
@@ -131,8 +138,13 @@ def test_sigint_keeps_finished_episodes_and_resume_completes_them(tmp_path, refe
     assert all(parse_line(out, ln) in ref for ln in kept)  # every kept line whole and right
     assert not (out / "summary.md").exists()
 
-    r = subprocess.run(resume_command(msg) + ["--workers", "2", "--no-progress"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        resume_command(msg) + ["--workers", "2", "--no-progress"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     assert f"({8 - len(kept)} of 8 episodes to run" in r.stdout
     assert rows(out) == ref
@@ -176,8 +188,11 @@ def test_workers_exit_when_the_parent_is_killed(tmp_path):
         kids = wait_for(lambda: (k := _children(p.pid)) and len(k) >= 2 and k, 10, "2 workers")
         p.kill()
         p.wait(10)
-        wait_for(lambda: not any(_alive(k, s) for k, s in kids.items()), 10,
-                 f"workers {sorted(kids)} to exit after SIGKILL of their parent")
+        wait_for(
+            lambda: not any(_alive(k, s) for k, s in kids.items()),
+            10,
+            f"workers {sorted(kids)} to exit after SIGKILL of their parent",
+        )
     finally:
         kill_group(p)
 
@@ -248,10 +263,13 @@ def test_resume_refuses_conflicting_settings(tmp_path, reference):
     assert r.returncode == 2 and "run.json does not exist" in stderr_line(r.stderr)
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["--controllers", "zero,nope"], "controllers: 'nope' is unknown"),
-    (["--scenarios", "moon"], "scenario 'moon' is unknown"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--controllers", "zero,nope"], "controllers: 'nope' is unknown"),
+        (["--scenarios", "moon"], "scenario 'moon' is unknown"),
+    ],
+)
 def test_bad_settings_fail_before_any_episode(tmp_path, args, expected):
     out = tmp_path / "run"
     r = run(out, *args, "--seeds", "1", "--seconds", "10")
@@ -272,8 +290,15 @@ def test_benchmark_function_returns_the_summary_and_saves_trajectories(tmp_path)
 
     from agents.benchmark import benchmark, load_trajectory
 
-    summary = benchmark(tmp_path, controllers=("zero",), scenarios=["paper"], seeds=1, episode_seconds=10.0,
-                        workers=1, progress=False)
+    summary = benchmark(
+        tmp_path,
+        controllers=("zero",),
+        scenarios=["paper"],
+        seeds=1,
+        episode_seconds=10.0,
+        workers=1,
+        progress=False,
+    )
     assert summary["paper|zero"]["n"] == 1 and set(summary) == {"paper|zero"}
     tr = load_trajectory(tmp_path / "trajectories" / "paper__zero.npz")
     assert isinstance(tr.terminated, bool) and isinstance(tr.control_period, float)

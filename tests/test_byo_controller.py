@@ -20,15 +20,35 @@ def cli(*args, cwd=ROOT, pythonpath=None):
     env = {**os.environ, "MPLBACKEND": "Agg"}
     if pythonpath is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(pythonpath), str(ROOT)])
-    return subprocess.run([sys.executable, "-m", "riser_gym.cli", *args], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "riser_gym.cli", *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 @pytest.fixture(scope="module")
 def cli_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("byo") / "bench"
-    r = cli("benchmark", "--controllers", f"{BYO},zero", "--scenarios", "paper", "--seeds", "2",
-            "--seconds", "20", "--workers", "2", "--no-progress", "--out", str(out))
+    r = cli(
+        "benchmark",
+        "--controllers",
+        f"{BYO},zero",
+        "--scenarios",
+        "paper",
+        "--seeds",
+        "2",
+        "--seconds",
+        "20",
+        "--workers",
+        "2",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     return r, out
 
 
@@ -39,7 +59,12 @@ def test_benchmark_cli_runs_an_import_path_beside_the_shipped_controllers(cli_ru
     assert f"| scenario | {LABEL} | ZeroControl |" in md and f"| {LABEL} |" in md
     with open(out / "episodes.csv", newline="") as f:
         rows = list(csv.DictReader(f))
-    assert [(r["controller"], r["seed"]) for r in rows] == [(BYO, "0"), (BYO, "1"), ("zero", "0"), ("zero", "1")]
+    assert [(r["controller"], r["seed"]) for r in rows] == [
+        (BYO, "0"),
+        (BYO, "1"),
+        ("zero", "0"),
+        ("zero", "1"),
+    ]
 
 
 def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
@@ -58,7 +83,9 @@ def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
         assert e["seed"] == int(row["seed"])
         for k in ("rms_f", "rms_g", "rms_h", "control_energy", "return"):
             assert float(e[k]) == float(row[k]), k
-    assert f"| {LABEL} |" in res.markdown and "| ZeroControl |" in res.markdown and "### paper" in res.markdown
+    assert (
+        f"| {LABEL} |" in res.markdown and "| ZeroControl |" in res.markdown and "### paper" in res.markdown
+    )
     assert f"paper|{LABEL}" in res.summary and res.summary["paper|zero"]["n"] == 2
     res.to_csv(out / "api.csv")
     assert (out / "api.csv").read_text().splitlines()[0] == ",".join(header)
@@ -72,7 +99,9 @@ def test_evaluate_takes_an_object_and_an_import_path():
     obj = SaturatedDamper(PlantInfo(), sign=(-1.0, 1.0, 1.0))
     res = riser_gym.evaluate(obj, scenarios="paper", seeds=[1], episode_seconds=6, compare=())
     assert len(res.episodes) == 1 and np.isfinite(res.episodes[0]["rms_f"])
-    res = riser_gym.evaluate(BYO, scenarios=["paper"], seeds=1, episode_seconds=6, compare=("zero",), workers=1)
+    res = riser_gym.evaluate(
+        BYO, scenarios=["paper"], seeds=1, episode_seconds=6, compare=("zero",), workers=1
+    )
     assert res.controllers == [BYO, "zero"] and res.labels[BYO] == LABEL
     with pytest.raises(ValueError, match="no predict"):
         riser_gym.evaluate(object(), seeds=1, episode_seconds=6)
@@ -86,15 +115,30 @@ def test_simulate_cli_runs_an_import_path():
     assert f"controller {BYO}" in r.stdout and "RMS over riser" in r.stdout
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("no_such_pkg_xyz.mod:make", "module 'no_such_pkg_xyz.mod' cannot be imported"),
-    ("docs.snippets.byo_controller:nope", "has no attribute 'nope'"),
-    ("docs.snippets.byo_controller:np", "has no predict("),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("no_such_pkg_xyz.mod:make", "module 'no_such_pkg_xyz.mod' cannot be imported"),
+        ("docs.snippets.byo_controller:nope", "has no attribute 'nope'"),
+        ("docs.snippets.byo_controller:np", "has no predict("),
+    ],
+)
 def test_a_bad_import_path_is_a_one_line_error_before_any_episode(tmp_path, spec, message):
     out = tmp_path / "bench"
-    r = cli("benchmark", "--controllers", f"zero,{spec}", "--scenarios", "paper", "--seeds", "1",
-            "--seconds", "5", "--no-progress", "--out", str(out))
+    r = cli(
+        "benchmark",
+        "--controllers",
+        f"zero,{spec}",
+        "--scenarios",
+        "paper",
+        "--seeds",
+        "1",
+        "--seconds",
+        "5",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     assert r.returncode == 2 and message in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert not out.exists()  # nothing ran, nothing written
@@ -106,25 +150,52 @@ def test_only_the_module_attr_form_imports(tmp_path):
     """A module that records being imported: a plain name never imports it; `module:attr` does."""
     marker = tmp_path / "imported"
     (tmp_path / "byo_marker_mod.py").write_text(
-        f"open({str(marker)!r}, 'w').close()\n"
-        "from docs.snippets.byo_controller import make_policy\n")
+        f"open({str(marker)!r}, 'w').close()\nfrom docs.snippets.byo_controller import make_policy\n"
+    )
     for name in ("byo_marker_mod", "byo_marker_mod.make_policy"):
-        r = cli("benchmark", "--controllers", name, "--scenarios", "paper", "--seeds", "1", "--seconds", "5",
-                "--no-progress", "--out", str(tmp_path / "b1"), cwd=tmp_path, pythonpath=tmp_path)
+        r = cli(
+            "benchmark",
+            "--controllers",
+            name,
+            "--scenarios",
+            "paper",
+            "--seeds",
+            "1",
+            "--seconds",
+            "5",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "b1"),
+            cwd=tmp_path,
+            pythonpath=tmp_path,
+        )
         assert r.returncode == 2 and "is unknown" in r.stderr
-        r = cli("simulate", "--controller", name, "--seconds", "5", "--out", "", cwd=tmp_path, pythonpath=tmp_path)
+        r = cli(
+            "simulate", "--controller", name, "--seconds", "5", "--out", "", cwd=tmp_path, pythonpath=tmp_path
+        )
         assert r.returncode == 2
         assert not marker.exists()
-    r = cli("simulate", "--controller", "byo_marker_mod:make_policy", "--seconds", "5", "--out", "", cwd=tmp_path,
-            pythonpath=tmp_path)
+    r = cli(
+        "simulate",
+        "--controller",
+        "byo_marker_mod:make_policy",
+        "--seconds",
+        "5",
+        "--out",
+        "",
+        cwd=tmp_path,
+        pythonpath=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     assert marker.exists()
 
 
 def test_import_riser_gym_stays_free_of_agents_and_torch():
-    code = ("import sys, riser_gym; "
-            "bad = [m for m in ('torch', 'agents', 'agents.benchmark', 'stable_baselines3') if m in sys.modules]; "
-            "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.evaluation'; "
-            "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; assert not bad, bad")
+    code = (
+        "import sys, riser_gym; "
+        "bad = [m for m in ('torch', 'agents', 'agents.benchmark', 'stable_baselines3') if m in sys.modules]; "
+        "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.evaluation'; "
+        "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; assert not bad, bad"
+    )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

@@ -35,8 +35,11 @@ def test_unknown_controller_lists_every_kind_before_any_work(tmp_path):
 
 
 def test_simulate_output_paths_checked_before_the_episode(tmp_path):
-    for out, match in ((str(tmp_path), "is a folder"), (str(tmp_path / "missing" / "x.png"), "does not exist"),
-                       (str(tmp_path / "x.txt"), "figure suffix")):
+    for out, match in (
+        (str(tmp_path), "is a folder"),
+        (str(tmp_path / "missing" / "x.png"), "does not exist"),
+        (str(tmp_path / "x.txt"), "figure suffix"),
+    ):
         r = run("simulate", "--seconds", "1", "--out", out)
         assert _one_line_error(r) and match in r.stderr and "RMS" not in r.stdout
     r = run("simulate", "--seconds", "1", "--out", "", "--set", "T")

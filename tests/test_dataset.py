@@ -14,8 +14,27 @@ def test_dataset_round_trip(tmp_path, monkeypatch):
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "unused"))
     out = tmp_path / "datasets"
-    assert main(["dataset", "--controller", "ftc", "--scenario", "paper", "--episodes", "2", "--seconds", "3",
-                 "--ref-episodes", "1", "--out", str(out), "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "dataset",
+                "--controller",
+                "ftc",
+                "--scenario",
+                "paper",
+                "--episodes",
+                "2",
+                "--seconds",
+                "3",
+                "--ref-episodes",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     import os
 
     assert os.environ["MINARI_DATASETS_PATH"] == str(out.resolve())
@@ -23,8 +42,11 @@ def test_dataset_round_trip(tmp_path, monkeypatch):
     assert ds.total_episodes == 2 and ds.total_steps == 2 * 50
     meta = ds.storage.metadata
     assert meta["ref_min_score"] < meta["ref_max_score"]  # ZeroControl < the best shipped controller
-    assert ds.recover_environment().spec.kwargs == {"scenario": "paper", "include_action": True,
-                                                    "episode_seconds": 3.0}
+    assert ds.recover_environment().spec.kwargs == {
+        "scenario": "paper",
+        "include_action": True,
+        "episode_seconds": 3.0,
+    }
     from baselines.controllers import FTC_PARAMS
 
     k0 = np.broadcast_to(np.asarray(FTC_PARAMS["tuned"].k0, float), (3,))
@@ -38,5 +60,20 @@ def test_dataset_round_trip(tmp_path, monkeypatch):
         assert np.array_equal(info["nussbaum_k"][0], k0) and np.all(np.isfinite(info["nussbaum_k"]))
         assert not np.allclose(info["nussbaum_k"][-1], info["nussbaum_k"][0])  # it adapts
     # a second run with the same id is refused unless --force
-    assert main(["dataset", "--episodes", "1", "--seconds", "1", "--ref-episodes", "1", "--out", str(out),
-                 "--no-progress"]) == 2
+    assert (
+        main(
+            [
+                "dataset",
+                "--episodes",
+                "1",
+                "--seconds",
+                "1",
+                "--ref-episodes",
+                "1",
+                "--out",
+                str(out),
+                "--no-progress",
+            ]
+        )
+        == 2
+    )

@@ -30,8 +30,10 @@ def test_registered_with_time_limit():
 
 
 def test_make_without_import_in_fresh_process():
-    code = ("import gymnasium as gym, sys; env = gym.make('riser_gym:RiserVessel-v0'); env.reset(seed=0);"
-            "env.step(env.action_space.sample()); sys.exit(1 if 'torch' in sys.modules else 0)")
+    code = (
+        "import gymnasium as gym, sys; env = gym.make('riser_gym:RiserVessel-v0'); env.reset(seed=0);"
+        "env.step(env.action_space.sample()); sys.exit(1 if 'torch' in sys.modules else 0)"
+    )
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -107,9 +109,23 @@ def test_every_scenario_runs_a_full_episode(scenario):
     assert tr and not te and steps == 3333
 
 
-STANDARD_INFO = {"t", "energy", "top", "max_deflection", "u_command", "u_applied", "quantizer_events",
-                 "fault_u_h", "fault_u_f", "omega", "reward_riser", "reward_top",
-                 "reward_effort", "diverged", "unsafe"}
+STANDARD_INFO = {
+    "t",
+    "energy",
+    "top",
+    "max_deflection",
+    "u_command",
+    "u_applied",
+    "quantizer_events",
+    "fault_u_h",
+    "fault_u_f",
+    "omega",
+    "reward_riser",
+    "reward_top",
+    "reward_effort",
+    "diverged",
+    "unsafe",
+}
 
 
 def test_info_levels_standard_and_full():
@@ -154,7 +170,9 @@ def test_info_fault_state_follows_the_schedules_from_reset_on():
         _, _, _, _, info = env.step(np.zeros(3, np.float32))
         on = info["fault_u_h_active"]
         np.testing.assert_array_equal(info["fault_u_h"], np.where(on, 0.3, 1.0))
-        np.testing.assert_allclose(info["u_applied"], info["fault_u_h"] * info["u_quantized"] + info["fault_u_f"])
+        np.testing.assert_allclose(
+            info["u_applied"], info["fault_u_h"] * info["u_quantized"] + info["fault_u_f"]
+        )
         seen.add(bool(on[0]))
     assert seen == {True, False}
 
@@ -185,17 +203,20 @@ def test_bad_actions_rejected_and_state_untouched(bad):
     assert np.array_equal(sim.snapshot(0), before)
 
 
-@pytest.mark.parametrize("kw,match", [
-    (dict(scenario="nope"), "scenario='nope' is unknown; allowed"),
-    (dict(Tension=1.0), r"unknown parameter\(s\) \['Tension'\]; allowed"),
-    (dict(T=-1.0), "T=-1.0 is invalid"),
-    (dict(n_cells=2), "n_cells"),
-    (dict(rho=1.5), "rho"),
-    (dict(observation="pixels"), "observation"),
-    (dict(randomize={"Q": 0.1}), "randomize key 'Q'"),
-    (dict(u_M=float("inf")), "action_scale"),
-    (dict(episode_seconds=0.0), "episode_seconds"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        (dict(scenario="nope"), "scenario='nope' is unknown; allowed"),
+        (dict(Tension=1.0), r"unknown parameter\(s\) \['Tension'\]; allowed"),
+        (dict(T=-1.0), "T=-1.0 is invalid"),
+        (dict(n_cells=2), "n_cells"),
+        (dict(rho=1.5), "rho"),
+        (dict(observation="pixels"), "observation"),
+        (dict(randomize={"Q": 0.1}), "randomize key 'Q'"),
+        (dict(u_M=float("inf")), "action_scale"),
+        (dict(episode_seconds=0.0), "episode_seconds"),
+    ],
+)
 def test_bad_kwargs_raise_clear_errors(kw, match):
     with pytest.raises(ValueError, match=match):
         RiserVesselEnv(**kw)
@@ -224,8 +245,9 @@ def test_termination_is_terminated_with_finite_observation():
 
 
 def test_divergence_terminates_and_is_reported():
-    env = gym.make("RiserVessel-v0", scenario="free", action_scale=1e12, divergence_bound=100.0,
-                   max_displacement=1e4)
+    env = gym.make(
+        "RiserVessel-v0", scenario="free", action_scale=1e12, divergence_bound=100.0, max_displacement=1e4
+    )
     obs, _ = env.reset(seed=0)
     for _ in range(200):
         obs, r, te, tr, info = env.step(np.ones(3, np.float32))
@@ -254,7 +276,11 @@ def test_pickle_roundtrip_continues_identically():
     for k in range(5):  # the clone's views (info, obs, sim.x) follow its own simulator state
         a = env.step(np.full(3, -0.2 * k, np.float32))
         b = clone.step(np.full(3, -0.2 * k, np.float32))
-        assert np.array_equal(a[0], b[0]) and a[1] == b[1] and a[4]["t"] == b[4]["t"] == pytest.approx(0.06 * (11 + k))
+        assert (
+            np.array_equal(a[0], b[0])
+            and a[1] == b[1]
+            and a[4]["t"] == b[4]["t"] == pytest.approx(0.06 * (11 + k))
+        )
         np.testing.assert_array_equal(a[4]["top"], b[4]["top"])
         np.testing.assert_array_equal(env.unwrapped.sim.x, clone.unwrapped.sim.x)
     assert np.array_equal(clone.unwrapped.sim.x[0, :, -1], b[4]["top"])

@@ -15,10 +15,24 @@ def _traj(omega=(1.0, 1.0, 1.0), t_end=200.0, terminated=False, n_nodes=5, dt=0.
     z = np.linspace(0.0, 1000.0, n_nodes)
     x = amp * np.sin(2 * np.pi * t / 37.0)[:, None, None] * (z / z[-1])[None, None, :] * np.ones((1, 3, 1))
     u = 1.5e6 * np.sign(np.sin(7.0 * t))[:, None] * np.ones((1, 3))  # chattering
-    return Trajectory(t=t, u_desired=u, x=x, u_command=u, u_saturated=u, u_quantized=u, u_applied=u,
-                      reward=-np.ones(len(t)), events=np.zeros(3, int), saturated=np.zeros(3, int), z=z,
-                      u_M=np.full(3, 2e6), control_period=dt, terminated=terminated, diverged=terminated,
-                      omega=np.asarray(omega))
+    return Trajectory(
+        t=t,
+        u_desired=u,
+        x=x,
+        u_command=u,
+        u_saturated=u,
+        u_quantized=u,
+        u_applied=u,
+        reward=-np.ones(len(t)),
+        events=np.zeros(3, int),
+        saturated=np.zeros(3, int),
+        z=z,
+        u_M=np.full(3, 2e6),
+        control_period=dt,
+        terminated=terminated,
+        diverged=terminated,
+        omega=np.asarray(omega),
+    )
 
 
 def _png(path):
@@ -40,7 +54,9 @@ def _vlines(fig, gid):
 
 
 def _texts(fig):
-    return [t.get_text() for ax in fig.axes for t in ax.texts] + [fig._suptitle.get_text() if fig._suptitle else ""]
+    return [t.get_text() for ax in fig.axes for t in ax.texts] + [
+        fig._suptitle.get_text() if fig._suptitle else ""
+    ]
 
 
 def _rows():
@@ -50,8 +66,17 @@ def _rows():
             for seed in range(2):
                 failed = c == "pd" and (scen == "sign_flip" or seed == 1)
                 v = np.nan if failed and scen == "sign_flip" else 0.3 + 0.1 * seed
-                rows.append(dict(scenario=scen, controller=c, seed=seed, rms_f=v, rms_g=v, rms_h=2 * v,
-                                 terminated=failed))
+                rows.append(
+                    dict(
+                        scenario=scen,
+                        controller=c,
+                        seed=seed,
+                        rms_f=v,
+                        rms_g=v,
+                        rms_h=2 * v,
+                        terminated=failed,
+                    )
+                )
     return rows
 
 
@@ -63,16 +88,33 @@ def test_bars_png_and_failed_cells_are_marked(tmp_path):
 
     rows = _rows()
     for r in rows:
-        r.update({k: 0.0 for k in ("vib_rms_f", "peak_top_after_t0", "settling_time", "control_energy",
-                                   "peak_u_over_uM", "saturation_fraction", "quantizer_events_per_s", "return")},
-                 diverged=r["terminated"])
+        r.update(
+            {
+                k: 0.0
+                for k in (
+                    "vib_rms_f",
+                    "peak_top_after_t0",
+                    "settling_time",
+                    "control_energy",
+                    "peak_u_over_uM",
+                    "saturation_fraction",
+                    "quantizer_events_per_s",
+                    "return",
+                )
+            },
+            diverged=r["terminated"],
+        )
     summary = summarize(rows)
     fig = draw_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"], rows=rows, seconds=200)
     assert ("sign_flip", "pd", 2, 2) in fig.failed_cells and ("paper", "pd", 1, 2) in fig.failed_cells
     texts = _texts(fig)
     assert sum("failed 2/2" in t for t in texts) == 3  # f, g and h panels
     assert sum("1/2 failed" in t for t in texts) == 3
-    assert len(fig.axes) == 3 and [a.get_ylabel() for a in fig.axes] == ["RMS f [m]", "RMS g [m]", "RMS h [m]"]
+    assert len(fig.axes) == 3 and [a.get_ylabel() for a in fig.axes] == [
+        "RMS f [m]",
+        "RMS g [m]",
+        "RMS h [m]",
+    ]
     hatched = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "failed" and p.get_hatch()]
     assert len(hatched) == 6  # one all-failed and one partly failed bar per panel
     assert all(ax.get_yscale() == "linear" for ax in fig.axes)
@@ -108,7 +150,10 @@ def test_timeseries_fault_windows_and_stuck_onset_from_the_scenario():
     from agents.benchmark_figures import draw_timeseries, scenario_events
 
     ev = scenario_events("intermittent_fault", t_end=200.0)
-    assert ev.windows[0][:2] == [(0.0, 10.0, "u_h = 0.3"), (20.0, 30.0, "u_h = 0.3")] and len(ev.windows[0]) == 10
+    assert (
+        ev.windows[0][:2] == [(0.0, 10.0, "u_h = 0.3"), (20.0, 30.0, "u_h = 0.3")]
+        and len(ev.windows[0]) == 10
+    )
     fig = draw_timeseries({"ftc": _traj(omega=(-1, 1, 1))}, "intermittent_fault")
     spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "event:fault"]
     assert len(spans) == 10 * 6
@@ -154,9 +199,12 @@ def test_training_curve_has_several_y_ticks(tmp_path):
         w = csv.writer(f)
         w.writerow(["r", "l", "t"])
         for i in range(200):
-            w.writerow([-10 ** rng.uniform(3.7, 4.4), 3333, i])
-    np.savez(tmp_path / "evaluations.npz", timesteps=np.arange(1, 9) * 80_000,
-             results=-10 ** rng.uniform(3.8, 4.3, (8, 3)))
+            w.writerow([-(10 ** rng.uniform(3.7, 4.4)), 3333, i])
+    np.savez(
+        tmp_path / "evaluations.npz",
+        timesteps=np.arange(1, 9) * 80_000,
+        results=-(10 ** rng.uniform(3.8, 4.3, (8, 3))),
+    )
     import agents.train as train_mod
 
     captured = {}

@@ -8,14 +8,17 @@ from pathlib import Path
 
 import riser_gym
 
-CODE = ("import json, gymnasium as gym, riser_gym, riser_gym._jit as j; e = gym.make('RiserVessel-v0');"
-        "e.reset(seed=0); o = e.step(e.action_space.sample())[0];"
-        "print(json.dumps({'cache': j.ensure_cache() is not None, 'dir': j.ensure_cache(), 'obs': float(o[0])}))")
+CODE = (
+    "import json, gymnasium as gym, riser_gym, riser_gym._jit as j; e = gym.make('RiserVessel-v0');"
+    "e.reset(seed=0); o = e.step(e.action_space.sample())[0];"
+    "print(json.dumps({'cache': j.ensure_cache() is not None, 'dir': j.ensure_cache(), 'obs': float(o[0])}))"
+)
 
 
 def run(**env):
-    r = subprocess.run([sys.executable, "-c", CODE], env={**os.environ, **env}, capture_output=True,
-                       text=True, check=True)
+    r = subprocess.run(
+        [sys.executable, "-c", CODE], env={**os.environ, **env}, capture_output=True, text=True, check=True
+    )
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 

@@ -51,11 +51,20 @@ def test_defaults_are_the_papers():
     assert a.delta == pytest.approx(0.25)
 
 
-@pytest.mark.parametrize("kw,match", [
-    (dict(rho=1.0), "rho"), (dict(rho=0.0), "rho"), (dict(u_min=0.0), "u_min"),
-    (dict(u_M=0.0), "u_M"), (dict(u_h=1.5), r"u_h\[0\]"), (dict(u_h=(1, 1, -0.1)), r"u_h\[2\]"),
-    (dict(omega=0.0), "omega"), (dict(omega=(1, 0, 1)), r"omega\[1\]"), (dict(u_f=math.nan), "u_f"),
-])
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        (dict(rho=1.0), "rho"),
+        (dict(rho=0.0), "rho"),
+        (dict(u_min=0.0), "u_min"),
+        (dict(u_M=0.0), "u_M"),
+        (dict(u_h=1.5), r"u_h\[0\]"),
+        (dict(u_h=(1, 1, -0.1)), r"u_h\[2\]"),
+        (dict(omega=0.0), "omega"),
+        (dict(omega=(1, 0, 1)), r"omega\[1\]"),
+        (dict(u_f=math.nan), "u_f"),
+    ],
+)
 def test_actuator_validation(kw, match):
     with pytest.raises(ValueError, match=match):
         ActuatorParams(**kw)

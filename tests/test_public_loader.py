@@ -20,7 +20,9 @@ def test_readme_snippet_use_shipped_agent_runs():
     snippet = ROOT / "docs" / "snippets" / "use_shipped_agent.py"
     assert len(snippet.read_text().splitlines()) <= 25
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    r = subprocess.run([sys.executable, str(snippet)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, str(snippet)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, r.stderr
     assert "ppo_sign: 30.0 s" in r.stdout and "PPO: episode done True" in r.stdout
 
@@ -87,9 +89,18 @@ def test_load_sb3_refuses_a_sign_adaptive_agent_with_a_hint():
 
 
 def test_import_agents_loads_no_torch():
-    r = subprocess.run([sys.executable, "-c", "import sys, agents; assert 'torch' not in sys.modules; "
-                        "assert callable(agents.load) and callable(agents.load_sb3)"],
-                       cwd=ROOT, capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, agents; assert 'torch' not in sys.modules; "
+            "assert callable(agents.load) and callable(agents.load_sb3)",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 0, r.stderr
 
 

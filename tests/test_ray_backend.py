@@ -14,8 +14,19 @@ pytest.importorskip("ray")
 pytest.importorskip("ray.tune")
 
 ROOT = Path(__file__).resolve().parents[1]
-RUN = ["--controllers", "zero,ftc", "--scenarios", "paper", "--seeds", "1", "--seconds", "5", "--workers", "2",
-       "--no-progress"]
+RUN = [
+    "--controllers",
+    "zero,ftc",
+    "--scenarios",
+    "paper",
+    "--seeds",
+    "1",
+    "--seconds",
+    "5",
+    "--workers",
+    "2",
+    "--no-progress",
+]
 
 
 def rows(path):
@@ -27,8 +38,13 @@ def rows(path):
 
 
 def cli(*args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "riser_gym.cli", *args], cwd=ROOT, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "riser_gym.cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def test_ray_benchmark_equals_process_pool(tmp_path):
@@ -53,9 +69,29 @@ def test_address_needs_ray_backend(tmp_path):
 @pytest.mark.slow
 def test_tiny_sweep(tmp_path):
     out = tmp_path / "sweep"
-    args = ["sweep", "--algo", "ppo", "--seeds", "0", "--set", "lr=1e-4,3e-4", "n_envs=2", "n_steps=64",
-            "batch_size=64", "n_epochs=1", "--timesteps", "256", "--eval-seeds", "1", "--eval-seconds", "2",
-            "--workers", "2", "--out", str(out)]
+    args = [
+        "sweep",
+        "--algo",
+        "ppo",
+        "--seeds",
+        "0",
+        "--set",
+        "lr=1e-4,3e-4",
+        "n_envs=2",
+        "n_steps=64",
+        "batch_size=64",
+        "n_epochs=1",
+        "--timesteps",
+        "256",
+        "--eval-seeds",
+        "1",
+        "--eval-seconds",
+        "2",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+    ]
     r = cli(*args)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
     with open(out / "results.csv", newline="") as f:

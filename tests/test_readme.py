@@ -21,7 +21,7 @@ def test_readme_snippets_are_the_tested_files():
 
 def test_readme_quick_start_runs():
     code = _blocks()[0]
-    assert "gym.make(\"RiserVessel-v0\"" in code
+    assert 'gym.make("RiserVessel-v0"' in code
     exec(compile(code, "README quick start", "exec"), {})
 
 

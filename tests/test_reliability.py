@@ -23,9 +23,39 @@ from riser_gym.scenarios import accepted_keywords
 
 ROOT = Path(__file__).resolve().parents[1]
 
-HOSTILE = [0, 1, -1, 0.5, 2, 1e-308, -1e-308, 1e308, -1e308, 1e12, 1e20, math.inf, -math.inf, math.nan,
-           True, False, "3e8", "", None, 1j, 10**400, [1, 2], [1, 2, 3], [[1, 2, 3]], np.array([1.0, 2.0]),
-           np.float32(7.0), np.int64(50), np.datetime64(1, "s"), (), {}, 1000]
+HOSTILE = [
+    0,
+    1,
+    -1,
+    0.5,
+    2,
+    1e-308,
+    -1e-308,
+    1e308,
+    -1e308,
+    1e12,
+    1e20,
+    math.inf,
+    -math.inf,
+    math.nan,
+    True,
+    False,
+    "3e8",
+    "",
+    None,
+    1j,
+    10**400,
+    [1, 2],
+    [1, 2, 3],
+    [[1, 2, 3]],
+    np.array([1.0, 2.0]),
+    np.float32(7.0),
+    np.int64(50),
+    np.datetime64(1, "s"),
+    (),
+    {},
+    1000,
+]
 _FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -42,7 +72,9 @@ def run_bang_bang(env, steps=20, seed=0):
 
 
 @_FAST
-@given(st.dictionaries(st.sampled_from(accepted_keywords()), st.sampled_from(HOSTILE), min_size=1, max_size=2))
+@given(
+    st.dictionaries(st.sampled_from(accepted_keywords()), st.sampled_from(HOSTILE), min_size=1, max_size=2)
+)
 def test_hostile_keywords_rejected_by_name_or_finite(kw):
     kw.setdefault("episode_seconds", 2.0)
     try:
@@ -54,13 +86,33 @@ def test_hostile_keywords_rejected_by_name_or_finite(kw):
     run_bang_bang(env)
 
 
-@pytest.mark.parametrize("kw", [dict(T=True), dict(T="3e8"), dict(include_action=-1), dict(include_action=1000),
-                                dict(T=1e308), dict(EA=1e308), dict(l=1e-308), dict(m=1e308), dict(rho=1e-308),
-                                dict(x_scale=1e-300), dict(control_period=1e-308), dict(episode_seconds=1e308),
-                                dict(w_top=1e308), dict(max_displacement=1e300), dict(n_cells=100_000),
-                                dict(action_scale=[1, 2]), dict(info=np.array([1, 2])),
-                                dict(observation=np.array(["full"])), dict(render_mode=np.array([1])),
-                                dict(initial_amplitude=1e12), dict(initial_amplitude=1e8), dict(T=1e20)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(T=True),
+        dict(T="3e8"),
+        dict(include_action=-1),
+        dict(include_action=1000),
+        dict(T=1e308),
+        dict(EA=1e308),
+        dict(l=1e-308),
+        dict(m=1e308),
+        dict(rho=1e-308),
+        dict(x_scale=1e-300),
+        dict(control_period=1e-308),
+        dict(episode_seconds=1e308),
+        dict(w_top=1e308),
+        dict(max_displacement=1e300),
+        dict(n_cells=100_000),
+        dict(action_scale=[1, 2]),
+        dict(info=np.array([1, 2])),
+        dict(observation=np.array(["full"])),
+        dict(render_mode=np.array([1])),
+        dict(initial_amplitude=1e12),
+        dict(initial_amplitude=1e8),
+        dict(T=1e20),
+    ],
+)
 def test_reported_inputs_are_clear_errors(kw):
     name = next(iter(kw))
     with pytest.raises(InvalidArgument, match=name):
@@ -73,12 +125,24 @@ def test_misspelled_keyword_suggests_the_name():
     assert "render_mode" in str(e.value) and "observation" in str(e.value)
 
 
-BAD_ACTIONS = [[np.nan, 0, 0], [0, np.inf, 0], [0, 0], "abc", None, [1j, 0, 0], [10**400, 0, 0],
-               np.array([1, 0, 0], dtype="datetime64[s]"), [True, False, True], object()]
+BAD_ACTIONS = [
+    [np.nan, 0, 0],
+    [0, np.inf, 0],
+    [0, 0],
+    "abc",
+    None,
+    [1j, 0, 0],
+    [10**400, 0, 0],
+    np.array([1, 0, 0], dtype="datetime64[s]"),
+    [True, False, True],
+    object(),
+]
 
 
 @_FAST
-@given(st.lists(st.tuples(st.floats(-2, 2), st.sampled_from(range(len(BAD_ACTIONS)))), min_size=1, max_size=8))
+@given(
+    st.lists(st.tuples(st.floats(-2, 2), st.sampled_from(range(len(BAD_ACTIONS)))), min_size=1, max_size=8)
+)
 def test_rejected_actions_leave_the_env_like_its_twin(plan):
     env, twin = gym.make("RiserVessel-v0"), gym.make("RiserVessel-v0")
     env.reset(seed=3)
@@ -133,8 +197,14 @@ def test_stiff_plant_refused_at_make_and_randomised_too_stiff_draw_at_reset_chan
 def test_runaway_state_is_a_divergence_in_bounded_time():
     """The reported hang: huge forces and a huge divergence bound; every step stays cheap and the
     run ends as a flagged divergence with finite outputs."""
-    venv = gym.make_vec("RiserVessel-v0", num_envs=4, scenario="free", action_scale=1e12,
-                        divergence_bound=1e6, max_displacement=1e6)
+    venv = gym.make_vec(
+        "RiserVessel-v0",
+        num_envs=4,
+        scenario="free",
+        action_scale=1e12,
+        divergence_bound=1e6,
+        max_displacement=1e6,
+    )
     venv.reset(seed=0)
     worst, flagged = 0.0, False
     for _ in range(3000):
@@ -176,7 +246,7 @@ def test_parallel_kernel_survives_fork():
     """GNU OpenMP kills a child forked after it ran; the env prefers the fork-safe layer."""
     code = textwrap.dedent(f"""
         import multiprocessing as mp, numpy as np, gymnasium as gym, sys
-        sys.path.insert(0, {str(ROOT / 'tests')!r})
+        sys.path.insert(0, {str(ROOT / "tests")!r})
         import riser_gym, test_reliability as T
         v = gym.make_vec("RiserVessel-v0", num_envs=4, parallel=True)
         v.reset(seed=0)
@@ -204,15 +274,20 @@ class _Payload:
         return (os.system, (f"touch {self.marker}",))
 
 
-_ENV_RUN = ("import gymnasium as gym, numpy as np, riser_gym; e = gym.make('RiserVessel-v0'); e.reset(seed=0); "
-            "e.step(np.zeros(3, np.float32))")
-_ONE_CALL = ("import riser_gym._jit as j; j.ensure_cache(); from riser_gym.actuators import saturate; "
-             "saturate(1.0, 2.0)")  # loads one cached function
+_ENV_RUN = (
+    "import gymnasium as gym, numpy as np, riser_gym; e = gym.make('RiserVessel-v0'); e.reset(seed=0); "
+    "e.step(np.zeros(3, np.float32))"
+)
+_ONE_CALL = (
+    "import riser_gym._jit as j; j.ensure_cache(); from riser_gym.actuators import saturate; "
+    "saturate(1.0, 2.0)"
+)  # loads one cached function
 
 
 def _run(env, cwd, code=_ENV_RUN):
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env,
-                          cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env, cwd=cwd
+    )
 
 
 def test_planted_cache_folder_is_not_trusted(tmp_path):
@@ -264,9 +339,14 @@ def test_planted_cache_folder_is_not_trusted(tmp_path):
 
 def test_empty_xdg_cache_home_never_caches_in_the_working_directory(tmp_path):
     base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RISER_GYM_NO_CACHE")}
-    out = subprocess.run([sys.executable, "-c", "import riser_gym._jit as j; print(j.ensure_cache())"],
-                         capture_output=True, text=True, env={**base, "XDG_CACHE_HOME": ""}, cwd=tmp_path,
-                         timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", "import riser_gym._jit as j; print(j.ensure_cache())"],
+        capture_output=True,
+        text=True,
+        env={**base, "XDG_CACHE_HOME": ""},
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr
     d = out.stdout.strip()
     assert d == "None" or (Path(d).is_absolute() and not Path(d).is_relative_to(tmp_path))
@@ -278,9 +358,24 @@ def test_env_and_vector_tests_pass_with_numba_bounds_checking():
     """numba does not check bounds by default; rerun the env suites with NUMBA_BOUNDSCHECK=1 (the
     cache tag includes the flag, so this compiles its own checked kernel)."""
     env = {**os.environ, "NUMBA_BOUNDSCHECK": "1"}
-    out = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider",
-                          str(ROOT / "tests" / "test_env.py"), str(ROOT / "tests" / "test_vector.py")],
-                         capture_output=True, text=True, env=env, timeout=1200, cwd=ROOT)
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-x",
+            "-p",
+            "no:cacheprovider",
+            str(ROOT / "tests" / "test_env.py"),
+            str(ROOT / "tests" / "test_vector.py"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=1200,
+        cwd=ROOT,
+    )
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-2000:]
     assert " passed" in out.stdout
 

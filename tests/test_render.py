@@ -106,8 +106,9 @@ def test_write_video_and_record_episode(tmp_path):
         assert r.count_frames() == out["frames"]
         assert r.get_data(0).shape == (540, 960, 3)
     # a plain callable works as a policy; the env must render rgb arrays
-    out = R.record_episode(env, lambda obs: np.zeros(3, np.float32), tmp_path / "zero.mp4", every=10,
-                           max_steps=10)
+    out = R.record_episode(
+        env, lambda obs: np.zeros(3, np.float32), tmp_path / "zero.mp4", every=10, max_steps=10
+    )
     assert out["frames"] == 2
     env.close()
     with pytest.raises(ValueError, match="rgb_array"):

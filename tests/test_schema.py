@@ -24,8 +24,11 @@ def test_every_scalar_record_field_has_its_own_column():
     for rec in (RiserParams, LoadParams, NumericsParams, TaskSettings):
         for f in dataclasses.fields(rec):
             assert f.name == "n_cells" or f.name in cols, f"{rec.__name__}.{f.name} has no column"
-    idx = list(layout.P) + [layout.A.base + k for k in range(3 * layout.A.stride)] + \
-        [layout.W.base + k for k in range(6 * layout.W.size)]
+    idx = (
+        list(layout.P)
+        + [layout.A.base + k for k in range(3 * layout.A.stride)]
+        + [layout.W.base + k for k in range(6 * layout.W.size)]
+    )
     assert sorted(idx) == list(range(layout.N_PARAM))  # every column once, nothing else
 
 
@@ -34,10 +37,17 @@ def test_pack_unpack_round_trip():
     loads = LoadParams(alpha0=0.4, U_bar=1.5, vessel=False)
     numerics = NumericsParams(n_cells=30, max_substeps=123)
     task = TaskSettings(include_action=True, w_top=2.0)
-    act = ActuatorParams(u_M=(1e6, 2e6, 3e6), rho=0.4, u_h=(0.5, 0.6, 0.7),
-                         u_h_schedule=(FaultSchedule.onset(5.0), FaultSchedule.intermittent(20.0, 10.0, 3.0),
-                                       FaultSchedule(windows=((1.0, 2.0), (4.0, 6.0)))),
-                         omega_flip_time=(100.0, float("inf"), 50.0))
+    act = ActuatorParams(
+        u_M=(1e6, 2e6, 3e6),
+        rho=0.4,
+        u_h=(0.5, 0.6, 0.7),
+        u_h_schedule=(
+            FaultSchedule.onset(5.0),
+            FaultSchedule.intermittent(20.0, 10.0, 3.0),
+            FaultSchedule(windows=((1.0, 2.0), (4.0, 6.0))),
+        ),
+        omega_flip_time=(100.0, float("inf"), 50.0),
+    )
     row = np.zeros(layout.N_PARAM)
     layout.pack_params(row, riser, loads, numerics, task, act, (-1.0, 1.0, -1.0), (1e6, 2e6, 3e6), 777)
     back = layout.unpack_params(row, n_cells=30)
@@ -53,7 +63,7 @@ def test_info_entries_tile_the_block():
     offsets = [getattr(layout.I, n) for n, _ in layout.INFO_FIELDS]
     sizes = [n for _, n in layout.INFO_FIELDS]
     assert offsets == list(np.cumsum([0] + sizes[:-1])) and layout.N_INFO == sum(sizes)
-    assert all(n == 1 for _, n in layout.INFO_FIELDS[:layout.N_SCALARS])
+    assert all(n == 1 for _, n in layout.INFO_FIELDS[: layout.N_SCALARS])
 
 
 def test_observation_schema_matches_the_kernel():
@@ -90,8 +100,14 @@ def test_single_and_batched_info_come_from_one_table(level):
     assert (level == "full") == set(FULL_ONLY).issubset(single)
 
 
-@pytest.mark.parametrize("kw", [dict(), dict(scenario="sign_flip", observation="full", n_cells=12),
-                                dict(scenario="intermittent_fault", randomize=True, include_action=True)])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(scenario="sign_flip", observation="full", n_cells=12),
+        dict(scenario="intermittent_fault", randomize=True, include_action=True),
+    ],
+)
 def test_reusable_checks(kw):
     rt.check_all(episode_seconds=3.0, **kw)
 

@@ -43,8 +43,9 @@ def test_shipped_sign_agent_identifies_the_direction_and_controls():
     agent = load_agent("ppo_sign")
     assert isinstance(agent, SignAdaptiveAgent)
     omega = np.array([-1.0, 1.0, -1.0])
-    env = gym.make("RiserVessel-v0", scenario="paper", include_action=True, omega=tuple(omega),
-                   episode_seconds=60.0)
+    env = gym.make(
+        "RiserVessel-v0", scenario="paper", include_action=True, omega=tuple(omega), episode_seconds=60.0
+    )
     obs, _ = env.reset(seed=0)
     agent.reset()
     hits, peak = [], 0.0

@@ -15,26 +15,39 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def row(controller, scenario, seed, rms_f, rms_g, terminated=False, **kw):
-    return dict(controller=controller, scenario=scenario, seed=seed, rms_f=rms_f, rms_g=rms_g,
-                terminated=terminated, **kw)
+    return dict(
+        controller=controller,
+        scenario=scenario,
+        seed=seed,
+        rms_f=rms_f,
+        rms_g=rms_g,
+        terminated=terminated,
+        **kw,
+    )
 
 
 # ---- the score ----------------------------------------------------------------------------------
 
+
 def test_score_definition():
     assert statistics.normalized_score(1.0, 1.0, 2.0, 2.0) == pytest.approx(0.5)
     assert statistics.normalized_score(0.5, 1.5, 1.0, 3.0) == pytest.approx(0.5)  # per direction, mean
-    assert statistics.normalized_score(2.0, 2.0, 2.0, 2.0) == 0.0                # ZeroControl's level
+    assert statistics.normalized_score(2.0, 2.0, 2.0, 2.0) == 0.0  # ZeroControl's level
     assert statistics.normalized_score(0.0, 0.0, 2.0, 2.0) == 1.0
-    assert statistics.normalized_score(10.0, 10.0, 1.0, 1.0) == -1.0             # clipped
+    assert statistics.normalized_score(10.0, 10.0, 1.0, 1.0) == -1.0  # clipped
     assert statistics.normalized_score(0.1, 0.1, 1.0, 1.0, terminated=True) == -1.0
-    assert statistics.normalized_score(np.nan, np.nan, 1.0, 1.0) == -1.0         # failed before t0
+    assert statistics.normalized_score(np.nan, np.nan, 1.0, 1.0) == -1.0  # failed before t0
     assert math.isnan(statistics.normalized_score(1.0, 1.0, np.nan, 1.0))
 
 
 def test_scores_pair_with_zero_on_the_same_seed():
-    rows = [row("zero", "a", 0, 2.0, 2.0), row("zero", "a", 1, 4.0, 4.0),
-            row("ftc", "a", 0, 1.0, 1.0), row("ftc", "a", 1, 1.0, 1.0), row("ftc", "b", 0, 1.0, 1.0)]
+    rows = [
+        row("zero", "a", 0, 2.0, 2.0),
+        row("zero", "a", 1, 4.0, 4.0),
+        row("ftc", "a", 0, 1.0, 1.0),
+        row("ftc", "a", 1, 1.0, 1.0),
+        row("ftc", "b", 0, 1.0, 1.0),
+    ]
     sc = statistics.episode_scores(rows)
     assert sc["a", "ftc", 0] == pytest.approx(0.5) and sc["a", "ftc", 1] == pytest.approx(0.75)
     assert ("b", "ftc", 0) not in sc  # no ZeroControl episode there
@@ -44,6 +57,7 @@ def test_scores_pair_with_zero_on_the_same_seed():
 
 
 # ---- rliable ------------------------------------------------------------------------------------
+
 
 def synthetic_rows(n_seeds=6, scenarios=("a", "b", "c")):
     rng = np.random.default_rng(0)
@@ -74,8 +88,9 @@ def test_rliable_aggregates_and_improvement():
     assert agg == statistics.aggregates(mats, reps=300)  # seeded: reproducible
     poi = statistics.improvement(mats, over="ftc", reps=100)
     assert set(poi) == {"good"} and poi["good"][0] == pytest.approx(1.0)
-    md, numbers = statistics.report_sections(rows + [row("zero", "a~rand", 0, 1.0, 1.0)],
-                                             ["a", "b", "c"], ["zero", "ftc", "good"], label=str)
+    md, numbers = statistics.report_sections(
+        rows + [row("zero", "a~rand", 0, 1.0, 1.0)], ["a", "b", "c"], ["zero", "ftc", "good"], label=str
+    )
     assert "IQM" in md and "| good |" in md and "nominal" in numbers
 
 
@@ -88,6 +103,7 @@ def test_rliable_section_without_zero_or_rliable(monkeypatch):
 
 
 # ---- event metrics ------------------------------------------------------------------------------
+
 
 class Traj:
     """The fields event_metrics reads: t, x (n, 3, nodes), control_period, terminated."""
@@ -103,10 +119,10 @@ class Traj:
 
 def test_event_peak_and_recovery_by_hand():
     dt = 0.5
-    t = np.arange(1, 401) * dt            # 0.5 .. 200 s
-    f = np.ones_like(t)                   # pre-event level L = 1 m
+    t = np.arange(1, 401) * dt  # 0.5 .. 200 s
+    f = np.ones_like(t)  # pre-event level L = 1 m
     hit = (t >= 100) & (t < 115)
-    f[hit] = 3.0                           # 15 s at 3 m, peak 4 m at t = 101
+    f[hit] = 3.0  # 15 s at 3 m, peak 4 m at t = 101
     f[t == 101.0] = 4.0
     m = events.event_metrics(Traj(t, f), [100.0])
     assert m["event_t"] == 100.0 and m["event_n"] == 1
@@ -152,12 +168,19 @@ def test_event_times_from_the_scenarios():
     # a shifted schedule (a drawn fault delay) moves the onsets
     from riser_gym.params import ActuatorParams, FaultSchedule
 
-    act = ActuatorParams(u_h=(0.0, 0.7, 0.7), u_h_schedule=(FaultSchedule.onset(63.5), FaultSchedule(
-        windows=((12.0, math.inf),)), FaultSchedule(windows=((12.0, math.inf),))))
+    act = ActuatorParams(
+        u_h=(0.0, 0.7, 0.7),
+        u_h_schedule=(
+            FaultSchedule.onset(63.5),
+            FaultSchedule(windows=((12.0, math.inf),)),
+            FaultSchedule(windows=((12.0, math.inf),)),
+        ),
+    )
     assert events.event_onsets(act, 200.0, 100.0) == [63.5]  # 12 s: fewer than 40 s before it
 
 
 # ---- the randomised suite -----------------------------------------------------------------------
+
 
 def used_seeds() -> list[range]:
     """Every seed range tuning and training use: baselines/tune.py, agents/train.py (seed + step,

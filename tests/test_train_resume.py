@@ -27,7 +27,9 @@ def _cli() -> list[str]:
 
 def _run(args, cwd, **kw):
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
-    return subprocess.run([*_cli(), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120, **kw)
+    return subprocess.run(
+        [*_cli(), *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=120, **kw
+    )
 
 
 def _lines(text: str) -> list[str]:
@@ -38,11 +40,28 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
     from agents.policies import load_agent
 
     run = tmp_path / "run"
-    args = ["train", "--algo", "ppo", "--timesteps", "8000", "--n-envs", "2", "--eval-freq", "2048",
-            "--checkpoint-freq", "2048", "--no-progress", "--out", str(run), "--set", "episode_seconds=3.0"]
+    args = [
+        "train",
+        "--algo",
+        "ppo",
+        "--timesteps",
+        "8000",
+        "--n-envs",
+        "2",
+        "--eval-freq",
+        "2048",
+        "--checkpoint-freq",
+        "2048",
+        "--no-progress",
+        "--out",
+        str(run),
+        "--set",
+        "episode_seconds=3.0",
+    ]
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen([*_cli(), *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*_cli(), *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     t0 = time.time()
     while not list((run / "checkpoints").glob("step_*")) and proc.poll() is None and time.time() - t0 < 90:
         time.sleep(0.05)
@@ -69,9 +88,9 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["interrupted"] is False and cfg["timesteps"] >= 8000 and cfg["target_timesteps"] == 8000
     after = (run / "monitor.csv").read_text().splitlines()
-    assert len(after) > len(monitor) and after[:len(monitor)] == monitor
+    assert len(after) > len(monitor) and after[: len(monitor)] == monitor
     ev = np.load(run / "evaluations.npz")["timesteps"]
-    assert len(ev) > len(evals) and np.array_equal(ev[:len(evals)], evals) and np.all(np.diff(ev) > 0)
+    assert len(ev) > len(evals) and np.array_equal(ev[: len(evals)], evals) and np.all(np.diff(ev) > 0)
     assert load_agent(run).config["timesteps"] == cfg["timesteps"]
 
     # the finished run is not overwritten without --resume or --force (the CLI's main, in-process)
@@ -79,8 +98,23 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
 
     before = {p: p.read_bytes() for p in run.rglob("*") if p.is_file()}
     capsys.readouterr()
-    assert main(["train", "--algo", "ppo", "--timesteps", "2000", "--n-envs", "2", "--no-progress",
-                 "--out", str(run)]) != 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "ppo",
+                "--timesteps",
+                "2000",
+                "--n-envs",
+                "2",
+                "--no-progress",
+                "--out",
+                str(run),
+            ]
+        )
+        != 0
+    )
     err = capsys.readouterr().err
     msg = _lines(err)
     assert len(msg) == 1 and "--resume" in msg[0] and "--force" in msg[0], err
@@ -93,8 +127,17 @@ def test_resume_after_sigkill_uses_the_latest_checkpoint_and_force_replaces(tmp_
     from agents.train import train
 
     run = tmp_path / "sac"
-    train("sac", out=run, timesteps=1200, n_envs=2, eval_freq=400, eval_episodes=1, checkpoint_freq=400,
-          progress=False, env_kwargs=EK)
+    train(
+        "sac",
+        out=run,
+        timesteps=1200,
+        n_envs=2,
+        eval_freq=400,
+        eval_episodes=1,
+        checkpoint_freq=400,
+        progress=False,
+        env_kwargs=EK,
+    )
     steps = sorted(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("step_*"))
     assert steps == [400, 800, 1200]
     # only the latest state keeps a replay buffer
@@ -111,17 +154,28 @@ def test_resume_after_sigkill_uses_the_latest_checkpoint_and_force_replaces(tmp_
     train(out=run, timesteps=1600, resume=True, progress=False)
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["timesteps"] == 1600 and cfg["training_state"]["replay_buffer"]
-    assert (run / "monitor.csv").read_text().splitlines()[:len(mon)] == mon
+    assert (run / "monitor.csv").read_text().splitlines()[: len(mon)] == mon
     ev = np.load(run / "evaluations.npz")["timesteps"]
     assert np.all(np.diff(ev) > 0) and ev[-1] == 1600
     with pytest.raises(ValueError, match="already has 1600 steps"):
         train(out=run, resume=True, progress=False)
     # --force deletes the run's outputs (not other files) and starts again
     (run / "notes.txt").write_text("mine")
-    train("ppo", out=run, timesteps=600, n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
-          env_kwargs=EK, force=True)
+    train(
+        "ppo",
+        out=run,
+        timesteps=600,
+        n_envs=2,
+        eval_freq=0,
+        checkpoint_freq=0,
+        progress=False,
+        env_kwargs=EK,
+        force=True,
+    )
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["algo"] == "ppo" and not (run / "checkpoints").exists() and not (run / ser.BUFFER_FILE).exists()
+    assert (
+        cfg["algo"] == "ppo" and not (run / "checkpoints").exists() and not (run / ser.BUFFER_FILE).exists()
+    )
     assert (run / "notes.txt").read_text() == "mine"
 
 
@@ -135,8 +189,15 @@ def test_resumed_sac_continues_its_parameters_and_buffer(tmp_path):
 
     run = tmp_path / "run"
     run.mkdir()
-    hp, *_ = split_hyperparams({"learning_starts": 50, "buffer_size": 1000, "batch_size": 32,
-                                "policy_kwargs": "dict(net_arch=[16])", "ent_coef": "auto"})
+    hp, *_ = split_hyperparams(
+        {
+            "learning_starts": 50,
+            "buffer_size": 1000,
+            "batch_size": 32,
+            "policy_kwargs": "dict(net_arch=[16])",
+            "ent_coef": "auto",
+        }
+    )
     venv = make_vec_env(2, EK, 1, {"norm_obs": True}, 0)
     model = SAC("MlpPolicy", venv, seed=0, device="cpu", **hp)
     model.learn(200)

@@ -69,8 +69,9 @@ def test_reset_mask_and_seed_list():
 
 
 def test_vector_kwargs_match_single():
-    venv = gym.make_vec("RiserVessel-v0", num_envs=2, scenario="free", n_cells=30, observation="full",
-                        T=8.11e7)
+    venv = gym.make_vec(
+        "RiserVessel-v0", num_envs=2, scenario="free", n_cells=30, observation="full", T=8.11e7
+    )
     assert venv.single_observation_space.shape == (12 + 180,)
     assert venv.unwrapped.config.riser.T == 8.11e7
     with pytest.raises(ValueError, match="scenario"):

@@ -118,5 +118,6 @@ def substeps_for(w, phys):
 @njit
 def n_substeps(x, N, phys):
     """Substeps per control period for state x."""
-    return substeps_for(max_frequency(x, N, phys[P.dz], phys[P.m], phys[P.M], phys[P.T],
-                                      phys[P.EA], phys[P.EI]), phys)
+    return substeps_for(
+        max_frequency(x, N, phys[P.dz], phys[P.m], phys[P.M], phys[P.T], phys[P.EA], phys[P.EI]), phys
+    )
