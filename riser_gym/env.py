@@ -66,7 +66,7 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
     row = np.zeros(Y.N_PARAM)
     Y.pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
     P = Y.P
-    w = max_frequency(x0, cfg.numerics.n_cells, row[P.dz], row[P.m], row[P.M], row[P.T], row[P.EA], row[P.EI])
+    w = max_frequency(x0, cfg.numerics.n_cells, row[P.dz], row[P.T], row[P.EA], row[P.EI], row[P.m], row[P.M])
     if substeps_for(w, row) < 0:
         n = cfg.numerics
         need = w * n.control_period / (2.0 * n.cfl_safety)
@@ -177,7 +177,7 @@ class RiserVesselEnv(gym.Env):
     ``reward_riser``, ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``.
     ``info="full"`` adds ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts),
     ``fault_u_h_active``, ``fault_u_f_active`` (the fault schedules' on/off flags) and ``substeps``
-    (a step about 1.5 us slower).
+    (the full info costs step time).
 
     ## Rendering
 
@@ -238,7 +238,7 @@ class RiserVesselEnv(gym.Env):
         self._acts = {}
 
     # ---- Gymnasium API ----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         checked_seed(seed)
         before = (self._np_random, self._np_random_seed)
         super().reset(seed=seed)
@@ -249,7 +249,7 @@ class RiserVesselEnv(gym.Env):
             raise
         return self._obs_row.copy(), self._info(self._info_row)[0]
 
-    def step(self, action):
+    def step(self, action) -> tuple[np.ndarray, float, bool, bool, dict]:
         a = checked_actions(action, (3,))
         act = self._acts.get(a.dtype)
         if act is None:
@@ -275,7 +275,7 @@ class RiserVesselEnv(gym.Env):
     def spec(self, value):
         self.__dict__["_spec"] = value
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
@@ -289,7 +289,7 @@ class RiserVesselEnv(gym.Env):
             )
         return self._renderer.draw(self.sim, 0)
 
-    def close(self):
+    def close(self) -> None:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -240,8 +240,7 @@ class Simulator:
 
     def compiled_act(self, actions: np.ndarray):
         """:meth:`act` for actions of the exact numba type of ``actions`` (dtype, ndim, C layout),
-        calling the compiled kernel without numba's per-call type dispatch (~0.2 us of a ~6 us env
-        step). The returned function does not check the layout: pass it only C-contiguous arrays
+        calling the compiled kernel without numba's per-call type dispatch. The returned function does not check the layout: pass it only C-contiguous arrays
         of that dtype and ndim (the single env does, after :func:`~riser_gym.env.checked_actions`).
         """
         args = (self.S, self.P, self._cmd, self.obs, self._scratch)

@@ -113,7 +113,9 @@ class RiserVesselVectorEnv(VectorEnv):
             out["_" + k] = mask
         return out
 
-    def reset(self, *, seed=None, options=None):
+    def reset(
+        self, *, seed: int | list | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict]:
         mask = np.ones(self.num_envs, bool)
         if options is not None and not isinstance(options, dict):
             raise InvalidArgument(f"options={options!r} is invalid; allowed: None or a dict")
@@ -154,7 +156,7 @@ class RiserVesselVectorEnv(VectorEnv):
         self._autoreset[mask] = False
         return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info, self.config.info), mask)
 
-    def step(self, actions):
+    def step(self, actions) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         sim = self.sim
         if not sim.act(checked_actions(actions, (self.num_envs, 3))):
             raise not_finite(actions)

@@ -92,10 +92,11 @@ def _cell_row(sf, sg, e, T, EA):
 
 
 @njit
-def max_frequency(x, N, dz, m, M, T, EA, EI):
+def max_frequency(x, N, dz, T, EA, EI, m, M):
     """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
 
-    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state; the kernel
+    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state (arguments in
+    the order of :func:`internal_forces`); the kernel
     gets it with the last force evaluation of each control period (:func:`internal_forces`).
     """
     _, w2 = internal_forces(x, N, dz, T, EA, EI, np.empty_like(x), m, M, True)
@@ -119,5 +120,5 @@ def substeps_for(w, phys):
 def n_substeps(x, N, phys):
     """Substeps per control period for state x."""
     return substeps_for(
-        max_frequency(x, N, phys[P.dz], phys[P.m], phys[P.M], phys[P.T], phys[P.EA], phys[P.EI]), phys
+        max_frequency(x, N, phys[P.dz], phys[P.T], phys[P.EA], phys[P.EI], phys[P.m], phys[P.M]), phys
     )
