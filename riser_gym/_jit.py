@@ -122,15 +122,19 @@ def ensure_cache() -> str | None:
 
 def njit(*args, **kwargs):
     """``numba.njit``; on-disk caching is switched on by :func:`ensure_cache` before first use
-    (not for ``parallel=True`` functions, which compile in every process)."""
+    (not for ``parallel=True`` functions and their callers marked ``cache=False``, which compile
+    in every process)."""
     if args and callable(args[0]) and len(args) == 1 and not kwargs:
         return njit()(args[0])
 
+    cache = kwargs.pop("cache", True)
+
     def wrap(fn):
         disp = numba.njit(**kwargs)(fn)
-        if kwargs.get("parallel"):
+        if kwargs.get("parallel") or cache is False:
             # never cached: a cached parallel kernel loaded by a later process crashed it
-            # (segfault in the batched env's parallel step, seen here with numba 0.68.1)
+            # (segfault in the batched env's parallel step, seen here with numba 0.68.1); a caller
+            # of a parallel function passes cache=False, its code embeds the parallel one
             return disp
         _DISPATCHERS.append(disp)
         if _STATE.get("dir"):

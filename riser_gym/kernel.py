@@ -142,7 +142,7 @@ def act_batch(S, params, cmd, obs, scratch, actions):
     return True
 
 
-@njit
+@njit(cache=False)  # embeds the parallel kernel, which is never cached (riser_gym._jit)
 def act_batch_parallel(S, params, cmd, obs, scratch, actions):
     """:func:`act_batch` with :func:`step_batch_parallel` (opt-in)."""
     if not commands_from_actions(actions, params, cmd):
