@@ -27,42 +27,7 @@ import numpy as np
 import riser_gym
 from riser_gym.params import InvalidArgument
 from riser_gym.scenarios import SCENARIOS, accepted_keywords
-
-HOSTILE = [
-    0,
-    1,
-    -1,
-    0.5,
-    2,
-    1e-308,
-    -1e-308,
-    1e308,
-    -1e308,
-    1e12,
-    1e20,
-    math.inf,
-    -math.inf,
-    math.nan,
-    True,
-    False,
-    "3e8",
-    "",
-    None,
-    1j,
-    10**400,
-    -(10**400),
-    [1, 2],
-    [1, 2, 3],
-    [[1, 2, 3]],
-    np.array([1.0, 2.0]),
-    np.float32(7.0),
-    np.int64(50),
-    np.datetime64(1, "s"),
-    (),
-    {},
-    1000,
-    5000,
-]
+from riser_gym.testing import BAD_ACTIONS, HOSTILE_VALUES
 
 
 def rss_mb() -> float:
@@ -97,7 +62,7 @@ def kwarg_fuzz(n_trials, rng):
     for _ in range(n_trials):
         kw = {}
         for _ in range(int(rng.integers(1, 3))):
-            kw[names[int(rng.integers(len(names)))]] = HOSTILE[int(rng.integers(len(HOSTILE)))]
+            kw[names[int(rng.integers(len(names)))]] = HOSTILE_VALUES[int(rng.integers(len(HOSTILE_VALUES)))]
         kw.setdefault("episode_seconds", 3.0) if "episode_seconds" not in kw else None
         tried += 1
         try:
@@ -127,22 +92,6 @@ def kwarg_fuzz(n_trials, rng):
         slowest_kwargs=slow_kw,
         unnamed=unnamed,
     )
-
-
-BAD_ACTIONS = [
-    [np.nan, 0, 0],
-    [0, np.inf, 0],
-    [0, 0],
-    [[0, 0, 0]],
-    "abc",
-    None,
-    [1j, 0, 0],
-    np.array([1, 0, 0], dtype="datetime64[s]"),
-    [10**400, 0, 0],
-    [True, False, True],
-    {},
-    object(),
-]
 
 
 def action_fuzz(rng):

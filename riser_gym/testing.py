@@ -16,7 +16,57 @@ import numpy as np
 
 from riser_gym.params import InvalidArgument
 
-BAD_ACTIONS = ([np.nan, 0, 0], [0, np.inf, 0], [0, 0], "abc", None, [1j, 0, 0], [True, False, True])
+#: hostile keyword values: extremes, bool, str, complex, arrays, huge ints, NaN/inf
+HOSTILE_VALUES = [
+    0,
+    1,
+    -1,
+    0.5,
+    2,
+    1e-308,
+    -1e-308,
+    1e308,
+    -1e308,
+    1e12,
+    1e20,
+    math.inf,
+    -math.inf,
+    math.nan,
+    True,
+    False,
+    "3e8",
+    "",
+    None,
+    1j,
+    10**400,
+    -(10**400),
+    [1, 2],
+    [1, 2, 3],
+    [[1, 2, 3]],
+    np.array([1.0, 2.0]),
+    np.float32(7.0),
+    np.int64(50),
+    np.datetime64(1, "s"),
+    (),
+    {},
+    1000,
+    5000,
+]
+#: actions every env must refuse (InvalidArgument) without changing anything
+BAD_ACTIONS = [
+    [np.nan, 0, 0],
+    [0, np.inf, 0],
+    [0, 0],
+    [[0, 0, 0]],
+    "abc",
+    None,
+    [1j, 0, 0],
+    np.array([1, 0, 0], dtype="datetime64[s]"),
+    [10**400, 0, 0],
+    [True, False, True],
+    {},
+    object(),
+]
 
 
 def check_gymnasium_api(**kwargs) -> None:

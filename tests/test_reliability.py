@@ -20,42 +20,10 @@ from hypothesis import strategies as st
 import riser_gym
 from riser_gym.params import InvalidArgument
 from riser_gym.scenarios import accepted_keywords
+from riser_gym.testing import BAD_ACTIONS, HOSTILE_VALUES
 
 ROOT = Path(__file__).resolve().parents[1]
 
-HOSTILE = [
-    0,
-    1,
-    -1,
-    0.5,
-    2,
-    1e-308,
-    -1e-308,
-    1e308,
-    -1e308,
-    1e12,
-    1e20,
-    math.inf,
-    -math.inf,
-    math.nan,
-    True,
-    False,
-    "3e8",
-    "",
-    None,
-    1j,
-    10**400,
-    [1, 2],
-    [1, 2, 3],
-    [[1, 2, 3]],
-    np.array([1.0, 2.0]),
-    np.float32(7.0),
-    np.int64(50),
-    np.datetime64(1, "s"),
-    (),
-    {},
-    1000,
-]
 _FAST = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -73,7 +41,9 @@ def run_bang_bang(env, steps=20, seed=0):
 
 @_FAST
 @given(
-    st.dictionaries(st.sampled_from(accepted_keywords()), st.sampled_from(HOSTILE), min_size=1, max_size=2)
+    st.dictionaries(
+        st.sampled_from(accepted_keywords()), st.sampled_from(HOSTILE_VALUES), min_size=1, max_size=2
+    )
 )
 def test_hostile_keywords_rejected_by_name_or_finite(kw):
     kw.setdefault("episode_seconds", 2.0)
@@ -123,20 +93,6 @@ def test_misspelled_keyword_suggests_the_name():
     with pytest.raises(InvalidArgument, match=r"did you mean 'scenario'.*") as e:
         gym.make("RiserVessel-v0", scenaro="paper")
     assert "render_mode" in str(e.value) and "observation" in str(e.value)
-
-
-BAD_ACTIONS = [
-    [np.nan, 0, 0],
-    [0, np.inf, 0],
-    [0, 0],
-    "abc",
-    None,
-    [1j, 0, 0],
-    [10**400, 0, 0],
-    np.array([1, 0, 0], dtype="datetime64[s]"),
-    [True, False, True],
-    object(),
-]
 
 
 @_FAST
