@@ -288,6 +288,11 @@ def check_controllers(controllers) -> list[str]:
     baselines = sorted(BASELINES) + ["ftc-table1"]
     if not controllers:
         raise ValueError("controllers=[] is empty; allowed: one or more names")
+    if any(not c.strip() for c in controllers):
+        raise ValueError(
+            f"controllers={','.join(controllers)!r} has an empty name; allowed: names separated by "
+            "single commas"
+        )
     for c in controllers:
         if c in baselines or c in policies.SHIPPED:
             continue
@@ -379,9 +384,9 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     compact = compact_markdown(rows, nominal, controllers) if nominal else ""
     atomic_write(
         out / "summary.md",
-        f"# Benchmark ({seeds} seeds, {secs:g} s episodes)\n\n"
-        "RMS deflection over the riser and t >= 100 s, transverse (mean of f and g) / axial h [m]; "
-        "failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached 100 s).\n\n"
+        f"# Benchmark ({seeds} seed{'s' if seeds != 1 else ''}, {secs:g} s episodes)\n\n"
+        f"RMS deflection over the riser and t >= {min(100.0, secs / 2):g} s, transverse (mean of f and g) / axial h [m]; "
+        f"failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached {min(100.0, secs / 2):g} s).\n\n"
         + compact
         + extra
         + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n"

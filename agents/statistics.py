@@ -45,7 +45,7 @@ def rliable_problem() -> str | None:
         import rliable  # noqa: F401
         from rliable import library, metrics, plot_utils  # noqa: F401
     except ImportError:
-        return "the `rliable` package is not installed (`pip install riser-gym[stats]`)"
+        return 'the `rliable` package is not installed (`pip install -e ".[stats]"` in a clone)'
     except Exception as e:  # a dependency that does not import (arch 7 with pandas 3: TypeError)
         return (
             f"`rliable` does not import ({type(e).__name__}: {e}; with pandas >= 3 it needs "

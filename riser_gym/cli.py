@@ -130,6 +130,8 @@ def cmd_simulate(a):
 def cmd_figures(a):
     from baselines.figures import paper_figures
 
+    if Path(a.out).exists() and not Path(a.out).is_dir():
+        raise ValueError(f"--out {a.out} is a file; allowed: a folder (it is created if missing)")
     for p in paper_figures(a.out, seed=a.seed):
         print(p)
 
@@ -312,7 +314,10 @@ CONTROLLER_HELP = (
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from riser_gym import __version__
+
     p = argparse.ArgumentParser(prog="riser-gym", description=DESCRIPTION, formatter_class=_Formatter)
+    p.add_argument("--version", action="version", version=f"riser-gym {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
     def command(name, help_, **kw):

@@ -38,8 +38,8 @@ def checked_actions(action, shape) -> np.ndarray:
         a = np.ascontiguousarray(raw, dtype=np.float64)
     except (TypeError, ValueError, OverflowError):
         raise InvalidArgument(f"action={action!r} is not {allowed}") from None
-    if a.shape != shape:
-        raise InvalidArgument(f"action has shape {a.shape}; allowed: {allowed}")
+    if raw.shape != shape:
+        raise InvalidArgument(f"action has shape {raw.shape}; allowed: {allowed}")
     return a
 
 

@@ -90,7 +90,11 @@ def flag(name: str, value: Any) -> bool:
 def choice(name: str, value: Any, allowed) -> str:
     """One of the strings ``allowed``; InvalidArgument otherwise (arrays and other types included)."""
     if not isinstance(value, str) or value not in allowed:
-        raise InvalidArgument(f"{name}={value!r} is unknown; allowed: {list(allowed)}")
+        import difflib
+
+        near = difflib.get_close_matches(value, list(allowed), n=1) if isinstance(value, str) else []
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise InvalidArgument(f"{name}={value!r} is unknown{hint}; allowed: {list(allowed)}")
     return value
 
 

@@ -489,7 +489,7 @@ def _imageio():
     except ImportError as e:
         raise ImportError(
             f"writing videos needs imageio and imageio-ffmpeg ({e}); install them with "
-            'pip install "riser-gym[video]"'
+            'pip install -e ".[video]" (in a clone of riser-gym)'
         ) from e
     return iio
 

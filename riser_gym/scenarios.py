@@ -271,7 +271,7 @@ def build_config(
         hints = {u: difflib.get_close_matches(u, names, n=1) for u in unknown}
         hint = "; ".join(f"did you mean {h[0]!r} for {u!r}?" for u, h in hints.items() if h)
         raise InvalidArgument(
-            f"unknown parameter(s) {unknown}; allowed: {names}" + (f" ({hint})" if hint else "")
+            f"unknown parameter(s) {unknown}" + (f" ({hint})" if hint else "") + f"; allowed: {names}"
         )
     parts = {}
     for cls, key in _OWNERS:

@@ -217,7 +217,7 @@ def test_force_removes_the_benchmarks_own_files_only(tmp_path):
     assert (tmp_path / "notes.txt").read_text() == "mine"
     assert not (tmp_path / "timeseries_x.png").exists()
     assert not (tmp_path / "trajectories" / "old__zero.npz").exists()
-    assert (tmp_path / "summary.md").read_text().startswith("# Benchmark (1 seeds, 10 s episodes)")
+    assert (tmp_path / "summary.md").read_text().startswith("# Benchmark (1 seed, 10 s episodes)")
     saved = sorted(p.name for p in (tmp_path / "trajectories").iterdir())
     assert saved == ["paper__ftc.npz", "paper__zero.npz"]
 

@@ -207,7 +207,7 @@ def test_bad_actions_rejected_and_state_untouched(bad):
     "kw,match",
     [
         (dict(scenario="nope"), "scenario='nope' is unknown; allowed"),
-        (dict(Tension=1.0), r"unknown parameter\(s\) \['Tension'\]; allowed"),
+        (dict(Tension=1.0), r"unknown parameter\(s\) \['Tension'\].*; allowed"),
         (dict(T=-1.0), "T=-1.0 is invalid"),
         (dict(n_cells=2), "n_cells"),
         (dict(rho=1.5), "rho"),

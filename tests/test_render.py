@@ -117,7 +117,7 @@ def test_write_video_and_record_episode(tmp_path):
 
 def test_missing_video_extra_names_the_install(monkeypatch):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # import fails
-    with pytest.raises(ImportError, match=r'pip install "riser-gym\[video\]"'):
+    with pytest.raises(ImportError, match=r'pip install -e "\.\[video\]"'):
         R.write_video([np.zeros((4, 4, 3), np.uint8)], "unused.mp4")
 
 
