@@ -282,7 +282,7 @@ def check_controllers(controllers) -> list[str]:
     its controller built once, for the paper's nominal plant, to check it has ``predict``)."""
     from agents import policies
     from baselines.controllers import CONTROLLERS as BASELINES
-    from riser_gym.policy import is_import_path
+    from riser_gym.policy import is_import_path, refuse_file_path
 
     controllers = [str(c) for c in controllers]
     baselines = sorted(BASELINES) + ["ftc-table1"]
@@ -296,6 +296,7 @@ def check_controllers(controllers) -> list[str]:
     for c in controllers:
         if c in baselines or c in policies.SHIPPED:
             continue
+        refuse_file_path(c)
         if is_import_path(c):  # the explicit opt-in to importing (running) the user's module
             _import_label(c)
             continue

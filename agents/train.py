@@ -340,6 +340,8 @@ def train(
     out = Path(out)
     prev, state_dir, done = {}, None, 0
     if resume:
+        if not out.exists():
+            raise ValueError(f"resume: {out} does not exist; allowed: the folder of a run to continue")
         if out.is_dir() and ser.is_legacy(out):
             raise ser.legacy_error(out)
         found = ser.latest_state(out) if out.is_dir() else None

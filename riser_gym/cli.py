@@ -55,9 +55,10 @@ def _simulate_policy(a, overrides):
 
     from agents.policies import SHIPPED, is_path
     from baselines.controllers import CONTROLLERS, PlantInfo, make_controller
-    from riser_gym.policy import is_import_path, load_controller
+    from riser_gym.policy import is_import_path, load_controller, refuse_file_path
 
     base = {"scenario": a.scenario, "episode_seconds": a.seconds}
+    refuse_file_path(a.controller)
     if is_import_path(a.controller):  # your own controller: importing it runs its module (the opt-in)
         env = gym.make(
             "RiserVessel-v0", **{"include_action": True, **base, **overrides}

@@ -121,6 +121,17 @@ _IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 _IMPORT_PATH = re.compile(rf"^{_IDENT}(\.{_IDENT})*:{_IDENT}(\.{_IDENT})*$")
 
 
+def refuse_file_path(spec) -> None:
+    """ValueError with the dotted form for a controller written as ``path/to/file.py:attr``."""
+    if isinstance(spec, str) and ":" in spec and ("/" in spec or ".py:" in spec):
+        mod, attr = spec.rsplit(":", 1)
+        mod = mod.removesuffix(".py").replace("/", ".").strip(".")
+        raise ValueError(
+            f"controller {spec!r} is a file path; allowed: the module's dotted name, e.g. '{mod}:{attr}' "
+            "(run from the folder that holds it)"
+        )
+
+
 def is_import_path(spec) -> bool:
     """Whether ``spec`` is written ``module:attr`` (dotted identifiers on both sides of one ':')."""
     return isinstance(spec, str) and _IMPORT_PATH.match(spec) is not None
@@ -131,6 +142,7 @@ def import_object(path: str):
 
     Any failure is a :class:`ValueError` with a one-line message.
     """
+    refuse_file_path(path)
     if not is_import_path(path):
         raise ValueError(
             f"controller {path!r} is not an import path; allowed: 'module:attr', e.g. "

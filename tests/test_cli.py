@@ -79,3 +79,10 @@ def test_figures_written(tmp_path):
 
     paths = paper_figures(tmp_path)
     assert len(paths) == 12 and all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_file_path_controller_and_missing_resume_folder_are_one_line_errors(tmp_path):
+    r = run("simulate", "--controller", "docs/snippets/byo_controller.py:make_policy", "--out", "")
+    assert _one_line_error(r) and "'docs.snippets.byo_controller:make_policy'" in r.stderr
+    r = run("train", "--resume", str(tmp_path / "missing"), "--no-progress")
+    assert _one_line_error(r) and "does not exist" in r.stderr
