@@ -78,14 +78,11 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
         )
 
 
-def reset_slot(
-    sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator, check_only: bool = False
-) -> dict | None:
-    """Draw env b's episode from ``rng`` and set its parameters and initial state.
+def draw_episode(cfg: EnvConfig, rng: np.random.Generator) -> dict:
+    """One episode drawn from ``rng`` and checked: the records, omega and the initial state.
 
-    Everything is drawn and checked before env b changes: on an error (a randomised draw outside
-    the accepted ranges or too stiff to integrate) env b and ``rng`` are as they were.
-    ``check_only``: draw and check, change nothing but ``rng``.
+    On an error (a randomised draw outside the accepted ranges or too stiff to integrate)
+    ``rng`` is as it was.
     """
     saved = rng.bit_generator.state
     try:
@@ -95,11 +92,26 @@ def reset_slot(
     except BaseException:
         rng.bit_generator.state = saved
         raise
-    if check_only:
-        return None
-    sim.configure(b, riser, loads, act, omega=omega, action_scale=cfg.action_scale)
-    sim.set_state(b, x0, v0)
-    return {"riser": riser, "loads": loads, "actuators": act, "omega": omega}
+    return {"riser": riser, "loads": loads, "actuators": act, "omega": omega, "state": (x0, v0)}
+
+
+def start_episode(sim: Simulator, b: int, cfg: EnvConfig, episode: dict) -> dict:
+    """Set env b's parameters and initial state from a drawn episode; returns its parameters."""
+    sim.configure(
+        b,
+        episode["riser"],
+        episode["loads"],
+        episode["actuators"],
+        omega=episode["omega"],
+        action_scale=cfg.action_scale,
+    )
+    sim.set_state(b, *episode["state"])
+    return {k: episode[k] for k in ("riser", "loads", "actuators", "omega")}
+
+
+def reset_slot(sim: Simulator, b: int, cfg: EnvConfig, rng: np.random.Generator) -> dict:
+    """Draw env b's episode from ``rng`` and start it; on an error env b and ``rng`` are as they were."""
+    return start_episode(sim, b, cfg, draw_episode(cfg, rng))
 
 
 class RiserVesselEnv(gym.Env):

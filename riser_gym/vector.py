@@ -12,8 +12,10 @@ from riser_gym.env import (
     check_integrable,
     checked_actions,
     checked_seed,
+    draw_episode,
     not_finite,
     reset_slot,
+    start_episode,
 )
 from riser_gym.info import info_arrays
 from riser_gym.initial import initial_state
@@ -140,19 +142,17 @@ class RiserVesselVectorEnv(VectorEnv):
                 if seeds[i] is not None:
                     rngs[i] = seeding.np_random(seeds[i])[0]
         # draw and check every env's episode before any env changes
+        idx = np.flatnonzero(mask)
         saved = [r.bit_generator.state for r in rngs]
         try:
-            for i in np.flatnonzero(mask):
-                reset_slot(self.sim, i, self.config, rngs[i], check_only=True)
+            episodes = [draw_episode(self.config, rngs[i]) for i in idx]
         except BaseException:
             for r, st in zip(rngs, saved):
                 r.bit_generator.state = st
             raise
-        for r, st in zip(rngs, saved):
-            r.bit_generator.state = st
         self._rngs = rngs
-        for i in np.flatnonzero(mask):
-            reset_slot(self.sim, i, self.config, self._rngs[i])
+        for i, episode in zip(idx, episodes):
+            start_episode(self.sim, i, self.config, episode)
         self._autoreset[mask] = False
         return self.sim.obs.copy(), self._masked(info_arrays(self.sim.info, self.config.info), mask)
 

@@ -85,23 +85,12 @@ def test_bars_png_and_failed_cells_are_marked(tmp_path):
 
     from agents.benchmark import summarize
     from agents.benchmark_figures import draw_bars, plot_bars
+    from agents.tables import METRICS
 
     rows = _rows()
     for r in rows:
         r.update(
-            {
-                k: 0.0
-                for k in (
-                    "vib_rms_f",
-                    "peak_top_after_t0",
-                    "settling_time",
-                    "control_energy",
-                    "peak_u_over_uM",
-                    "saturation_fraction",
-                    "quantizer_events_per_s",
-                    "return",
-                )
-            },
+            {k: 0.0 for k in METRICS if k not in r},
             diverged=r["terminated"],
         )
     summary = summarize(rows)
