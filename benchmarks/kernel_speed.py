@@ -1,9 +1,12 @@
-"""Kernel throughput: node-substeps/s and control steps/s on one thread, per n_cells.
+"""Kernel throughput: node-substeps/s and control steps/s on one thread, per n_cells and plant model.
 
 A node-substep is one Verlet substep of one free node (all three directions). Runs the
-paper's scenario (loads, actuator chain) with zero commands from the paper's initial shape.
+paper's scenario (loads, actuator chain) with zero commands from the paper's initial shape, on
+the paper's model and on the scenario modifiers ``exact``, ``morison`` and ``realistic``
+(riser_gym.scenarios.MODIFIERS); the ratio column is node-substeps/s relative to the paper's
+model at the same n_cells, measured in the same run (rounds interleaved).
 
-    python benchmarks/kernel_speed.py [--seconds 2]
+    python benchmarks/kernel_speed.py [--seconds 1] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -18,14 +21,26 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from riser_gym.initial import initial_state  # noqa: E402
-from riser_gym.params import NumericsParams  # noqa: E402
+from riser_gym.params import LoadParams, NumericsParams, RiserParams, record_fields  # noqa: E402
+from riser_gym.scenarios import MODIFIERS  # noqa: E402
 from riser_gym.simulator import Simulator  # noqa: E402
 
+MODELS = ("paper", "exact", "morison", "realistic")
 
-def measure(n_cells: int, n_envs: int, seconds: float) -> dict:
+
+def records(model: str) -> tuple[RiserParams, LoadParams]:
+    """The riser and load records of the paper's model or of a scenario modifier."""
+    over = {} if model == "paper" else MODIFIERS[model].overrides
+    pick = lambda cls: cls(**{k: v for k, v in over.items() if k in record_fields(cls)})  # noqa: E731
+    return pick(RiserParams), pick(LoadParams)
+
+
+def measure(n_cells: int, n_envs: int, seconds: float, model: str = "paper") -> dict:
     sim = Simulator(n_envs, NumericsParams(n_cells=n_cells))
-    x0, v0 = initial_state("paper", 4.0, n_cells, 1000.0)
+    riser, loads = records(model)
+    x0, v0 = initial_state("paper", 4.0, n_cells, riser.l)
     for b in range(n_envs):
+        sim.configure(b, riser, loads)
         sim.set_state(b, x0, v0)
     cmd = np.zeros((n_envs, 3))
     sim.step(cmd)  # compile / warm up
@@ -48,16 +63,28 @@ def measure(n_cells: int, n_envs: int, seconds: float) -> dict:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--seconds", type=float, default=1.0, help="per model, n_cells and round")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median is shown")
     ap.add_argument("--n-envs", type=int, default=64, help="envs per kernel call (amortises the call)")
     args = ap.parse_args()
-    print(f"{'n_cells':>8} {'substeps/step':>14} {'node-substeps/s':>16} {'control steps/s':>16}")
+    print(
+        f"{'n_cells':>8} {'model':>10} {'substeps/step':>14} {'node-substeps/s':>16} "
+        f"{'control steps/s':>16} {'ratio':>6}"
+    )
     for n in (20, 50, 100, 200):
-        r = measure(n, args.n_envs, args.seconds)
-        print(
-            f"{n:>8} {r['substeps']:>14} {r['node_substeps_per_s']:>16.3e} {r['control_steps_per_s']:>16.3e}"
-        )
-    print("target: >= 5e7 node-substeps/s at n_cells = 100")
+        runs = {m: [measure(n, args.n_envs, args.seconds, m) for _ in range(1)] for m in MODELS}
+        for _ in range(args.rounds - 1):
+            for m in MODELS:
+                runs[m].append(measure(n, args.n_envs, args.seconds, m))
+        med = {m: sorted(r, key=lambda d: d["node_substeps_per_s"])[len(r) // 2] for m, r in runs.items()}
+        for m in MODELS:
+            r = med[m]
+            ratio = r["node_substeps_per_s"] / med["paper"]["node_substeps_per_s"]
+            print(
+                f"{n:>8} {m:>10} {r['substeps']:>14} {r['node_substeps_per_s']:>16.3e} "
+                f"{r['control_steps_per_s']:>16.3e} {ratio:>6.2f}"
+            )
+    print("targets: paper >= 5e7 node-substeps/s at n_cells = 100; exact, morison within 0.7x of paper")
 
 
 if __name__ == "__main__":

@@ -121,13 +121,16 @@ def ensure_cache() -> str | None:
 
 
 def njit(*args, **kwargs):
-    """``numba.njit``; on-disk caching is switched on by :func:`ensure_cache` before first use
+    """``numba.njit`` with ``error_model="numpy"``; on-disk caching is switched on by :func:`ensure_cache` before first use
     (not for ``parallel=True`` functions and their callers marked ``cache=False``, which compile
     in every process)."""
     if args and callable(args[0]) and len(args) == 1 and not kwargs:
         return njit()(args[0])
 
     cache = kwargs.pop("cache", True)
+    # a float division by zero gives inf/nan (caught as a divergence) instead of raising, and
+    # loops with divisions can vectorise
+    kwargs.setdefault("error_model", "numpy")
 
     def wrap(fn):
         disp = numba.njit(**kwargs)(fn)

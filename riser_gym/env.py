@@ -65,8 +65,7 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
     ensure_cache()
     row = np.zeros(Y.N_PARAM)
     Y.pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
-    P = Y.P
-    w = max_frequency(x0, cfg.numerics.n_cells, row[P.dz], row[P.T], row[P.EA], row[P.EI], row[P.m], row[P.M])
+    w = max_frequency(x0, cfg.numerics.n_cells, row)
     if substeps_for(w, row) < 0:
         n = cfg.numerics
         need = w * n.control_period / (2.0 * n.cfl_safety)

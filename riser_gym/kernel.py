@@ -16,6 +16,7 @@ from riser_gym._jit import njit
 from riser_gym.actuators import actuate, fault_state
 from riser_gym.layout import DIVERGED, N_INFO, OK, A, I, P
 from riser_gym.physics.forces import internal_forces, substeps_for
+from riser_gym.physics.hydro import stability_w2
 from riser_gym.physics.integrator import advance, check_state
 from riser_gym.physics.loads import distributed_loads
 from riser_gym.task import end_of_step, observe, summarize
@@ -35,8 +36,8 @@ def refresh(S, params, obs, b):
     x, v, F, G, info = views(S, b)
     p = params[b]
     N = x.shape[1] - 1
-    V, w2 = internal_forces(x, N, p[P.dz], p[P.T], p[P.EA], p[P.EI], F, p[P.m], p[P.M], True)
-    info[I.w2] = w2
+    V, w2 = internal_forces(x, N, p, F, True)
+    info[I.w2] = stability_w2(w2, x, v, info[I.t], p, np.empty_like(x), True)
     distributed_loads(info[I.t], p, N, p[P.dz], p[P.l], G[0], G[1])
     info[I.load_t] = info[I.t]
     for d in range(3):
@@ -75,17 +76,19 @@ def step_env(S, params, commands, obs, b, scratch):
     info[I.substeps] = max(ns, 0)
     g1 = scratch[1, :n1]
     gh1 = scratch[2, :n1]
+    drag_work = scratch[1, n1 : 4 * n1].reshape((3, n1))
     V = 0.0
     if ns > 0:
-        V, w2 = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns)
-        info[I.w2] = w2
+        V, w2 = advance(x, v, F, t, p, force, G[0], g1, G[1], gh1, ns, drag_work)
+        info[I.w2] = stability_w2(w2, x, v, t + p[P.control_period], p, drag_work, False)
         st, amax = check_state(x, v, p[P.divergence_bound])
     else:  # too stiff to integrate within the cap: a divergence, the state is not advanced
         st, amax = DIVERGED, 0.0
     if st != OK:
         S[b, : 3 * L] = backup
         info[I.load_t] = t
-        V, info[I.w2] = internal_forces(x, N, p[P.dz], p[P.T], p[P.EA], p[P.EI], F, p[P.m], p[P.M], True)
+        V, w2 = internal_forces(x, N, p, F, True)
+        info[I.w2] = stability_w2(w2, x, v, t, p, drag_work, True)
     else:
         G[0, :] = g1
         G[1, :] = gh1

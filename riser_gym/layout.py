@@ -39,7 +39,7 @@ from riser_gym.params import (
 SCALAR_RECORDS = (RiserParams, NumericsParams, LoadParams, TaskSettings)
 _NOT_COLUMNS = {"n_cells"}
 #: columns computed from the records (and the env) when a row is packed
-DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps")
+DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps", "m_a")
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
 ACTUATOR_FIELDS = (
     "u_M",
@@ -84,6 +84,15 @@ N_SCALARS = 10
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2
+#: packed values of the model choices (a choice column holds the index in the record's CHOICES)
+STRAIN_EXACT = float(RiserParams.CHOICES["strain"].index("exact"))
+HYDRO_MORISON = float(LoadParams.CHOICES["hydro"].index("morison"))
+
+
+def _column_value(rec, name: str) -> float:
+    value = getattr(rec, name)
+    choices = getattr(type(rec), "CHOICES", {})
+    return float(choices[name].index(value)) if name in choices else float(value)
 
 
 def _scalar_columns() -> list[str]:
@@ -181,8 +190,9 @@ def pack_params(
     for rec in (riser, numerics, loads, task):
         for f in dataclasses.fields(rec):
             if f.name not in _NOT_COLUMNS:
-                row[getattr(P, f.name)] = float(getattr(rec, f.name))
+                row[getattr(P, f.name)] = _column_value(rec, f.name)
     row[P.dz] = riser.l / numerics.n_cells
+    row[P.m_a] = loads.added_mass
     row[P.cos_alpha0], row[P.sin_alpha0] = math.cos(loads.alpha0), math.sin(loads.alpha0)
     row[P.cos_beta0], row[P.sin_beta0] = math.cos(loads.beta0), math.sin(loads.beta0)
     row[P.episode_steps] = episode_steps
@@ -200,11 +210,14 @@ def unpack_params(row, n_cells: int) -> dict:
             if f.name in _NOT_COLUMNS:
                 continue
             v = row[getattr(P, f.name)]
-            kw[f.name] = (
-                bool(v)
-                if isinstance(f.default, bool)
-                else (int(v) if isinstance(f.default, int) else float(v))
-            )
+            if f.name in getattr(rec, "CHOICES", {}):
+                kw[f.name] = rec.CHOICES[f.name][int(v)]
+            else:
+                kw[f.name] = (
+                    bool(v)
+                    if isinstance(f.default, bool)
+                    else (int(v) if isinstance(f.default, int) else float(v))
+                )
         return rec(**kw, **extra)
 
     def schedule(kind, d):

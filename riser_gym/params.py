@@ -26,6 +26,7 @@ __all__ = [
     "ActuatorParams",
     "TaskSettings",
     "record_fields",
+    "numeric_fields",
 ]
 
 
@@ -143,6 +144,11 @@ def record_fields(cls) -> list[str]:
     return [f.name for f in dataclasses.fields(cls)]
 
 
+def numeric_fields(cls) -> list[str]:
+    """The real-valued fields of a record (not its flags and model choices)."""
+    return [f.name for f in dataclasses.fields(cls) if type(f.default) is float]
+
+
 @dataclass(frozen=True)
 class RiserParams(Record):
     """Physical parameters of the riser and the vessel (paper Section IV).
@@ -155,6 +161,12 @@ class RiserParams(Record):
         EI: bending stiffness [N m^2].
         EA: axial stiffness [N].
         c: distributed viscous damping [N s/m^2]; 0 allowed.
+        w_s: submerged weight per length [N/m]; the effective tension is
+            T(z) = T - w_s (l - z) (T is the top tension), so T - w_s l must stay > 0.
+        strain: stretch energy of a cell. ``"paper"``: T/2 (f'^2 + g'^2) + EA/2 e^2 with
+            e = h' + (f'^2 + g'^2)/2 (the paper's model). ``"exact"``: T (lambda - 1 - h') +
+            EA/2 (lambda - 1)^2 with the stretch lambda = sqrt((1 + h')^2 + f'^2 + g'^2) (a
+            chord force T + EA (lambda - 1), the tension a dead load at the top).
     """
 
     l: float = 1000.0
@@ -164,9 +176,20 @@ class RiserParams(Record):
     EI: float = 1.22e5
     EA: float = 3.92e7
     c: float = 1.0
+    w_s: float = 0.0
+    strain: str = "paper"
+
+    #: model choices: field -> allowed values (packed as their index)
+    CHOICES = {"strain": ("paper", "exact")}
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
+        _set(self, "strain", choice("strain", self.strain, self.CHOICES["strain"]))
+        if not self.T - self.w_s * self.l > 0:
+            raise InvalidArgument(
+                f"w_s={self.w_s!r} is invalid with T={self.T:g}, l={self.l:g}; allowed: a submerged "
+                f"weight below T / l = {self.T / self.l:g} N/m (the bottom tension T - w_s l must be > 0)"
+            )
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]): physical riser-vessel systems the kernel can
     #: integrate; combinations too stiff for the substep cap are refused at reset
@@ -178,7 +201,12 @@ class RiserParams(Record):
         "EI": (1e-3, 1e13),
         "EA": (1e-3, 1e13),
         "c": (0.0, 1e8),
+        "w_s": (0.0, 1e7),
     }
+
+    def tension(self, z):
+        """Effective tension T(z) = T - w_s (l - z) [N] at height z [m] above the clamp."""
+        return self.T - self.w_s * (self.l - np.asarray(z, dtype=float))
 
 
 @dataclass(frozen=True)
@@ -211,6 +239,12 @@ class LoadParams(Record):
         Theta_h_freq: its angular frequency [rad/s].
         distributed: apply Gamma on the riser.
         vessel: apply Theta on the vessel.
+        hydro: ``"paper"``: the loads above. ``"morison"``: the steady drag is replaced by
+            Morison drag 1/2 rho_s C_D D |u_n| u_n on the velocity u_n of the current (U in f and
+            in g, 0 when ``distributed`` is off) relative to the riser, normal to its axis, and the
+            transverse mass per length gains the added mass C_a rho_s pi D^2 / 4; the
+            vortex-shedding terms (A_D, C_L) stay as above.
+        C_a: added-mass coefficient [-] (used by ``hydro="morison"``).
     """
 
     rho_s: float = 1024.0
@@ -232,11 +266,17 @@ class LoadParams(Record):
     Theta_h_freq: float = 0.5
     distributed: bool = True
     vessel: bool = True
+    hydro: str = "paper"
+    C_a: float = 1.0
+
+    #: model choices: field -> allowed values (packed as their index)
+    CHOICES = {"hydro": ("paper", "morison")}
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
         for name in ("distributed", "vessel"):
             _set(self, name, flag(name, getattr(self, name)))
+        _set(self, "hydro", choice("hydro", self.hydro, self.CHOICES["hydro"]))
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]) [SI units]
     LIMITS = {
@@ -257,7 +297,13 @@ class LoadParams(Record):
         "Theta_h_mean": (-1e12, 1e12),
         "Theta_h_amp": (-1e12, 1e12),
         "Theta_h_freq": (-1e4, 1e4),
+        "C_a": (0.0, 10.0),
     }
+
+    @property
+    def added_mass(self) -> float:
+        """Transverse added mass per length [kg/m]: C_a rho_s pi D^2 / 4 with Morison loads, else 0."""
+        return self.C_a * self.rho_s * math.pi * self.D**2 / 4.0 if self.hydro == "morison" else 0.0
 
     @classmethod
     def none(cls) -> LoadParams:

@@ -27,9 +27,11 @@ from riser_gym.params import (
     _check_number,
     bounded,
     choice,
+    numeric_fields,
     record_fields,
     triple,
 )
+from riser_gym.presets import realistic
 from riser_gym.simulator import TaskSettings
 
 __all__ = ["SCENARIOS", "Scenario", "EnvConfig", "build_config", "sample_episode", "DEFAULT_RANDOMIZATION"]
@@ -112,6 +114,40 @@ SCENARIOS: dict[str, Scenario] = {
         ),
     ]
 }
+
+
+#: plant modifiers: ``scenario="<name>~<modifier>[~<modifier>...]"`` applies each modifier's
+#: overrides, in order, on top of the scenario's (the env's keyword arguments still come last)
+MODIFIERS: dict[str, Scenario] = {
+    s.name: s
+    for s in [
+        Scenario("exact", "Geometrically exact stretch energy (strain='exact').", dict(strain="exact")),
+        Scenario(
+            "morison",
+            "Morison drag on the current's velocity relative to the riser, with added mass (hydro='morison').",
+            dict(hydro="morison"),
+        ),
+        Scenario(
+            "realistic",
+            "A flooded steel pipe of the paper's diameter (25 mm wall): EA, EI, m, submerged weight and "
+            "a depth-varying tension from riser_gym.presets.realistic; Morison loads and the exact "
+            "stretch energy.",
+            realistic(),
+        ),
+    ]
+}
+MODIFIER_SEP = "~"
+
+
+def split_scenario(scenario) -> tuple[str, list[str]]:
+    """(base scenario, modifiers) of ``"<name>~<modifier>..."``; InvalidArgument naming what is unknown."""
+    if not isinstance(scenario, str):
+        choice("scenario", scenario, sorted(SCENARIOS))
+    base, *mods = scenario.split(MODIFIER_SEP)
+    choice("scenario", base, sorted(SCENARIOS))
+    for m in mods:
+        choice(f"scenario modifier (in scenario={scenario!r})", m, sorted(MODIFIERS))
+    return base, mods
 
 
 def _heldout() -> dict:
@@ -251,7 +287,7 @@ def build_config(
     **overrides,
 ) -> EnvConfig:
     """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
-    choice("scenario", scenario, sorted(SCENARIOS))
+    base, modifiers = split_scenario(scenario)
     choice("observation", observation, ["boundary", "full"])
     choice("info", info, list(INFO_LEVELS))
     choice("initial_shape", initial_shape, list(INITIAL_SHAPES))
@@ -259,7 +295,9 @@ def build_config(
     episode_seconds = bounded(
         "episode_seconds", episode_seconds, 0.0, MAX_EPISODE_SECONDS, lo_open=True, unit="s"
     )
-    merged = dict(SCENARIOS[scenario].overrides)
+    merged = dict(SCENARIOS[base].overrides)
+    for m in modifiers:
+        merged.update(MODIFIERS[m].overrides)
     merged.update(overrides)
     if action_scale is None:
         action_scale = merged.pop("action_scale", None)
@@ -327,8 +365,9 @@ def _randomization(randomize) -> dict:
         raise InvalidArgument(
             f"randomize={randomize!r} is invalid; allowed: False, True or a dict name -> relative range"
         )
-    allowed = set(record_fields(RiserParams)) | set(record_fields(LoadParams)) | {"u_h", "u_f", "fault_delay"}
-    allowed -= {"distributed", "vessel"}
+    allowed = (
+        set(numeric_fields(RiserParams)) | set(numeric_fields(LoadParams)) | {"u_h", "u_f", "fault_delay"}
+    )
     for k, v in randomize.items():
         if k not in allowed:
             raise InvalidArgument(f"randomize key {k!r} is unknown; allowed: {sorted(allowed)}")
@@ -363,8 +402,8 @@ def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
                     kw[n] = tuple(np.asarray(val) * f) if np.ndim(val) else float(val * f)
             return obj.replace(**kw) if kw else obj
 
-        riser = draw(riser, record_fields(RiserParams))
-        loads = draw(loads, [n for n in record_fields(LoadParams) if n not in ("distributed", "vessel")])
+        riser = draw(riser, numeric_fields(RiserParams))
+        loads = draw(loads, numeric_fields(LoadParams))
         kw = {}
         if "u_h" in r:
             kw["u_h"] = tuple(np.clip(np.asarray(act.u_h) * (1 + rng.uniform(-r["u_h"], r["u_h"], 3)), 0, 1))

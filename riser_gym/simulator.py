@@ -264,7 +264,7 @@ class Simulator:
 
     def substeps(self, b: int = 0) -> int:
         """Substeps per control period that env b's current state needs (-1: beyond the cap)."""
-        return int(n_substeps(self.x[b], self.n_cells, self.P[b]))
+        return int(n_substeps(self.x[b], self.v[b], float(self.t[b]), self.P[b]))
 
     def z(self, b: int = 0) -> np.ndarray:
         return np.linspace(0.0, self.P[b, Y.P.l], self.n_cells + 1)

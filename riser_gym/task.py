@@ -43,6 +43,11 @@ def summarize(x, v, u_cmd, p, info):
     top = x[0, N] ** 2 + x[1, N] ** 2 + x[2, N] ** 2
     riser = (dz * riser + 0.5 * dz * top) / (p[P.l] * xs2)
     kin = half_m * kin + 0.5 * (half_m + p[P.M]) * (v[0, N] ** 2 + v[1, N] ** 2 + v[2, N] ** 2)
+    if p[P.m_a] != 0.0:  # the transverse added mass moves with the riser
+        kt = 0.0
+        for j in range(1, N):
+            kt += v[0, j] * v[0, j] + v[1, j] * v[1, j]
+        kin += 0.5 * p[P.m_a] * dz * (kt + 0.5 * (v[0, N] ** 2 + v[1, N] ** 2))
     top /= xs2
     eff = 0.0
     for d in range(3):

@@ -9,24 +9,40 @@ import numpy as np
 
 from riser_gym.initial import initial_state
 from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, RiserParams
+from riser_gym.physics.forces import internal_forces
 from riser_gym.simulator import Simulator, fundamental_period
 
 
 def free_simulator(
-    n_cells: int = 20, riser: RiserParams | None = None, cfl: float = 0.9, **numerics
+    n_cells: int = 20,
+    riser: RiserParams | None = None,
+    cfl: float = 0.9,
+    loads: LoadParams | None = None,
+    **numerics,
 ) -> Simulator:
-    """One env with no loads and an ideal actuator (command = force on the vessel, N)."""
+    """One env with no loads (unless ``loads``) and an ideal actuator (command = force on the vessel, N)."""
     sim = Simulator(1, NumericsParams(n_cells=n_cells, cfl_safety=cfl, **numerics))
     sim.configure(
-        0, riser or RiserParams(), loads=LoadParams.none(), actuators=ActuatorParams.ideal(), action_scale=1.0
+        0,
+        riser or RiserParams(),
+        loads=loads or LoadParams.none(),
+        actuators=ActuatorParams.ideal(),
+        action_scale=1.0,
     )
     return sim
 
 
-def energy_history(n_substeps: int = 100_000, n_cells: int = 20, c: float = 0.0) -> np.ndarray:
-    """Relative energy error E(t)/E(0) - 1 at every control step, from the paper's shape, no force."""
-    r = RiserParams(c=c)
-    sim = free_simulator(n_cells, r)
+def energy_history(
+    n_substeps: int = 100_000,
+    n_cells: int = 20,
+    c: float = 0.0,
+    riser: RiserParams | None = None,
+    loads: LoadParams | None = None,
+) -> np.ndarray:
+    """Relative energy error E(t)/E(0) - 1 at every control step, from the paper's shape, no force
+    (``riser``: the paper's with damping c unless given; ``loads``: none unless given)."""
+    r = riser or RiserParams(c=c)
+    sim = free_simulator(n_cells, r, loads=loads)
     sim.set_state(0, *initial_state("paper", 4.0, n_cells, r.l))
     E0 = sim.energy_of()
     zero = np.zeros((1, 3))
@@ -38,17 +54,25 @@ def energy_history(n_substeps: int = 100_000, n_cells: int = 20, c: float = 0.0)
     return np.asarray(out) / E0 - 1.0
 
 
-def measured_period(n_cells: int, cfl: float = 0.05, amplitude: float = 0.01, periods: int = 8) -> float:
+def measured_period(
+    n_cells: int,
+    cfl: float = 0.05,
+    amplitude: float = 0.01,
+    periods: int = 8,
+    riser: RiserParams | None = None,
+    loads: LoadParams | None = None,
+) -> float:
     """Transverse fundamental period [s] from a least-squares fit of the top's zero crossings.
 
-    Small amplitude (linear regime), f only, no damping; a small CFL fraction makes the time
-    error negligible next to the spatial one.
+    Small amplitude (linear regime), f only, no damping (``riser``: the paper's with c = 0 unless
+    given); a small CFL fraction makes the time error negligible next to the spatial one.
     """
-    r = RiserParams(c=0.0)
-    sim = free_simulator(n_cells, r, cfl=cfl)
+    r = riser or RiserParams(c=0.0)
+    sim = free_simulator(n_cells, r, cfl=cfl, loads=loads)
     sim.set_state(0, *initial_state("paper", (amplitude, 0.0, 0.0), n_cells, r.l))
     zero = np.zeros((1, 3))
-    n = int(periods * fundamental_period(r) / sim.numerics.control_period)
+    m_t = r.m + (loads.added_mass if loads else 0.0)  # the window: ``periods`` analytic periods
+    n = int(periods * fundamental_period(r.replace(m=m_t)) / sim.numerics.control_period)
     top, ts = np.empty(n), np.empty(n)
     for k in range(n):
         sim.step(zero)
@@ -65,6 +89,40 @@ def static_top(force, seconds: float = 1200.0, c: float = 3.2e3, n_cells: int = 
     sim.set_state(0, *initial_state("rest", 0.0, n_cells, r.l))
     sim.run(np.asarray(force, dtype=float).reshape(1, 3), int(seconds / sim.numerics.control_period))
     return sim.x[0, :, -1].copy()
+
+
+def static_equilibrium(
+    riser: RiserParams, n_cells: int = 20, top_force=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0), tol: float = 1e-13
+) -> np.ndarray:
+    """The static shape x (3, N + 1) [m] under a top force (3,) [N] and a uniform load q (3,) [N/m]
+    (lumped: q dz per node, q dz / 2 at the top), by Newton's method on the discrete internal
+    forces (central-difference Jacobian); independent of the time integrator."""
+    sim = free_simulator(n_cells, riser)
+    p, N, dz = sim.P[0], n_cells, riser.l / n_cells
+    ext = np.zeros((3, N + 1))
+    ext[:, 1:N] = np.asarray(q, dtype=float)[:, None] * dz
+    ext[:, N] = np.asarray(q, dtype=float) * dz / 2 + np.asarray(top_force, dtype=float)
+    x, F = np.zeros((3, N + 1)), np.zeros((3, N + 1))
+
+    def residual(xx):
+        internal_forces(xx, N, p, F, False)
+        return (F + ext)[:, 1:].ravel()
+
+    step = 1e-6
+    for _ in range(50):
+        r = residual(x)
+        J = np.empty((r.size, r.size))
+        for i in range(r.size):
+            d, j = divmod(i, N)
+            xp, xm = x.copy(), x.copy()
+            xp[d, j + 1] += step
+            xm[d, j + 1] -= step
+            J[:, i] = (residual(xp) - residual(xm)) / (2 * step)
+        dx = np.linalg.solve(J, -r)
+        x[:, 1:] += dx.reshape(3, N)
+        if np.abs(dx).max() <= tol * max(1.0, np.abs(x).max()):
+            return x
+    raise RuntimeError("static_equilibrium: Newton did not converge in 50 iterations")
 
 
 def report() -> None:

@@ -3,9 +3,12 @@
 State of one env: ``x[d, j]`` with d in (f, g, h) and nodes j = 0..N (z_j = j dz, node 0 is the
 clamp and stays 0, node N carries the vessel). Discrete potential (docs/MODEL.md, section 5)::
 
-    V_h = sum_k dz [ T/2 (sf_k^2 + sg_k^2) + EA/2 e_k^2 ] + sum_{i=0}^{N-1} w_i EI/2 (kf_i^2 + kg_i^2)
+    V_h = sum_k dz W(s_k; T_k) + sum_{i=0}^{N-1} w_i EI/2 (kf_i^2 + kg_i^2)
 
-with cell slopes s_k = (x_{k+1} - x_k)/dz, cell strain e_k = sh_k + (sf_k^2 + sg_k^2)/2,
+with cell slopes s_k = (x_{k+1} - x_k)/dz, the cell's tension T_k = T(z_{k+1/2}) and its energy
+density W: ``strain="paper"`` W = T_k/2 (sf^2 + sg^2) + EA/2 e^2 with e = sh + (sf^2 + sg^2)/2;
+``strain="exact"`` W = T_k (lambda - 1 - sh) + EA/2 (lambda - 1)^2 with
+lambda = sqrt((1 + sh)^2 + sf^2 + sg^2);
 nodal curvatures k_i = (x_{i+1} - 2 x_i + x_{i-1})/dz^2 with the clamp ghost x_{-1} = x_1,
 weights w_0 = dz/2, w_i = dz, and no curvature term at the free top (moment free). The nodal
 forces are -dV_h/dx, so every boundary condition, the nonlinear vessel equations included,
@@ -19,51 +22,34 @@ import math
 import numpy as np
 
 from riser_gym._jit import njit
-from riser_gym.layout import P
+from riser_gym.layout import STRAIN_EXACT, P
+from riser_gym.physics.hydro import stability_w2
 
 
 @njit
-def internal_forces(x, N, dz, T, EA, EI, F, m, M, want_energy=False):
-    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp).
+def internal_forces(x, N, p, F, want_energy=False):
+    """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp), for the env's P row ``p``.
 
     Returns (V_h [J], omega_max^2 bound [1/s^2], as in :func:`max_frequency`) when
     ``want_energy``, else (0, 0).
 
     Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
     F_j = q_j - q_{j-1} (F_N = -q_{N-1}); computed in one gather pass, then the bending terms.
+    The cell's tension is T(z) at its midpoint; its energy density is the ``strain`` model's.
     """
-    inv = 1.0 / dz
-    pf = pg = ph = 0.0
-    V = 0.0
-    w2 = 0.0
-    r_prev = 0.0
-    bend = 16.0 * EI * inv * inv * inv
-    for k in range(N):
-        sf = (x[0, k + 1] - x[0, k]) * inv
-        sg = (x[1, k + 1] - x[1, k]) * inv
-        sh = (x[2, k + 1] - x[2, k]) * inv
-        e = sh + 0.5 * (sf * sf + sg * sg)
-        n = EA * e
-        qf = (T + n) * sf
-        qg = (T + n) * sg
-        F[0, k] = qf - pf
-        F[1, k] = qg - pg
-        F[2, k] = n - ph
-        pf, pg, ph = qf, qg, n
-        if want_energy:
-            V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * n * e
-            r = _cell_row(sf, sg, e, T, EA)
-            if k >= 1:
-                w2 = max(w2, (2.0 * (r_prev + r) * inv + bend) / (m * dz))
-            r_prev = r
-    if want_energy:
-        w2 = max(w2, (2.0 * r_prev * inv + bend) / (0.5 * m * dz + M))
-    F[0, N] = -pf
-    F[1, N] = -pg
-    F[2, N] = -ph
-    V *= dz
+    dz = p[P.dz]
+    T0 = p[P.T] - p[P.w_s] * (p[P.l] - 0.5 * dz)  # tension of cell 0
+    dT = p[P.w_s] * dz
+    if p[P.strain] != STRAIN_EXACT and dT == 0.0:  # the paper's model: energy and bound in the flux pass
+        V, w2 = _paper_fluxes_energy(x, N, dz, 1.0 / dz, T0, F, p, want_energy)
+    else:
+        if p[P.strain] == STRAIN_EXACT:
+            _exact_fluxes(x[0], x[1], x[2], N, 1.0 / dz, T0, dT, p[P.EA], F[0], F[1], F[2])
+        else:
+            _paper_fluxes(x, N, 1.0 / dz, T0, dT, p[P.EA], F)
+        V, w2 = energy_and_bound(x, N, p) if want_energy else (0.0, 0.0)
     # bending: b_i = w_i EI k_i / dz^2 ; node 0 has the ghost x_{-1} = x_1
-    c = EI / (dz * dz * dz)
+    c = p[P.EI] / (dz * dz * dz)
     for d in range(2):
         b0 = 0.5 * c * 2.0 * (x[d, 1] - x[d, 0])  # w_0 = dz/2, k_0 = 2 (x_1 - x_0)/dz^2
         F[d, 1] -= 2.0 * b0
@@ -83,23 +69,199 @@ def internal_forces(x, N, dz, T, EA, EI, F, m, M, want_energy=False):
 
 
 @njit(inline="always")
-def _cell_row(sf, sg, e, T, EA):
-    """Largest absolute row sum of the 3x3 Hessian of a cell's energy density in (sf, sg, sh)."""
-    rf = abs(T + EA * e + EA * sf * sf) + abs(EA * sf * sg) + abs(EA * sf)
-    rg = abs(EA * sf * sg) + abs(T + EA * e + EA * sg * sg) + abs(EA * sg)
-    rh = abs(EA * sf) + abs(EA * sg) + EA
-    return max(rf, rg, rh)
+def _paper_fluxes_energy(x, N, dz, inv, T, F, p, want_energy):
+    """Cell fluxes of the paper model with a uniform tension T gathered into F; with
+    ``want_energy`` also (the cells' energy [J], the bound of :func:`energy_and_bound`)."""
+    EA = p[P.EA]
+    bend = 16.0 * p[P.EI] * inv * inv * inv
+    split = p[P.m_a] != 0.0
+    pf = pg = ph = 0.0
+    V = 0.0
+    wt = wh = r_prev = rh_prev = 0.0
+    for k in range(N):
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        e = sh + 0.5 * (sf * sf + sg * sg)
+        n = EA * e
+        qf = (T + n) * sf
+        qg = (T + n) * sg
+        F[0, k] = qf - pf
+        F[1, k] = qg - pg
+        F[2, k] = n - ph
+        pf, pg, ph = qf, qg, n
+        if want_energy:
+            V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * n * e
+            rf, rg, rh = _paper_rows(sf, sg, e, T, EA)
+            r = max(rf, rg) if split else max(rf, rg, rh)
+            if k >= 1:
+                wt = max(wt, 2.0 * (r_prev + r) * inv + bend)
+                wh = max(wh, 2.0 * (rh_prev + rh) * inv)
+            r_prev = r
+            rh_prev = rh
+    F[0, N] = -pf
+    F[1, N] = -pg
+    F[2, N] = -ph
+    if not want_energy:
+        return 0.0, 0.0
+    return V * dz, _bound(wt, wh, r_prev, rh_prev, inv, bend, p, split)
+
+
+@njit(inline="always")
+def _bound(wt, wh, r_top, rh_top, inv, bend, p, split):
+    """omega_max^2 bound from the largest interior row sums (transverse ``wt``, axial ``wh``) and
+    the top cell's rows; one mass for all rows unless ``split`` (added mass on f and g).
+    max(a_k / c) = max(a_k) / c in floating point (rounding is monotone)."""
+    dz = p[P.dz]
+    m = p[P.m]
+    M = p[P.M]
+    if split:
+        m_t = m + p[P.m_a]
+        return max(
+            wt / (m_t * dz),
+            wh / (m * dz),
+            (2.0 * r_top * inv + bend) / (0.5 * m_t * dz + M),
+            2.0 * rh_top * inv / (0.5 * m * dz + M),
+        )
+    return max(wt / (m * dz), (2.0 * r_top * inv + bend) / (0.5 * m * dz + M))
 
 
 @njit
-def max_frequency(x, N, dz, T, EA, EI, m, M):
+def _paper_fluxes(x, N, inv, T, dT, EA, F):
+    """Cell fluxes of the paper model gathered into F (see :func:`internal_forces`); cell k's
+    tension is T + k dT (its variation in a second pass, only when dT != 0)."""
+    pf = pg = ph = 0.0
+    for k in range(N):
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        n = EA * (sh + 0.5 * (sf * sf + sg * sg))
+        qf = (T + n) * sf
+        qg = (T + n) * sg
+        F[0, k] = qf - pf
+        F[1, k] = qg - pg
+        F[2, k] = n - ph
+        pf, pg, ph = qf, qg, n
+    F[0, N] = -pf
+    F[1, N] = -pg
+    F[2, N] = -ph
+    if dT != 0.0:
+        pf = pg = 0.0
+        for k in range(N):
+            qf = k * dT * (x[0, k + 1] - x[0, k]) * inv
+            qg = k * dT * (x[1, k + 1] - x[1, k]) * inv
+            F[0, k] += qf - pf
+            F[1, k] += qg - pg
+            pf, pg = qf, qg
+        F[0, N] -= pf
+        F[1, N] -= pg
+
+
+@njit
+def _exact_fluxes(xf, xg, xh, N, inv, T0, dT, EA, Ff, Fg, Fh):
+    """Cell fluxes of the exact stretch energy gathered into the rows F (see :func:`internal_forces`).
+
+    Two passes over the rows of x and F, so that the first (a sqrt and two divisions per cell)
+    vectorises: q_k into F[k + 1], then F_j = q_j - q_{j-1} in place.
+    """
+    for k in range(N):
+        sf = (xf[k + 1] - xf[k]) * inv
+        sg = (xg[k + 1] - xg[k]) * inv
+        sh = (xh[k + 1] - xh[k]) * inv
+        q2 = sf * sf + sg * sg
+        lam = math.sqrt((1.0 + sh) * (1.0 + sh) + q2)
+        eps = (sh * (2.0 + sh) + q2) / (lam + 1.0)  # lambda - 1 without cancellation
+        il = 1.0 / lam
+        r = (T0 + k * dT + EA * eps) * il
+        Ff[k + 1] = r * sf
+        Fg[k + 1] = r * sg
+        Fh[k + 1] = ((T0 + k * dT) * (sh - eps) + EA * eps * (1.0 + sh)) * il
+    for F in (Ff, Fg, Fh):  # F[j] holds q_{j-1} (q_{-1} = 0)
+        F[0] = 0.0
+        for j in range(N):
+            F[j] = F[j + 1] - F[j]
+        F[N] = -F[N]
+
+
+@njit
+def energy_and_bound(x, N, p):
+    """(the cells' stretch energy [J], Gershgorin bound on omega_max^2 [1/s^2]) of the state x.
+
+    The bound: per node, the absolute row sums of the cells' Hessians (times 2/dz) plus the bending
+    stencil's 16 EI/dz^3, over the lumped mass; per direction pair when the transverse mass carries
+    added mass.
+    """
+    dz = p[P.dz]
+    EA = p[P.EA]
+    exact = p[P.strain] == STRAIN_EXACT
+    split = p[P.m_a] != 0.0
+    T0 = p[P.T] - p[P.w_s] * (p[P.l] - 0.5 * dz)
+    dT = p[P.w_s] * dz
+    inv = 1.0 / dz
+    bend = 16.0 * p[P.EI] * inv * inv * inv
+    V = 0.0
+    wt = wh = 0.0  # largest row sums (numerators of the bound) of interior nodes
+    r_prev = rh_prev = 0.0
+    for k in range(N):
+        T = T0 + k * dT
+        sf = (x[0, k + 1] - x[0, k]) * inv
+        sg = (x[1, k + 1] - x[1, k]) * inv
+        sh = (x[2, k + 1] - x[2, k]) * inv
+        if exact:
+            W, rf, rg, rh = _exact_energy_rows(sf, sg, sh, T, EA)
+            V += W
+        else:
+            e = sh + 0.5 * (sf * sf + sg * sg)
+            V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * (EA * e) * e
+            rf, rg, rh = _paper_rows(sf, sg, e, T, EA)
+        r = max(rf, rg) if split else max(rf, rg, rh)
+        if k >= 1:
+            wt = max(wt, 2.0 * (r_prev + r) * inv + bend)
+            wh = max(wh, 2.0 * (rh_prev + rh) * inv)
+        r_prev = r
+        rh_prev = rh
+    w2 = _bound(wt, wh, r_prev, rh_prev, inv, bend, p, split)
+    return V * dz, w2
+
+
+@njit(inline="always")
+def _exact_energy_rows(sf, sg, sh, T, EA):
+    """(W, rf, rg, rh) of a cell: W = T (lambda - 1 - sh) + EA/2 (lambda - 1)^2, lambda =
+    |(sf, sg, 1 + sh)|, free of cancellation at small strain (its gradient is
+    :func:`_exact_fluxes`), and the absolute row sums of its Hessian (N/lambda) (I - u u^T) +
+    EA u u^T, u = (sf, sg, 1 + sh) / lambda, N = T + EA (lambda - 1)."""
+    q2 = sf * sf + sg * sg
+    a = 1.0 + sh
+    lam = math.sqrt(a * a + q2)
+    eps = (sh * (2.0 + sh) + q2) / (lam + 1.0)  # lambda - 1
+    W = T * (q2 + sh * (sh - eps)) / (lam + 1.0) + 0.5 * EA * eps * eps
+    il = 1.0 / lam
+    n = (T + EA * eps) * il
+    k = EA - n
+    uf, ug, uh = sf * il, sg * il, a * il
+    rf = abs(n + k * uf * uf) + abs(k * uf * ug) + abs(k * uf * uh)
+    rg = abs(k * uf * ug) + abs(n + k * ug * ug) + abs(k * ug * uh)
+    rh = abs(k * uf * uh) + abs(k * ug * uh) + abs(n + k * uh * uh)
+    return W, rf, rg, rh
+
+
+@njit(inline="always")
+def _paper_rows(sf, sg, e, T, EA):
+    """Absolute row sums of the 3x3 Hessian of the paper model's energy density in (sf, sg, sh)."""
+    rf = abs(T + EA * e + EA * sf * sf) + abs(EA * sf * sg) + abs(EA * sf)
+    rg = abs(EA * sf * sg) + abs(T + EA * e + EA * sg * sg) + abs(EA * sg)
+    rh = abs(EA * sf) + abs(EA * sg) + EA
+    return rf, rg, rh
+
+
+@njit
+def max_frequency(x, N, p):
     """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
 
-    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state (arguments in
-    the order of :func:`internal_forces`); the kernel
+    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state; the kernel
     gets it with the last force evaluation of each control period (:func:`internal_forces`).
     """
-    _, w2 = internal_forces(x, N, dz, T, EA, EI, np.empty_like(x), m, M, True)
+    _, w2 = internal_forces(x, N, p, np.empty_like(x), True)
     return math.sqrt(w2)
 
 
@@ -117,8 +279,7 @@ def substeps_for(w, phys):
 
 
 @njit
-def n_substeps(x, N, phys):
-    """Substeps per control period for state x."""
-    return substeps_for(
-        max_frequency(x, N, phys[P.dz], phys[P.T], phys[P.EA], phys[P.EI], phys[P.m], phys[P.M]), phys
-    )
+def n_substeps(x, v, t, phys):
+    """Substeps per control period for the state (x, v) at time t (the kernel's rule)."""
+    _, w2 = internal_forces(x, x.shape[1] - 1, phys, np.empty_like(x), True)
+    return substeps_for(math.sqrt(stability_w2(w2, x, v, t, phys, np.empty_like(x), True)), phys)

@@ -10,53 +10,57 @@ from __future__ import annotations
 import numpy as np
 
 from riser_gym._jit import njit
-from riser_gym.layout import DIVERGED, OK, P
+from riser_gym.layout import DIVERGED, HYDRO_MORISON, OK, P
 from riser_gym.physics.forces import internal_forces
+from riser_gym.physics.hydro import current_per_node, drag_coefficient, morison_drag, node_drag, top_drag
 from riser_gym.physics.loads import distributed_loads, vessel_disturbance
 
 
 @njit
-def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
+def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     """Advance one env over one control period with the actuator force ``top_force[3]`` held.
 
     Returns the potential energy V_h [J] and the omega_max^2 bound at the end (both from the last
     force evaluation).
     ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
     ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
-    those at t + period (output), interpolated linearly in between.
+    those at t + period (output), interpolated linearly in between. ``D`` (3, N + 1) is work
+    space for the Morison drag, taken at the velocity before each kick (first order in the drag).
     """
     N = x.shape[1] - 1
     dz = phys[P.dz]
     m = phys[P.m]
+    m_t = m + phys[P.m_a]  # transverse mass per length (added mass with Morison loads)
     M = phys[P.M]
-    T = phys[P.T]
-    EA = phys[P.EA]
-    EI = phys[P.EI]
     c = phys[P.c]
-    l = phys[P.l]
     period = phys[P.control_period]
+    morison = phys[P.hydro] == HYDRO_MORISON
     h = period / nsub
-    gam_in = c / m  # damping rate of interior nodes [1/s]
-    mu_top = 0.5 * m * dz + M
-    gam_top = 0.5 * c * dz / mu_top
-    inv_mu = 1.0 / (m * dz)
-    inv_top = 1.0 / mu_top
-    distributed_loads(t + period, phys, N, dz, l, g1, gh1)
+    kappa = drag_coefficient(phys)
+    distributed_loads(t + period, phys, N, dz, phys[P.l], g1, gh1)
     th_fg, th_h = vessel_disturbance(t, phys)
-    fi = 0.5 * h * inv_mu
-    di = 1.0 / (1.0 + 0.5 * h * gam_in)
-    ci = 0.5 * h * gam_in
-    ft = 0.5 * h * inv_top
-    dt_ = 1.0 / (1.0 + 0.5 * h * gam_top)
-    ct = 0.5 * h * gam_top
+    # half-kick factor k, implicit damping divisor d, explicit damping fraction c: transverse and
+    # axial, interior and top node
+    kt, dt, ct = _kick(h, c, m_t, dz, M, False)
+    ka, da, ca = _kick(h, c, m, dz, M, False)
+    Kt, Dt, Ct = _kick(h, c, m_t, dz, M, True)
+    Ka, Da, Ca = _kick(h, c, m, dz, M, True)
+    if morison:
+        morison_drag(x, v, t, phys, D)
     # first half kick of substep 0 (damping implicit)
     for j in range(1, N):
-        v[0, j] = (v[0, j] + fi * (F[0, j] + g0[j])) * di
-        v[1, j] = (v[1, j] + fi * (F[1, j] + g0[j])) * di
-        v[2, j] = (v[2, j] + fi * (F[2, j] + gh0[j])) * di
-    v[0, N] = (v[0, N] + ft * (F[0, N] + g0[N] + th_fg + top_force[0])) * dt_
-    v[1, N] = (v[1, N] + ft * (F[1, N] + g0[N] + th_fg + top_force[1])) * dt_
-    v[2, N] = (v[2, N] + ft * (F[2, N] + gh0[N] + th_h + top_force[2])) * dt_
+        a0, a1, a2 = F[0, j] + g0[j], F[1, j] + g0[j], F[2, j] + gh0[j]
+        if morison:
+            a0, a1, a2 = a0 + D[0, j], a1 + D[1, j], a2 + D[2, j]
+        v[0, j] = (v[0, j] + kt * a0) * dt
+        v[1, j] = (v[1, j] + kt * a1) * dt
+        v[2, j] = (v[2, j] + ka * a2) * da
+    a0, a1, a2 = F[0, N] + g0[N], F[1, N] + g0[N], F[2, N] + gh0[N]
+    if morison:
+        a0, a1, a2 = a0 + D[0, N], a1 + D[1, N], a2 + D[2, N]
+    v[0, N] = (v[0, N] + Kt * (a0 + th_fg + top_force[0])) * Dt
+    v[1, N] = (v[1, N] + Kt * (a1 + th_fg + top_force[1])) * Dt
+    v[2, N] = (v[2, N] + Ka * (a2 + th_h + top_force[2])) * Da
     for s in range(nsub):
         # drift
         for d in range(3):
@@ -65,30 +69,65 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub):
         # new force; second half kick (damping explicit at the half step), fused with the next
         # substep's first half kick (same time, same loads) except after the last substep
         last = s == nsub - 1
-        V, w2 = internal_forces(x, N, dz, T, EA, EI, F, m, M, last)
+        V, w2 = internal_forces(x, N, phys, F, last)
         w1 = (s + 1.0) / nsub
-        th_fg, th_h = vessel_disturbance(t + (s + 1.0) * h, phys)
-        for j in range(1, N + 1):
-            gf = g0[j] + w1 * (g1[j] - g0[j])
-            gh = gh0[j] + w1 * (gh1[j] - gh0[j])
-            if j < N:
-                a0, a1, a2, c_, k_, dd = F[0, j] + gf, F[1, j] + gf, F[2, j] + gh, ci, fi, di
-            else:
-                a0 = F[0, N] + gf + th_fg + top_force[0]
-                a1 = F[1, N] + gf + th_fg + top_force[1]
-                a2 = F[2, N] + gh + th_h + top_force[2]
-                c_, k_, dd = ct, ft, dt_
-            v0 = v[0, j] + k_ * a0 - c_ * v[0, j]
-            v1 = v[1, j] + k_ * a1 - c_ * v[1, j]
-            v2 = v[2, j] + k_ * a2 - c_ * v[2, j]
-            if not last:
-                v0 = (v0 + k_ * a0) * dd
-                v1 = (v1 + k_ * a1) * dd
-                v2 = (v2 + k_ * a2) * dd
-            v[0, j] = v0
-            v[1, j] = v1
-            v[2, j] = v2
+        ts = t + (s + 1.0) * h
+        th_fg, th_h = vessel_disturbance(ts, phys)
+        if morison:
+            u = current_per_node(ts, phys, N)
+            for j in range(1, N):
+                gf = g0[j] + w1 * (g1[j] - g0[j])
+                gh = gh0[j] + w1 * (gh1[j] - gh0[j])
+                d0, d1, d2 = node_drag(x, v, j, dz, u, kappa)  # fused: one pass over the nodes
+                D[0, j], D[1, j], D[2, j] = d0, d1, d2
+                a0, a1, a2 = F[0, j] + gf + d0, F[1, j] + gf + d1, F[2, j] + gh + d2
+                _second_kick(v, j, a0, a1, a2, kt, ct, dt, ka, ca, da, last)
+            D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa)
+        else:
+            for j in range(1, N):
+                gf = g0[j] + w1 * (g1[j] - g0[j])
+                gh = gh0[j] + w1 * (gh1[j] - gh0[j])
+                _second_kick(v, j, F[0, j] + gf, F[1, j] + gf, F[2, j] + gh, kt, ct, dt, ka, ca, da, last)
+        gf = g0[N] + w1 * (g1[N] - g0[N])
+        gh = gh0[N] + w1 * (gh1[N] - gh0[N])
+        a0 = F[0, N] + gf + th_fg + top_force[0]
+        a1 = F[1, N] + gf + th_fg + top_force[1]
+        a2 = F[2, N] + gh + th_h + top_force[2]
+        if morison:  # D[:, N] from the interior pass
+            a0, a1, a2 = a0 + D[0, N], a1 + D[1, N], a2 + D[2, N]
+        _second_kick(v, N, a0, a1, a2, Kt, Ct, Dt, Ka, Ca, Da, last)
     return V, w2
+
+
+@njit(inline="always")
+def _second_kick(v, j, a0, a1, a2, kt, ct, dt, ka, ca, da, last):
+    """Second half kick of node j under the accelerating forces a (explicit damping), fused with
+    the next substep's first half kick (implicit damping) unless ``last``."""
+    v0 = v[0, j] + kt * a0 - ct * v[0, j]
+    v1 = v[1, j] + kt * a1 - ct * v[1, j]
+    v2 = v[2, j] + ka * a2 - ca * v[2, j]
+    if not last:
+        v0 = (v0 + kt * a0) * dt
+        v1 = (v1 + kt * a1) * dt
+        v2 = (v2 + ka * a2) * da
+    v[0, j] = v0
+    v[1, j] = v1
+    v[2, j] = v2
+
+
+@njit(inline="always")
+def _kick(h, c, m, dz, M, top):
+    """(h/2/mu, implicit damping divisor 1/(1 + h/2 gamma), explicit damping fraction h/2 gamma)
+    of an interior node (lumped mass mu = m dz, gamma = c/m) or of the top node (mu = m dz/2 + M,
+    gamma = c dz/2 / mu), for mass per length m and distributed damping c."""
+    if top:
+        mu = 0.5 * m * dz + M
+        gam = 0.5 * c * dz / mu
+        k = 0.5 * h * (1.0 / mu)
+    else:
+        gam = c / m
+        k = 0.5 * h * (1.0 / (m * dz))
+    return k, 1.0 / (1.0 + 0.5 * h * gam), 0.5 * h * gam
 
 
 @njit
