@@ -45,11 +45,13 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
     import riser_gym  # noqa: F401
     from riser_gym.metrics import episode_metrics, rollout
     from riser_gym.policy import import_object, is_import_path, make_policy
+    from riser_gym.scenarios import split_scenario
 
     kw = dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
 
     nominal = {k: v for k, v in kw.items() if k not in ("T", "M", "randomize")}
+    nominal["scenario"] = split_scenario(kw["scenario"])[0]  # plant modifiers stay unknown too
 
     def nominal_plant():  # a design sees the nominal plant: held-out physics stays unknown to it
         from baselines.controllers import PlantInfo

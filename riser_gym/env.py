@@ -176,6 +176,10 @@ class RiserVesselEnv(gym.Env):
     plus any model, load, actuator, numerics or task parameter by name (``T=8.11e7``, ``c=0.0``,
     ``u_M=1e6``, ``rho=0.8``, ``omega=(-1, 1, 1)``, ``x_scale=...``). ``randomize=True`` (or a
     dict name -> relative range) draws parameters and fault timing at each reset from ``np_random``.
+    The plant beyond the paper's model: ``strain="exact"`` (exact stretch energy),
+    ``hydro="morison"`` (relative-velocity drag, added mass), ``w_s`` (depth-varying tension), or
+    a scenario modifier ``scenario="<name>~exact"``, ``"~morison"``, ``"~realistic"``
+    (composable; :data:`riser_gym.scenarios.MODIFIERS`).
 
     ## Info
 
@@ -202,7 +206,8 @@ class RiserVesselEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. The plant options (``strain``, ``hydro``, ``w_s``, modifiers) are
+      additions with the paper's model as default; v0 trajectories are unchanged.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}

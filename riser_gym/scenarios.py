@@ -161,8 +161,9 @@ def _heldout() -> dict:
 
 
 #: the benchmark's suite: name -> env kwargs. The named fault scenarios, held-out physics (no
-#: model was trained on them; the baselines keep their nominal design), and each named scenario
-#: randomised (``<name>~rand``: randomize=True, seeds from :data:`RANDOMIZED_SEED0`)
+#: model was trained on them; the baselines keep their nominal design), each named scenario
+#: randomised (``<name>~rand``: randomize=True, seeds from :data:`RANDOMIZED_SEED0`), and the
+#: model-mismatch plants (:data:`MISMATCH`)
 BENCHMARK_SUITE: dict[str, dict] = {
     name: dict(scenario=name)
     for name in (
@@ -187,6 +188,16 @@ BENCHMARK_SUITE.update(
         if not k.startswith("heldout")
     }
 )  # held-out physics: randomize already draws T, M
+#: model mismatch: the paper scenario on plants beyond the paper's model (no controller was designed
+#: or trained on them; the baselines keep their nominal design)
+MISMATCH = (
+    "paper~exact",
+    "paper~morison",
+    "paper~exact~morison",
+    "paper~realistic",
+    "sign_flip~exact~morison",
+)
+BENCHMARK_SUITE.update({name: dict(scenario=name) for name in MISMATCH})
 
 
 def is_randomized(scenario: str) -> bool:

@@ -40,14 +40,15 @@ def internal_forces(x, N, p, F, want_energy=False):
     dz = p[P.dz]
     T0 = p[P.T] - p[P.w_s] * (p[P.l] - 0.5 * dz)  # tension of cell 0
     dT = p[P.w_s] * dz
-    if p[P.strain] != STRAIN_EXACT and dT == 0.0:  # the paper's model: energy and bound in the flux pass
-        V, w2 = _paper_fluxes_energy(x, N, dz, 1.0 / dz, T0, F, p, want_energy)
-    else:
-        if p[P.strain] == STRAIN_EXACT:
-            _exact_fluxes(x[0], x[1], x[2], N, 1.0 / dz, T0, dT, p[P.EA], F[0], F[1], F[2])
-        else:
-            _paper_fluxes(x, N, 1.0 / dz, T0, dT, p[P.EA], F)
+    if p[P.strain] == STRAIN_EXACT:
+        _exact_fluxes(x[0], x[1], x[2], N, 1.0 / dz, T0, dT, p[P.EA], F[0], F[1], F[2])
         V, w2 = energy_and_bound(x, N, p) if want_energy else (0.0, 0.0)
+    else:  # the paper's model: with a uniform tension, energy and bound in the flux pass
+        uniform = dT == 0.0
+        V, w2 = _paper_fluxes_energy(x, N, dz, 1.0 / dz, T0, F, p, want_energy and uniform)
+        if not uniform:
+            _tension_variation(x, N, 1.0 / dz, dT, F)
+            V, w2 = energy_and_bound(x, N, p) if want_energy else (0.0, 0.0)
     # bending: b_i = w_i EI k_i / dz^2 ; node 0 has the ghost x_{-1} = x_1
     c = p[P.EI] / (dz * dz * dz)
     for d in range(2):
@@ -93,18 +94,25 @@ def _paper_fluxes_energy(x, N, dz, inv, T, F, p, want_energy):
         if want_energy:
             V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * n * e
             rf, rg, rh = _paper_rows(sf, sg, e, T, EA)
-            r = max(rf, rg) if split else max(rf, rg, rh)
-            if k >= 1:
-                wt = max(wt, 2.0 * (r_prev + r) * inv + bend)
-                wh = max(wh, 2.0 * (rh_prev + rh) * inv)
-            r_prev = r
-            rh_prev = rh
+            r_prev, rh_prev, wt, wh = _row_sums(k, rf, rg, rh, split, inv, bend, r_prev, rh_prev, wt, wh)
     F[0, N] = -pf
     F[1, N] = -pg
     F[2, N] = -ph
     if not want_energy:
         return 0.0, 0.0
     return V * dz, _bound(wt, wh, r_prev, rh_prev, inv, bend, p, split)
+
+
+@njit(inline="always")
+def _row_sums(k, rf, rg, rh, split, inv, bend, r_prev, rh_prev, wt, wh):
+    """Fold cell k's Hessian row sums into the running maxima of the nodes' bound numerators:
+    (cell k's transverse and axial rows, the new transverse and axial maxima). Node k (k >= 1)
+    gets 2/dz times the rows of its two cells, plus the bending stencil's ``bend`` transversely."""
+    r = max(rf, rg) if split else max(rf, rg, rh)
+    if k >= 1:
+        wt = max(wt, 2.0 * (r_prev + r) * inv + bend)
+        wh = max(wh, 2.0 * (rh_prev + rh) * inv)
+    return r, rh, wt, wh
 
 
 @njit(inline="always")
@@ -127,34 +135,17 @@ def _bound(wt, wh, r_top, rh_top, inv, bend, p, split):
 
 
 @njit
-def _paper_fluxes(x, N, inv, T, dT, EA, F):
-    """Cell fluxes of the paper model gathered into F (see :func:`internal_forces`); cell k's
-    tension is T + k dT (its variation in a second pass, only when dT != 0)."""
-    pf = pg = ph = 0.0
+def _tension_variation(x, N, inv, dT, F):
+    """Add the transverse fluxes of the tension's variation k dT over cell k to F."""
+    pf = pg = 0.0
     for k in range(N):
-        sf = (x[0, k + 1] - x[0, k]) * inv
-        sg = (x[1, k + 1] - x[1, k]) * inv
-        sh = (x[2, k + 1] - x[2, k]) * inv
-        n = EA * (sh + 0.5 * (sf * sf + sg * sg))
-        qf = (T + n) * sf
-        qg = (T + n) * sg
-        F[0, k] = qf - pf
-        F[1, k] = qg - pg
-        F[2, k] = n - ph
-        pf, pg, ph = qf, qg, n
-    F[0, N] = -pf
-    F[1, N] = -pg
-    F[2, N] = -ph
-    if dT != 0.0:
-        pf = pg = 0.0
-        for k in range(N):
-            qf = k * dT * (x[0, k + 1] - x[0, k]) * inv
-            qg = k * dT * (x[1, k + 1] - x[1, k]) * inv
-            F[0, k] += qf - pf
-            F[1, k] += qg - pg
-            pf, pg = qf, qg
-        F[0, N] -= pf
-        F[1, N] -= pg
+        qf = k * dT * (x[0, k + 1] - x[0, k]) * inv
+        qg = k * dT * (x[1, k + 1] - x[1, k]) * inv
+        F[0, k] += qf - pf
+        F[1, k] += qg - pg
+        pf, pg = qf, qg
+    F[0, N] -= pf
+    F[1, N] -= pg
 
 
 @njit
@@ -214,12 +205,7 @@ def energy_and_bound(x, N, p):
             e = sh + 0.5 * (sf * sf + sg * sg)
             V += 0.5 * T * (sf * sf + sg * sg) + 0.5 * (EA * e) * e
             rf, rg, rh = _paper_rows(sf, sg, e, T, EA)
-        r = max(rf, rg) if split else max(rf, rg, rh)
-        if k >= 1:
-            wt = max(wt, 2.0 * (r_prev + r) * inv + bend)
-            wh = max(wh, 2.0 * (rh_prev + rh) * inv)
-        r_prev = r
-        rh_prev = rh
+        r_prev, rh_prev, wt, wh = _row_sums(k, rf, rg, rh, split, inv, bend, r_prev, rh_prev, wt, wh)
     w2 = _bound(wt, wh, r_prev, rh_prev, inv, bend, p, split)
     return V * dz, w2
 
