@@ -7,13 +7,22 @@ the paper's model and on the scenario modifiers ``exact``, ``morison`` and ``rea
 model at the same n_cells, measured in the same run (rounds interleaved).
 
     python benchmarks/kernel_speed.py [--seconds 1] [--rounds 3]
+    python benchmarks/kernel_speed.py --compare ../old-checkout   # the paper's model, this tree vs another
+
+``--compare`` runs the paper's model at n_cells = 100 in fresh processes, alternating between this
+checkout and the other one (e.g. ``git worktree add ../old-checkout <rev>``), and prints the ratio of
+the medians.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -61,12 +70,40 @@ def measure(n_cells: int, n_envs: int, seconds: float, model: str = "paper") -> 
     }
 
 
+_ONE = """
+import sys; sys.path.insert(0, sys.argv[1]); sys.argv = sys.argv[:1]
+import importlib.util
+spec = importlib.util.spec_from_file_location("ks", sys.path[0] + "/benchmarks/kernel_speed.py")
+ks = importlib.util.module_from_spec(spec); spec.loader.exec_module(ks)
+import riser_gym; assert riser_gym.__file__.startswith(sys.path[0]), riser_gym.__file__
+print(ks.measure(100, 64, 1.5)["node_substeps_per_s"])
+"""
+
+
+def compare(other: str, rounds: int) -> None:
+    """Median node-substeps/s of the paper's model at n_cells = 100: this checkout vs ``other``."""
+    trees = {"this": str(Path(__file__).resolve().parents[1]), "other": str(Path(other).resolve())}
+    res = {k: [] for k in trees}
+    for _ in range(rounds):
+        for name, path in trees.items():
+            out = subprocess.run(
+                [sys.executable, "-c", _ONE, path], capture_output=True, text=True, check=True
+            )
+            res[name].append(float(out.stdout.split()[-1]))
+    for name, v in res.items():
+        print(f"{name:>6} ({trees[name]}): " + " ".join(f"{x:.3e}" for x in v))
+    print(f"this / other (medians): {statistics.median(res['this']) / statistics.median(res['other']):.3f}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=1.0, help="per model, n_cells and round")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median is shown")
     ap.add_argument("--n-envs", type=int, default=64, help="envs per kernel call (amortises the call)")
+    ap.add_argument("--compare", metavar="CHECKOUT", help="another checkout of riser-gym to compare with")
     args = ap.parse_args()
+    if args.compare:
+        return compare(args.compare, args.rounds)
     print(
         f"{'n_cells':>8} {'model':>10} {'substeps/step':>14} {'node-substeps/s':>16} "
         f"{'control steps/s':>16} {'ratio':>6}"

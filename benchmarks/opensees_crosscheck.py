@@ -37,7 +37,7 @@ from riser_gym.verification import free_simulator, static_equilibrium
 
 F_TOP = 1.0e4  # [N]
 Q_UNIFORM = 100.0  # [N/m]
-TIMES = (5.0, 10.0, 15.0, 20.0)
+TIMES = (6.0, 12.0, 18.0, 24.0)  # multiples of the control period 0.06 s
 
 
 def load_opensees():
@@ -102,6 +102,7 @@ def rg_transient(r: RiserParams, n: int, cfl: float = 0.9) -> np.ndarray:
     out, period = [], sim.numerics.control_period
     for t in TIMES:
         sim.run(np.zeros((1, 3)), int(round((t - float(sim.t[0])) / period)))
+        assert abs(float(sim.t[0]) - t) < 1e-9, (sim.t[0], t)  # the same instants as OpenSees
         out.append(sim.x[0, [0, 2], -1])
     return np.asarray(out)
 

@@ -301,6 +301,18 @@ def _scenario_names() -> list[str]:
     return list(SCENARIOS)
 
 
+def _scenario(text: str) -> str:
+    """argparse type: a scenario name with optional plant modifiers (``paper~realistic``)."""
+    from riser_gym.params import InvalidArgument
+    from riser_gym.scenarios import split_scenario
+
+    try:
+        split_scenario(text)
+    except InvalidArgument as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return text
+
+
 def _suite_names() -> list[str]:
     from riser_gym.scenarios import BENCHMARK_SUITE
 
@@ -329,7 +341,11 @@ def build_parser() -> argparse.ArgumentParser:
         "simulate", "run one episode with a controller, print a summary, write a figure (and a video)"
     )
     s.add_argument(
-        "--scenario", default="paper", choices=scen, metavar="NAME", help=f"one of {', '.join(scen)}"
+        "--scenario",
+        default="paper",
+        type=_scenario,
+        metavar="NAME",
+        help=f"one of {', '.join(scen)}, optionally with plant modifiers (~exact, ~morison, ~realistic)",
     )
     s.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
     s.add_argument("--seed", type=int, default=0, help="reset seed (draws omega's sign in 'paper')")
@@ -430,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument(
         "--scenario",
         default=None,
-        choices=scen,
+        type=_scenario,
         metavar="NAME",
         help=f"training scenario (default: agents/configs/env.yml, 'paper'): {', '.join(scen)}",
     )

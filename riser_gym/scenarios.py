@@ -146,7 +146,10 @@ def split_scenario(scenario) -> tuple[str, list[str]]:
     base, *mods = scenario.split(MODIFIER_SEP)
     choice("scenario", base, sorted(SCENARIOS))
     for m in mods:
-        choice(f"scenario modifier (in scenario={scenario!r})", m, sorted(MODIFIERS))
+        try:
+            choice("scenario modifier", m, sorted(MODIFIERS))
+        except InvalidArgument as e:
+            raise InvalidArgument(f"scenario={scenario!r}: {e}") from None
     return base, mods
 
 
