@@ -16,7 +16,9 @@ def test_simulate_prints_summary_and_writes_figure(tmp_path):
 
 def test_bad_scenario_is_a_clear_error():
     r = run("simulate", "--scenario", "nope", "--out", "")
-    assert r.returncode == 2 and "invalid choice: 'nope'" in r.stderr and "sign_flip" in r.stderr
+    assert r.returncode == 2 and "scenario='nope' is unknown" in r.stderr and "sign_flip" in r.stderr
+    r = run("simulate", "--scenario", "paper~morrison", "--out", "")
+    assert r.returncode == 2 and "did you mean 'morison'" in r.stderr
 
 
 def _one_line_error(r):
