@@ -12,7 +12,7 @@ import numpy as np
 from riser_gym._jit import njit
 from riser_gym.layout import DIVERGED, HYDRO_MORISON, OK, P
 from riser_gym.physics.forces import internal_forces
-from riser_gym.physics.hydro import current_per_node, drag_coefficient, morison_drag, node_drag, top_drag
+from riser_gym.physics.hydro import current_per_node, drag_coefficient, node_drag, top_drag
 from riser_gym.physics.loads import distributed_loads, vessel_disturbance
 
 
@@ -24,8 +24,9 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     force evaluation).
     ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
     ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
-    those at t + period (output), interpolated linearly in between. ``D`` (3, N + 1) is work
-    space for the Morison drag, taken at the velocity before each kick (first order in the drag).
+    those at t + period (output), interpolated linearly in between. With Morison loads the drag of
+    a kick is taken at the velocity before it (first order in the drag); ``D`` (3, N + 1) receives
+    the drag of the last substep (for the substep rule).
     """
     N = x.shape[1] - 1
     dz = phys[P.dz]
@@ -45,19 +46,20 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     ka, da, ca = _kick(h, c, m, dz, M, False)
     Kt, Dt, Ct = _kick(h, c, m_t, dz, M, True)
     Ka, Da, Ca = _kick(h, c, m, dz, M, True)
-    if morison:
-        morison_drag(x, v, t, phys, D)
+    u = current_per_node(t, phys, N) if morison else 0.0
     # first half kick of substep 0 (damping implicit)
     for j in range(1, N):
         a0, a1, a2 = F[0, j] + g0[j], F[1, j] + g0[j], F[2, j] + gh0[j]
         if morison:
-            a0, a1, a2 = a0 + D[0, j], a1 + D[1, j], a2 + D[2, j]
+            d0, d1, d2 = node_drag(x, v, j, dz, u, kappa)
+            a0, a1, a2 = a0 + d0, a1 + d1, a2 + d2
         v[0, j] = (v[0, j] + kt * a0) * dt
         v[1, j] = (v[1, j] + kt * a1) * dt
         v[2, j] = (v[2, j] + ka * a2) * da
     a0, a1, a2 = F[0, N] + g0[N], F[1, N] + g0[N], F[2, N] + gh0[N]
     if morison:
-        a0, a1, a2 = a0 + D[0, N], a1 + D[1, N], a2 + D[2, N]
+        d0, d1, d2 = top_drag(x, v, N, dz, u, kappa)
+        a0, a1, a2 = a0 + d0, a1 + d1, a2 + d2
     v[0, N] = (v[0, N] + Kt * (a0 + th_fg + top_force[0])) * Dt
     v[1, N] = (v[1, N] + Kt * (a1 + th_fg + top_force[1])) * Dt
     v[2, N] = (v[2, N] + Ka * (a2 + th_h + top_force[2])) * Da
