@@ -350,6 +350,7 @@ def build_config(
             f"divergence_bound={bound:g} m"
         )
     rand = _randomization(randomize)
+    _check_bottom_tension(parts["riser"], rand)
     cfg = EnvConfig(
         scenario=scenario,
         episode_seconds=episode_seconds,
@@ -390,6 +391,20 @@ def _randomization(randomize) -> dict:
         else:
             bounded(f"randomize[{k!r}]", v, 0.0, 1.0, hi_open=True)
     return {k: float(v) for k, v in randomize.items()}
+
+
+def _check_bottom_tension(riser: RiserParams, rand: dict) -> None:
+    """InvalidArgument if a draw of ``randomize`` could make the bottom tension T - w_s l <= 0."""
+    if riser.w_s == 0.0 or not rand:
+        return
+    lo = riser.T * (1 - rand.get("T", 0.0))
+    hi = riser.w_s * (1 + rand.get("w_s", 0.0)) * riser.l * (1 + rand.get("l", 0.0))
+    if not lo > hi:
+        raise InvalidArgument(
+            f"randomize={rand!r} is invalid with T={riser.T:g}, w_s={riser.w_s:g}, l={riser.l:g}: the "
+            f"lowest T ({lo:g} N) is below the largest submerged weight w_s l ({hi:g} N); allowed: "
+            "ranges that keep the bottom tension T - w_s l > 0"
+        )
 
 
 def _delay(s: FaultSchedule, dt: float) -> FaultSchedule:

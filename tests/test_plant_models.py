@@ -103,6 +103,10 @@ def test_a_submerged_weight_beyond_the_top_tension_is_refused_with_the_names():
         RiserParams(strain="exakt")
     with pytest.raises(InvalidArgument, match="hydro"):
         LoadParams(hydro="potential")
+    # a randomisation that could draw a compressed riser is refused when the env is made
+    with pytest.raises(InvalidArgument, match="randomize=.*bottom tension"):
+        build_config("paper~realistic", randomize={"T": 0.3})
+    build_config("paper~realistic", randomize=True)  # the default ranges keep it in tension
 
 
 def test_morison_drag_in_still_water_only_removes_energy():
