@@ -109,8 +109,8 @@ def main():
         f"{'control steps/s':>16} {'ratio':>6}"
     )
     for n in (20, 50, 100, 200):
-        runs = {m: [measure(n, args.n_envs, args.seconds, m) for _ in range(1)] for m in MODELS}
-        for _ in range(args.rounds - 1):
+        runs = {m: [] for m in MODELS}
+        for _ in range(args.rounds):
             for m in MODELS:
                 runs[m].append(measure(n, args.n_envs, args.seconds, m))
         med = {m: sorted(r, key=lambda d: d["node_substeps_per_s"])[len(r) // 2] for m, r in runs.items()}

@@ -137,19 +137,24 @@ MODIFIERS: dict[str, Scenario] = {
     ]
 }
 MODIFIER_SEP = "~"
+#: the modifier ``~rand``: ``randomize=True`` (the benchmark's randomised suite names are scenarios too)
+RANDOM_MODIFIER = "rand"
 
 
 def split_scenario(scenario) -> tuple[str, list[str]]:
-    """(base scenario, modifiers) of ``"<name>~<modifier>..."``; InvalidArgument naming what is unknown."""
+    """(base scenario, modifiers) of ``"<name>~<modifier>..."``; InvalidArgument naming what is
+    unknown or repeated."""
     if not isinstance(scenario, str):
         choice("scenario", scenario, sorted(SCENARIOS))
     base, *mods = scenario.split(MODIFIER_SEP)
-    choice("scenario", base, sorted(SCENARIOS))
-    for m in mods:
-        try:
-            choice("scenario modifier", m, sorted(MODIFIERS))
-        except InvalidArgument as e:
-            raise InvalidArgument(f"scenario={scenario!r}: {e}") from None
+    try:
+        choice("scenario", base, sorted(SCENARIOS))
+        for m in mods:
+            choice("scenario modifier", m, sorted([*MODIFIERS, RANDOM_MODIFIER]))
+    except InvalidArgument as e:
+        raise InvalidArgument(f"{e} (in scenario={scenario!r})" if mods else str(e)) from None
+    if len(set(mods)) < len(mods):
+        raise InvalidArgument(f"scenario={scenario!r} repeats a modifier; allowed: each at most once")
     return base, mods
 
 
@@ -180,7 +185,7 @@ BENCHMARK_SUITE: dict[str, dict] = {
     )
 }
 BENCHMARK_SUITE.update(_heldout())
-RANDOMIZED = "~rand"
+RANDOMIZED = MODIFIER_SEP + RANDOM_MODIFIER
 #: first seed of the randomised suite, disjoint from every tuning (100-105), training (seed + step
 #: < 5e6), training-eval (10000 + seed) and sign-estimator (10000-13063) seed
 RANDOMIZED_SEED0 = 100_000_000
@@ -309,6 +314,9 @@ def build_config(
     episode_seconds = bounded(
         "episode_seconds", episode_seconds, 0.0, MAX_EPISODE_SECONDS, lo_open=True, unit="s"
     )
+    if RANDOM_MODIFIER in modifiers:
+        modifiers.remove(RANDOM_MODIFIER)
+        randomize = randomize or True  # a dict of ranges given as well stays
     merged = dict(SCENARIOS[base].overrides)
     for m in modifiers:
         merged.update(MODIFIERS[m].overrides)
@@ -402,7 +410,7 @@ def _check_bottom_tension(riser: RiserParams, rand: dict) -> None:
     if not lo > hi:
         raise InvalidArgument(
             f"randomize={rand!r} is invalid with T={riser.T:g}, w_s={riser.w_s:g}, l={riser.l:g}: the "
-            f"lowest T ({lo:g} N) is below the largest submerged weight w_s l ({hi:g} N); allowed: "
+            f"lowest T ({lo:g} N) is not above the largest submerged weight w_s l ({hi:g} N); allowed: "
             "ranges that keep the bottom tension T - w_s l > 0"
         )
 

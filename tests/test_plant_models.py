@@ -17,8 +17,8 @@ from riser_gym.scenarios import MODIFIERS, build_config
 from riser_gym.simulator import fundamental_period
 from riser_gym.verification import energy_history, free_simulator, measured_period, static_equilibrium
 
-#: OpenSees 3.7.1 (elasticBeamColumn + corotational truss with the initial stress T, tip mass M,
-#: 1000 graded elements), the issue's independent reference: axial top displacement [m]
+#: OpenSees 3.7.1 (corotational trusses with the initial stress T, tip mass M, 1000 elements;
+#: benchmarks/opensees_crosscheck.py), the independent reference: axial top displacement [m]
 OPENSEES_H_TOP_FORCE = 3.977e-6  # top force F_f = 1e4 N
 OPENSEES_H_UNIFORM_LOAD = 1.326e-4  # uniform q_f = 100 N/m
 
@@ -52,9 +52,10 @@ def test_exact_top_force_statics_match_the_closed_form():
     assert x[2, -1] == pytest.approx(r.l * (stretch * r.T - F * F / (N + r.T)) / N, rel=1e-6)
 
 
-def test_exact_forces_are_the_gradient_of_the_energy():
+@pytest.mark.parametrize("strain", ["paper", "exact"])
+def test_forces_are_the_gradient_of_the_energy_with_a_depth_varying_tension(strain):
     rng = np.random.default_rng(0)
-    r = RiserParams(strain="exact", w_s=1e4)
+    r = RiserParams(strain=strain, w_s=1e4)
     sim = free_simulator(10, r)
     p = sim.P[0]
     x = np.zeros((3, 11))
@@ -78,6 +79,24 @@ def test_exact_energy_is_conserved_as_tightly_as_the_paper_model():
     assert np.abs(exact).max() <= 1.5 * np.abs(paper).max()
     n = len(exact) // 10
     assert abs(exact[-n:].mean() - exact[:n].mean()) < 1e-7
+
+
+@pytest.mark.parametrize(
+    "riser, loads",
+    [
+        (RiserParams(c=0.0, w_s=2e5), None),  # T(z) from 2.75e8 N at the top to 7.5e7 N at the clamp
+        (RiserParams(c=0.0, strain="exact", w_s=2e5), None),
+        (RiserParams(c=0.0), LoadParams(hydro="morison", C_D=0.0, distributed=False, vessel=False)),
+    ],
+    ids=["paper-w_s", "exact-w_s", "added-mass"],
+)
+def test_energy_is_conserved_with_weight_and_with_added_mass(riser, loads):
+    # bounded (the Verlet error, 1.8e-4 with this steep T(z) at cfl_safety 0.9) and no drift; with
+    # added mass the reported kinetic energy must count it, else E(t) would swing by far more
+    rel = energy_history(50_000, riser=riser, loads=loads)
+    assert np.abs(rel).max() < 5e-4
+    n = len(rel) // 10
+    assert abs(rel[-n:].mean() - rel[:n].mean()) < 1e-6
 
 
 def test_exact_and_paper_models_share_their_small_amplitude_periods():
@@ -176,6 +195,10 @@ def test_modifiers_compose_and_keywords_still_come_last():
         build_config("paper~morrison")
     with pytest.raises(InvalidArgument, match="scenario='papr'.*did you mean 'paper'"):
         build_config("papr~exact")
+    with pytest.raises(InvalidArgument, match="repeats a modifier"):
+        build_config("paper~exact~exact")
+    # the benchmark's randomised suite names are scenarios too
+    assert build_config("paper~rand").randomize == build_config("paper", randomize=True).randomize
     assert set(MODIFIERS) == {"exact", "morison", "realistic"}
 
 

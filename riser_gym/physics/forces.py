@@ -34,7 +34,8 @@ def internal_forces(x, N, p, F, want_energy=False):
     ``want_energy``, else (0, 0).
 
     Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
-    F_j = q_j - q_{j-1} (F_N = -q_{N-1}); computed in one gather pass, then the bending terms.
+    F_j = q_j - q_{j-1} (F_N = -q_{N-1}); the paper's model with a uniform tension in one gather
+    pass (energy and bound included), otherwise in two; then the bending terms.
     The cell's tension is T(z) at its midpoint; its energy density is the ``strain`` model's.
     """
     dz = p[P.dz]

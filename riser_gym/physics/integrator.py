@@ -2,7 +2,8 @@
 
 Velocity Verlet (kick-drift-kick, one force evaluation per substep), damping taken implicitly in
 the first half kick, the top force held over the control period (zero-order hold), distributed
-loads interpolated linearly in time over the period.
+loads interpolated linearly in time over the period; Morison drag (``hydro="morison"``) at the
+half-step velocity, held over the two half kicks at that time.
 """
 
 from __future__ import annotations
@@ -24,9 +25,9 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     force evaluation).
     ``phys`` is the env's P row. ``F`` holds the internal force at x (input and output).
     ``g0``/``gh0`` hold the transverse/axial nodal loads at t (input); ``g1``/``gh1`` receive
-    those at t + period (output), interpolated linearly in between. With Morison loads the drag of
-    a kick is taken at the velocity before it (first order in the drag); ``D`` (3, N + 1) receives
-    the drag of the last substep (for the substep rule).
+    those at t + period (output), interpolated linearly in between. With Morison loads the drag is
+    taken at the half-step velocity and held over the two half kicks at that time (first order in
+    the drag); ``D`` (3, N + 1) receives the drag of the last substep (for the substep rule).
     """
     N = x.shape[1] - 1
     dz = phys[P.dz]

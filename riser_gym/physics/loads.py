@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from riser_gym._jit import njit
-from riser_gym.layout import P
+from riser_gym.layout import HYDRO_MORISON, P
 
 
 @njit
@@ -38,7 +38,7 @@ def distributed_loads(t, load, N, dz, l, g_fg, g_h):
             g_h[j] = 0.0
         return
     u0 = surface_current(t, load)
-    steady = 1.0 - load[P.hydro]  # 1: the paper's steady drag, 0: Morison (velocity dependent)
+    steady = 0.0 if load[P.hydro] == HYDRO_MORISON else 1.0  # Morison: velocity-dependent drag instead
     half = 0.5 * load[P.rho_s] * load[P.D] * u0 * u0
     # half-angle step: 2 pi f_q(z_j) t = j * psi
     psi = 2.0 * math.pi * load[P.St] * u0 * dz * t / (l * load[P.D])
