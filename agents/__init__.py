@@ -2,8 +2,9 @@
 
 Shipped agents (``agents/models/<name>``, each with a ``MODEL_CARD.md``): ``ppo``, ``sac``
 (trained on the ``paper`` scenario, control direction drawn per episode), ``ppo_known``,
-``sac_known`` (direction omega = +1 known) and ``ppo_sign``, ``sac_sign`` (those lifted to any
-direction by a learned sign estimator). A run folder of ``riser-gym train`` loads by path
+``sac_known`` (direction omega = +1 known), ``ppo_sign``, ``sac_sign`` (those lifted to any
+direction by a learned sign estimator), ``ppo_lstm`` (RecurrentPPO, needs sb3-contrib) and
+``ppo_student`` (distilled from a teacher that saw omega in training; ``agents/distill.py``). A run folder of ``riser-gym train`` loads by path
 (``"./runs/ppo"``). Nothing in a folder runs code when it is loaded (safetensors + JSON).
 
 One line, the recommended route::
@@ -16,7 +17,8 @@ One line, the recommended route::
     action, _ = policy.predict(obs)
 
 Every shipped agent was trained with ``include_action=True`` (the last action appended to the
-observation: 15 values), an 8-frame stack and frozen observation normalisation. The policy object
+observation: 15 values) and frozen observation normalisation; their memory is an 8-frame stack
+(``ppo_student``: 16 frames, ``ppo_lstm``: an LSTM). The policy object
 keeps the frame stack and the normalisation itself, so its env is the plain env with the training
 keyword arguments (``policy.env_kwargs``); ``make_env`` builds it.
 

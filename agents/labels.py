@@ -14,6 +14,8 @@ LABELS = {
     "ppo_sign": "PPO + learned sign estimator",
     "sac_sign": "SAC + learned sign estimator",
     "ppo_known": "PPO, omega=+1 known (ablation)",
+    "ppo_lstm": "RecurrentPPO (LSTM)",
+    "ppo_student": "PPO student of a privileged teacher",
 }
 
 

@@ -53,7 +53,18 @@ class LegacyRunError(ValueError):
 def _algo_classes():
     from stable_baselines3 import PPO, SAC
 
-    return {"ppo": PPO, "sac": SAC}
+    algos = {"ppo": PPO, "sac": SAC}
+    try:
+        from sb3_contrib import RecurrentPPO
+
+        algos["ppo_lstm"] = RecurrentPPO
+    except ImportError:  # an agent of ppo_lstm then says what to install (build_policy)
+        pass
+    return algos
+
+
+# the policy class each algorithm's agents are saved with
+POLICY_CLASSES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "ppo_lstm": "MlpLstmPolicy"}
 
 
 def activation(name: str):
@@ -105,7 +116,7 @@ def space_from_json(d: dict):
 
 def policy_spec(model) -> dict:
     """JSON description of ``model.policy``: enough to rebuild it with :func:`build_policy`."""
-    algo = {"PPO": "ppo", "SAC": "sac"}[type(model).__name__]
+    algo = {"PPO": "ppo", "SAC": "sac", "RecurrentPPO": "ppo_lstm"}[type(model).__name__]
     params = model.policy._get_constructor_parameters()
     kwargs = {}
     for k, v in params.items():
@@ -114,10 +125,19 @@ def policy_spec(model) -> dict:
         if isinstance(v, type):
             v = v.__name__
         kwargs[k] = v
+    if algo == "ppo_lstm":  # not among sb3-contrib's constructor parameters
+        pol = model.policy
+        kwargs.update(
+            lstm_hidden_size=pol.lstm_actor.hidden_size,
+            n_lstm_layers=pol.lstm_actor.num_layers,
+            shared_lstm=pol.shared_lstm,
+            enable_critic_lstm=pol.enable_critic_lstm,
+            lstm_kwargs=pol.lstm_kwargs,
+        )
     json.dumps(kwargs)  # everything left is plain JSON
     return {
         "algo": algo,
-        "policy_class": "MlpPolicy",
+        "policy_class": POLICY_CLASSES[algo],
         "observation_space": space_to_json(model.observation_space),
         "action_space": space_to_json(model.action_space),
         "kwargs": kwargs,
@@ -150,11 +170,17 @@ def _resolve_classes(kwargs: dict) -> dict:
 def build_policy(spec: dict):
     """A fresh SB3 policy (CPU, eval mode) from :func:`policy_spec`'s description."""
     algos = _algo_classes()
+    if spec.get("algo") == "ppo_lstm" and "ppo_lstm" not in algos:
+        raise ImportError("this agent is a RecurrentPPO (algo 'ppo_lstm'): pip install sb3-contrib")
     if spec.get("algo") not in algos:
         raise ValueError(f"policy algo={spec.get('algo')!r} is unknown; allowed: {sorted(algos)}")
-    if spec.get("policy_class") != "MlpPolicy":
-        raise ValueError(f"policy_class={spec.get('policy_class')!r} is not supported; allowed: 'MlpPolicy'")
-    cls = algos[spec["algo"]].policy_aliases["MlpPolicy"]
+    wanted = POLICY_CLASSES[spec["algo"]]
+    if spec.get("policy_class") != wanted:
+        raise ValueError(
+            f"policy_class={spec.get('policy_class')!r} is not supported for algo {spec['algo']!r}; "
+            f"allowed: {wanted!r}"
+        )
+    cls = algos[spec["algo"]].policy_aliases[wanted]
     policy = cls(
         space_from_json(spec["observation_space"]),
         space_from_json(spec["action_space"]),

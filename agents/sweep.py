@@ -102,11 +102,9 @@ def parse_grid(items) -> dict:
 def _allowed_keys(algo: str) -> set[str]:
     import inspect
 
-    from stable_baselines3 import PPO, SAC
+    from agents.train import RUN_KEYS, algo_class, load_hyperparams
 
-    from agents.train import load_hyperparams
-
-    cls = {"ppo": PPO, "sac": SAC}[algo]
+    cls = algo_class(algo)
     params = set(inspect.signature(cls.__init__).parameters) - {
         "self",
         "policy",
@@ -117,7 +115,7 @@ def _allowed_keys(algo: str) -> set[str]:
         "tensorboard_log",
         "_init_setup_model",
     }
-    return params | set(load_hyperparams(algo)) | {"n_envs"}
+    return params | set(load_hyperparams(algo)) | {"n_envs", *RUN_KEYS}
 
 
 def trial_name(algo: str, params: dict, seed: int) -> str:
@@ -313,8 +311,10 @@ def sweep(
             )
         s = json.loads(path.read_text())
     else:
-        if algo not in ("ppo", "sac"):
-            raise ValueError(f"algo={algo!r} is unknown; allowed: 'ppo', 'sac'")
+        from agents.train import ALGOS
+
+        if algo not in ALGOS:
+            raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")
         grid = {ALIASES.get(k, k): list(v) for k, v in (grid or {}).items()}
         bad = sorted(set(grid) - _allowed_keys(algo) - {"seed"})
         if bad:

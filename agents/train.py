@@ -11,6 +11,14 @@ states), ``evaluations.npz``, ``monitor.csv`` and ``curve.png``. Ctrl-C saves a 
 
     riser-gym train --algo ppo --scenario paper --timesteps 2e6 --out runs/ppo
     riser-gym train --algo sac --resume runs/sac   # continue a run (interrupted, killed or finished)
+    riser-gym train --config agents/configs/ppo_lstm.yml --out runs/ppo_lstm   # sb3-contrib RecurrentPPO
+
+Algorithms (:data:`ALGOS`): ``ppo`` and ``sac`` (SB3), ``ppo_lstm`` (sb3-contrib RecurrentPPO,
+selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, a YAML may set
+``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
+the run is saved and resumable with a larger budget) and ``privileged: true`` (the observation
+gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`: a teacher for
+:mod:`agents.distill`, not an agent for the plain env).
 """
 
 from __future__ import annotations
@@ -35,6 +43,43 @@ from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_fig
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ENV_ID = "RiserVessel-v0"
+
+
+# algorithm name -> (module, class); ppo_lstm needs sb3-contrib
+ALGOS = {
+    "ppo": ("stable_baselines3", "PPO"),
+    "sac": ("stable_baselines3", "SAC"),
+    "ppo_lstm": ("sb3_contrib", "RecurrentPPO"),
+}
+# YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
+RUN_KEYS = ("wall_budget_s", "privileged")
+
+
+def algo_class(algo: str):
+    """The SB3 (or sb3-contrib) class of ``algo``."""
+    import importlib
+
+    if algo not in ALGOS:
+        raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")
+    module, name = ALGOS[algo]
+    try:
+        return getattr(importlib.import_module(module), name)
+    except ImportError:
+        raise ImportError(f"algo={algo!r} needs {module}: pip install sb3-contrib") from None
+
+
+def algo_of(algo: str | None, hp: dict) -> str:
+    """The algorithm a YAML trains: ``ppo_lstm`` when its policy is ``MlpLstmPolicy``, else ``algo``."""
+    policy = hp.get("policy", "MlpPolicy")
+    if policy == "MlpLstmPolicy":
+        if algo not in (None, "ppo", "ppo_lstm"):
+            raise ValueError(f"algo={algo!r} with policy 'MlpLstmPolicy'; allowed: 'ppo' or 'ppo_lstm'")
+        return "ppo_lstm"
+    if policy != "MlpPolicy":
+        raise ValueError(f"policy={policy!r} is not supported; allowed: 'MlpPolicy', 'MlpLstmPolicy'")
+    if algo == "ppo_lstm":
+        raise ValueError("algo='ppo_lstm' needs policy: 'MlpLstmPolicy' in its YAML")
+    return algo or "ppo"
 
 
 def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
@@ -131,7 +176,7 @@ def _parse_policy_kwargs(s, key: str = "policy_kwargs") -> dict:
 
 def split_hyperparams(hp: dict):
     """(algo kwargs, n_envs, n_timesteps, normalize kwargs or None, frame_stack)."""
-    hp = dict(hp)
+    hp = {k: v for k, v in hp.items() if k not in RUN_KEYS}
     n_envs = int(hp.pop("n_envs", 1))
     n_timesteps = int(float(hp.pop("n_timesteps", 1e5)))
     hp.pop("policy", None)
@@ -180,6 +225,8 @@ RUN_OUTPUTS = (
     ".buffer.*",
 )
 DEFAULTS = {"eval_freq": 50_000, "eval_episodes": 2, "checkpoint_freq": 200_000}
+# new runs evaluate the same episodes every time (eval env reseeded); runs without the key did not
+EVAL_RESEED = True
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -231,8 +278,10 @@ def make_vec_env(
     norm_state: dict | None = None,
     energy_shaping: float = 0.0,
     gamma: float = 0.99,
+    privileged: bool = False,
 ):
-    """The SB3 training stack: batched env -> VecMonitor -> VecFrameStack -> VecNormalize.
+    """The SB3 training stack: batched env -> [PrivilegedObs] -> VecMonitor -> VecFrameStack ->
+    VecNormalize.
 
     VecMonitor records the env's own reward; shaping (training only) is applied below it. An
     existing ``monitor_file`` is appended to (its clock continues). ``norm_state``: saved
@@ -240,10 +289,12 @@ def make_vec_env(
     """
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-    from agents.vec_adapter import EnergyShaping, RiserSB3VecEnv
+    from agents.vec_adapter import EnergyShaping, PrivilegedObs, RiserSB3VecEnv
 
     venv = RiserSB3VecEnv(n_envs, **env_kwargs)
     venv.seed(seed)
+    if privileged:
+        venv = PrivilegedObs(venv)
     venv = VecMonitor(venv)  # the env's own reward
     if monitor_file is not None:
         venv.t_start = _monitor_t_start(Path(monitor_file)) or venv.t_start
@@ -292,11 +343,14 @@ def _evaluation_history(out: Path, upto: int) -> dict | None:
         return None
     with np.load(ev, allow_pickle=False) as d:
         ts, res, lens = d["timesteps"], d["results"], d["ep_lengths"]
+        times = d["train_time_s"] if "train_time_s" in d else None
     keep = ts <= upto
+    times = times[keep].tolist() if times is not None and len(times) == len(ts) else []
     return {
         "timesteps": ts[keep].tolist(),
         "results": res[keep].tolist(),
         "ep_lengths": lens[keep].tolist(),
+        "train_time_s": times,
         "best": float(res.mean(axis=1).max()) if len(ts) else -np.inf,
     }
 
@@ -319,10 +373,14 @@ def train(
     verbose: int = 0,
     device: str = "cpu",
     energy_shaping: float | None = None,
+    budget_s: float | None = None,
 ) -> Path:
     """Train and save a model; returns the run folder.
 
-    ``timesteps`` is the run's total budget (default: the YAML's ``n_timesteps``). A folder that
+    ``timesteps`` is the run's total budget (default: the YAML's ``n_timesteps``). ``budget_s``
+    (default: the YAML's ``wall_budget_s``, else none) stops training once the run's training time
+    (wall time without the periodic evaluations, summed over resumes) reaches it; whichever of
+    the two budgets is reached first ends the run (``config.json["stopped_by"]``). A folder that
     holds files is refused unless ``resume`` or ``force`` (deletes the run's outputs first).
     ``resume`` continues the latest state of the run in ``out`` (top level or checkpoints/,
     whichever has the most steps) up to ``timesteps`` (default: the run's budget), with the run's
@@ -333,10 +391,8 @@ def train(
     ``evaluations.npz`` and ``curve.png``.
     """
     import torch
-    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
 
-    algos = {"ppo": PPO, "sac": SAC}
     out = Path(out)
     prev, state_dir, done = {}, None, 0
     if resume:
@@ -369,6 +425,7 @@ def train(
             dict(prev["env_kwargs"]),
         )
         seed, energy_shaping = int(prev["seed"]), float(prev["energy_shaping"])
+        budget_s = prev.get("wall_budget_s") if budget_s is None else budget_s
         total = int(float(timesteps)) if timesteps is not None else int(prev.get("target_timesteps", done))
         if total <= done:
             raise ValueError(
@@ -376,16 +433,19 @@ def train(
                 "--timesteps (the run's total) to train on"
             )
         settings = {k: prev.get(k, v) for k, v in DEFAULTS.items()}
+        settings["eval_reseed"] = bool(prev.get("eval_reseed", False))
         for k, v in (("eval_freq", eval_freq), ("checkpoint_freq", checkpoint_freq)):
             settings[k] = v if v is not None else settings[k]
         _same("eval_episodes", eval_episodes, settings["eval_episodes"], out)
         prepare_out_dir(out, resume=True)
     else:
-        algo = algo or "ppo"
-        if algo not in algos:
-            raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(algos)}")
+        if algo is not None and algo not in ALGOS:
+            raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")
+        hp_raw = load_hyperparams(algo or "ppo", config)
+        algo = algo_of(algo, hp_raw)
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
-        hp_raw = load_hyperparams(algo, config)
+        if budget_s is None:
+            budget_s = hp_raw.get("wall_budget_s")
         seed = 0 if seed is None else int(seed)
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         if energy_shaping is None:
@@ -396,6 +456,18 @@ def train(
             "checkpoint_freq": checkpoint_freq,
         }
         settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in settings.items()}
+        settings["eval_reseed"] = EVAL_RESEED
+    if budget_s is not None:
+        budget_s = float(budget_s)
+        if not (np.isfinite(budget_s) and budget_s > 0):
+            raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
+    t_prev_train = float(prev.get("train_time_s", prev.get("wall_time_s", 0.0)))
+    if budget_s is not None and t_prev_train >= budget_s:
+        raise ValueError(
+            f"budget_s={budget_s:g}: the run in {out} already trained {t_prev_train:.1f} s; pass a "
+            "larger budget to train on"
+        )
+    privileged = bool(hp_raw.get("privileged", False))
     hp, cfg_envs, cfg_steps, norm, frame_stack = split_hyperparams(hp_raw)
     n_envs = n_envs or cfg_envs
     if not resume:
@@ -403,7 +475,7 @@ def train(
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     run_seed = seed + done  # a resumed run does not replay the episodes of its start
-    is_sac = algo == "sac"
+    is_sac = algo == "sac"  # the off-policy one: a replay buffer to save
     norm_state = None
     if state_dir is not None and (state_dir / ser.NORM_FILE).exists():
         norm_state = json.loads((state_dir / ser.NORM_FILE).read_text())
@@ -417,19 +489,37 @@ def train(
         norm_state=norm_state,
         energy_shaping=energy_shaping,
         gamma=float(hp.get("gamma", 0.99)),
+        privileged=privileged,
     )
     eval_env = make_vec_env(
-        1, ekw, frame_stack, norm, seed + 10_000, training=False, energy_shaping=energy_shaping
+        1,
+        ekw,
+        frame_stack,
+        norm,
+        seed + 10_000,
+        training=False,
+        energy_shaping=energy_shaping,
+        privileged=privileged,
     )
-    cls = algos[algo]
+    cls = algo_class(algo)
     model = cls(
-        "MlpPolicy", venv, seed=run_seed, verbose=verbose, device=device, tensorboard_log=tensorboard, **hp
+        hp_raw.get("policy", "MlpPolicy"),
+        venv,
+        seed=run_seed,
+        verbose=verbose,
+        device=device,
+        tensorboard_log=tensorboard,
+        **hp,
     )
     if state_dir is not None:
         ser.load_run_state(model, state_dir, prev)
     vn = ser.find_vecnormalize(venv)
     t_prev = float(prev.get("wall_time_s", 0.0))
     t0 = time.time()
+    clock = {"eval": 0.0, "stopped_by": "timesteps"}
+
+    def train_time() -> float:
+        return t_prev_train + time.time() - t0 - clock["eval"]
 
     def meta(interrupted: bool = False, **extra) -> dict:
         return {
@@ -446,7 +536,11 @@ def train(
             **settings,
             "timesteps": int(model.num_timesteps),
             "interrupted": interrupted,
+            "wall_budget_s": budget_s,
+            "privileged": privileged,
+            "stopped_by": clock["stopped_by"],
             "wall_time_s": round(t_prev + time.time() - t0, 1),
+            "train_time_s": round(train_time(), 1),
             "machine": machine_info(),
             **extra,
         }
@@ -476,19 +570,45 @@ def train(
                 checkpoint()
             return True
 
+    class WallBudget(BaseCallback):
+        """Stops training once the training time reaches ``budget_s``."""
+
+        def _on_step(self) -> bool:
+            if train_time() >= budget_s:
+                clock["stopped_by"] = "wall_budget_s"
+                return False
+            return True
+
     class Evaluation(EvalCallback):
-        """EvalCallback continuing the run's evaluations; evaluations.npz is replaced atomically."""
+        """EvalCallback continuing the run's evaluations; evaluations.npz (with the training time
+        of each evaluation, ``train_time_s``) is replaced atomically. With ``eval_reseed`` every
+        evaluation runs the same episodes (eval env reseeded with seed + 10000)."""
 
         def _on_step(self) -> bool:
             n = len(self.evaluations_timesteps)
-            buf = io.BytesIO()
-            path, self.log_path = self.log_path, buf  # EvalCallback's np.savez goes to the buffer
+            if settings["eval_reseed"] and self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(seed + 10_000)
+            t_train, t_eval = train_time(), time.time()
+            path, self.log_path = (
+                self.log_path,
+                io.BytesIO(),
+            )  # EvalCallback's np.savez: discarded, written below
             try:
                 cont = super()._on_step()
             finally:
                 self.log_path = path
             if len(self.evaluations_timesteps) > n:
+                self.train_times.append(round(t_train, 2))
+                buf = io.BytesIO()
+                np.savez(
+                    buf,
+                    timesteps=self.evaluations_timesteps,
+                    results=self.evaluations_results,
+                    ep_lengths=self.evaluations_length,
+                    train_time_s=np.array(self.train_times[-len(self.evaluations_timesteps) :]),
+                )
                 atomic_write(out / "evaluations.npz", buf.getvalue())
+            clock["eval"] += time.time() - t_eval
             return cont
 
     evaluation = Evaluation(
@@ -500,13 +620,17 @@ def train(
         deterministic=True,
         verbose=0,
     )
+    evaluation.train_times = []
     history = _evaluation_history(out, done) if resume else None
     if history and history["timesteps"]:  # a resumed run keeps its evaluations and its best so far
         evaluation.evaluations_timesteps = history["timesteps"]
         evaluation.evaluations_results = history["results"]
         evaluation.evaluations_length = history["ep_lengths"]
         evaluation.best_mean_reward = history["best"]
+        evaluation.train_times = list(history.get("train_time_s", []))
     callbacks = [evaluation] if settings["eval_freq"] else []
+    if budget_s is not None:
+        callbacks.append(WallBudget())
     if settings["checkpoint_freq"]:
         callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
     interrupted = False

@@ -18,8 +18,9 @@ from riser_gym.policy import BatchedPolicy
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
-# by a learned sign estimator (agents/sign_adaptive.py)
-SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign")
+# by a learned sign estimator (agents/sign_adaptive.py); ppo_lstm (RecurrentPPO, needs sb3-contrib)
+# and ppo_student (distilled from a privileged teacher, agents/distill.py): end to end
+SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign", "ppo_lstm", "ppo_student")
 
 
 def is_path(name_or_path: str | Path) -> bool:
@@ -86,6 +87,7 @@ class TrainedAgent(BatchedPolicy):
         self.obs_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = self.config["algo"]
+        self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
         self.reset()
 
     make_env = _agent_make_env
@@ -100,6 +102,7 @@ class TrainedAgent(BatchedPolicy):
 
     def _begin(self, n: int):
         self._stack = np.zeros((n, self.obs_dim * self.n_stack), np.float32)
+        self._lstm = None
 
     def _act(self, batch, start, deterministic):
         self._stack[start] = 0.0
@@ -107,6 +110,14 @@ class TrainedAgent(BatchedPolicy):
         self._stack[:, :-d] = self._stack[:, d:]
         self._stack[:, -d:] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
+        if self.recurrent:
+            actions, self._lstm = self.policy.predict(
+                np.array(x),
+                state=self._lstm,
+                episode_start=np.asarray(start, bool),
+                deterministic=deterministic,
+            )
+            return actions
         return self._policy_actions(x, deterministic)
 
     def _policy_actions(self, x, deterministic):

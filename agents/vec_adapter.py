@@ -118,3 +118,56 @@ class EnergyShaping(VecEnvWrapper):
         shaped = rew + self.gamma * phi_next - self._phi
         self._phi = -self.coef * np.array([i["energy"] for i in infos]) / self.scale
         return obs, shaped.astype(np.float32), dones, infos
+
+
+N_PRIV = 15  # omega (3), u_h (3), u_f (3), fault flags (6)
+
+
+def privileged_features(sim) -> np.ndarray:
+    """(n_envs, N_PRIV): omega, u_h / u_M, u_f / u_M and the u_h, u_f fault flags of a Simulator."""
+    scale = np.where(np.isfinite(sim.u_M) & (sim.u_M > 0), sim.u_M, 1.0)
+    return np.concatenate(
+        [sim.omega, sim.fault_u_h / scale, sim.fault_u_f / scale, sim.fault_active.reshape(sim.n_envs, 6)],
+        axis=1,
+    ).astype(np.float32)
+
+
+class PrivilegedObs(VecEnvWrapper):
+    """The observation plus what a teacher sees in training only: the control direction and the
+    fault state (:func:`privileged_features`), and the products omega_d * obs (so that a change
+    of direction is a linear change of the input). Sits directly on :class:`RiserSB3VecEnv`."""
+
+    def __init__(self, venv: RiserSB3VecEnv):
+        from gymnasium import spaces
+
+        n = venv.observation_space.shape[0]
+        self.n_priv = N_PRIV + 3 * n
+        b = float(np.max(venv.observation_space.high))
+        space = spaces.Box(-b, b, (n + self.n_priv,), np.float32)
+        super().__init__(venv, observation_space=space)
+        self._last = None
+
+    def _features(self, obs: np.ndarray) -> np.ndarray:
+        sim = self.venv.venv.sim
+        p = privileged_features(sim)
+        outer = (sim.omega[:, :, None] * obs[:, None, :]).reshape(len(obs), -1)
+        b = self.observation_space.high[0]
+        return np.clip(np.concatenate([obs, p, outer], axis=1), -b, b).astype(np.float32)
+
+    def reset(self):
+        obs = self._features(self.venv.reset())
+        self._last = obs
+        return obs
+
+    def step_wait(self):
+        obs, rew, dones, infos = self.venv.step_wait()
+        prev = self._last
+        aug = self._features(obs)
+        for i in np.flatnonzero(dones):  # the finished episode's direction and faults: those of its last step
+            t = np.asarray(infos[i]["terminal_observation"], np.float32)
+            n = t.shape[0]
+            infos[i]["terminal_observation"] = np.concatenate(
+                [t, prev[i, n : n + N_PRIV], (prev[i, n : n + 3, None] * t[None, :]).ravel()]
+            ).astype(np.float32)
+        self._last = aug
+        return aug, rew, dones, infos

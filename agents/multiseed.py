@@ -1,0 +1,364 @@
+"""Several training seeds per recipe: learning curves, time to the reference, selection, suite scores.
+
+A *group* is one recipe trained with several seeds (run folders of ``riser-gym train`` or of
+:mod:`agents.distill`, trained with ``eval_reseed``: every periodic evaluation runs the same
+``eval_episodes`` episodes of the training scenario, eval env seed = training seed + 10000).
+
+* **Reference** (:func:`ftc_reference`): AdaptiveFTC's mean return on exactly those episodes.
+* **Time to the reference** (:func:`time_to_reference`): the training time (wall time without
+  the periodic evaluations; for a student, its teacher's plus its own) of the first evaluation
+  whose mean return is >= the reference; if none is, the best evaluation and its time.
+* **Selection rule** (fixed before any result was seen): the selected seed of a group is the
+  one whose *final* policy has the highest mean return on ``paper`` with reset seeds
+  20000..20000+n-1 (the sweep's evaluation seeds, :data:`agents.sweep.EVAL_SEED0`: disjoint from
+  the benchmark's 0..9 and 1e8.., the training envs' and the evaluations' 10000..).
+* **Suite scores** (:func:`suite_rows`): benchmark episodes (:func:`agents.jobs.run_job`) of
+  every run of every group on the scenarios and seeds given, one process; :func:`seed_aggregates`
+  gives rliable's IQM and optimality gap of the normalised score (:mod:`agents.statistics`)
+  over runs = (training seed, evaluation seed) pairs, so the intervals hold both spreads.
+
+    python -m agents.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
+        --group ppo_lstm=... --out docs/learned --suite-seeds 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from agents import serialization as ser
+from riser_gym.files import atomic_write, save_figure, subplots
+
+SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
+SELECT_EPISODES = 5
+
+
+def ftc_reference(run: str | Path, controller="ftc") -> float:
+    """Mean return of ``controller`` (a baseline's name or an object with ``predict``) on the
+    evaluation episodes of ``run`` (see the module doc)."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401
+    from agents.vec_adapter import RiserSB3VecEnv
+    from baselines.controllers import make_controller
+
+    cfg = ser.read_config(run)
+    if not cfg.get("eval_reseed"):
+        raise ValueError(f"run={str(run)!r} did not evaluate the same episodes each time (no eval_reseed)")
+    ekw = dict(cfg["env_kwargs"])
+    if isinstance(controller, str):
+        ctrl = make_controller(controller, gym.make("RiserVessel-v0", **ekw))
+    else:
+        ctrl = controller
+        ctrl.reset()
+    venv = RiserSB3VecEnv(1, **ekw)
+    venv.seed(int(cfg["seed"]) + 10_000)
+    obs, start, ret, rets = venv.reset(), np.ones(1, bool), 0.0, []
+    while len(rets) < int(cfg["eval_episodes"]):
+        act, _ = ctrl.predict(obs, episode_start=start)
+        obs, r, done, _ = venv.step(np.asarray(act, np.float32).reshape(1, 3))
+        ret += float(r[0])
+        start = done
+        if done[0]:
+            rets.append(ret)
+            ret = 0.0
+    venv.close()
+    return float(np.mean(rets))
+
+
+def curve(run: str | Path) -> dict:
+    """``{"steps", "train_time_s", "score"}`` of a run's periodic evaluations (mean return); a
+    student's steps and time include its teacher's."""
+    offset = float(ser.read_config(run).get("teacher_timesteps", 0))
+    with np.load(Path(run) / "evaluations.npz", allow_pickle=False) as d:
+        if "train_time_s" not in d:
+            raise ValueError(f"run={str(run)!r}: its evaluations.npz has no train_time_s")
+        return {
+            "steps": d["timesteps"].astype(float) + offset,
+            "train_time_s": d["train_time_s"].astype(float),
+            "score": d["results"].mean(axis=1),
+        }
+
+
+def time_to_reference(run: str | Path, reference: float) -> dict:
+    """First evaluation at or above ``reference`` (its time and steps), else None; and the best."""
+    c = curve(run)
+    hit = np.flatnonzero(c["score"] >= reference)
+    b = int(np.argmax(c["score"]))
+    return {
+        "reached": bool(len(hit)),
+        "time_s": float(c["train_time_s"][hit[0]]) if len(hit) else None,
+        "steps": int(c["steps"][hit[0]]) if len(hit) else None,
+        "best": float(c["score"][b]),
+        "best_time_s": float(c["train_time_s"][b]),
+        "final": float(c["score"][-1]),
+    }
+
+
+def selection_scores(runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0) -> list[float]:
+    """Mean return of each run's final policy on ``paper``, reset seeds 20000.. (the rule)."""
+    from agents.jobs import Job, run_job
+
+    return [
+        float(
+            np.mean(
+                [
+                    run_job(Job(str(r), "paper", SELECT_SEED0 + i, seconds))[0]["return"]
+                    for i in range(episodes)
+                ]
+            )
+        )
+        for r in runs
+    ]
+
+
+def suite_rows(controllers, scenarios, n_seeds: int, seconds: float = 200.0, progress=None) -> list[dict]:
+    """Benchmark episodes (:func:`agents.jobs.run_job`, one process) of every controller."""
+    from agents.jobs import Job, run_job
+    from riser_gym.scenarios import suite_seeds
+
+    rows = []
+    for sc in scenarios:
+        for c in controllers:
+            for seed in suite_seeds(sc, n_seeds):
+                m = run_job(Job(str(c), sc, seed, seconds))[0]
+                rows.append(
+                    {
+                        k: m[k]
+                        for k in (
+                            "controller",
+                            "scenario",
+                            "seed",
+                            "rms_f",
+                            "rms_g",
+                            "rms_h",
+                            "return",
+                            "terminated",
+                        )
+                    }
+                )
+                if progress:
+                    progress(rows[-1])
+    return rows
+
+
+def scored_scenarios(rows: list[dict]) -> list[str]:
+    """The scenarios whose ZeroControl episodes all have a finite RMS (the score's reference)."""
+    scen = list(dict.fromkeys(r["scenario"] for r in rows))
+    zero = [r for r in rows if r["controller"] == "zero"]
+    return [
+        s
+        for s in scen
+        if all(
+            np.isfinite(float(r["rms_f"])) and np.isfinite(float(r["rms_g"]))
+            for r in zero
+            if r["scenario"] == s
+        )
+    ]
+
+
+def read_suite_csv(path: str | Path) -> list[dict]:
+    """suite.csv's rows with numbers and booleans parsed."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k in ("rms_f", "rms_g", "rms_h", "return"):
+            r[k] = float(r[k])
+        r["seed"] = int(r["seed"])
+        r["terminated"] = r["terminated"] in ("True", "true", "1")
+    return rows
+
+
+def seed_aggregates(rows: list[dict], groups: dict, singles=()) -> dict:
+    """rliable IQM / optimality gap per group over (training seed, eval seed) runs x scenarios,
+    and per single controller over eval seeds; needs the ``zero`` episodes in ``rows``."""
+    from agents import statistics as st
+
+    scenarios = scored_scenarios(rows)
+    mats = {}
+    for name, runs in {**groups, **{c: [c] for c in singles}}.items():
+        per_run = st.score_matrices(rows, scenarios, [str(r) for r in runs])
+        if len(per_run) < len(runs):
+            raise ValueError(f"{name}: a run lacks an episode of some scenario or seed")
+        mats[name] = np.vstack([per_run[str(r)] for r in runs])
+    return st.aggregates(mats)
+
+
+def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
+    """Evaluation cost (-return, log scale, better is up) against env steps and training time:
+    each seed (thin), the mean over seeds (thick) and the range of the seeds (band) on the span
+    all seeds cover; AdaptiveFTC's mean cost on the seeds' evaluation episodes (dashed)."""
+    fig, axes = subplots(1, 2, figsize=(12, 4.2), sharey=True)
+    colors = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"]
+    for (name, runs), color in zip(groups.items(), colors):
+        cs = [curve(r) for r in runs]
+        for ax, key in zip(axes, ("steps", "train_time_s")):
+            for c in cs:
+                ax.plot(c[key], -c["score"], "-", lw=0.6, alpha=0.5, color=color)
+            lo, hi = max(c[key][0] for c in cs), min(c[key][-1] for c in cs)
+            if hi > lo:
+                grid = np.linspace(lo, hi, 80)
+                ys = -np.array([np.interp(grid, c[key], c["score"]) for c in cs])
+                ax.plot(grid, ys.mean(0), "-", lw=2, color=color, label=f"{name} (mean of {len(cs)} seeds)")
+                ax.fill_between(grid, ys.min(0), ys.max(0), color=color, alpha=0.15, lw=0)
+    ref = -float(np.mean(list(references.values())))
+    for ax, xl in zip(axes, ("environment steps", "training time [s] (evaluations not counted)")):
+        ax.axhline(ref, ls="--", color="k", lw=1, label=f"AdaptiveFTC on the same episodes ({ref:.0f})")
+        ax.set_xlabel(xl)
+        ax.set_yscale("log")
+        ax.grid(color="0.9", lw=0.6)
+    axes[0].invert_yaxis()
+    axes[0].set_ylabel("evaluation cost = -return (paper; log, better is up)")
+    axes[1].legend(fontsize=7.5, loc="lower right")
+    fig.suptitle("Learning curves over training seeds (band: range of the seeds)", fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, Path(path), dpi=100)
+    return Path(path)
+
+
+def _budget(cfg: dict) -> str:
+    """A run's wall budget [s]; a student's as teacher's + its own."""
+    if cfg.get("recipe") == "teacher_student":
+        t = ser.read_config(cfg["teacher"]).get("wall_budget_s")
+        return f"{t:g} + {cfg['student']['budget_s']:g}"
+    return f"{cfg['wall_budget_s']:g}" if cfg.get("wall_budget_s") else "none"
+
+
+def _parse_group(text: str) -> tuple[str, list[str]]:
+    if "=" not in text:
+        raise ValueError(f"--group {text!r} is invalid; allowed: NAME=RUN,RUN,... (e.g. ppo=runs/a,runs/b)")
+    name, runs = text.split("=", 1)
+    runs = [r for r in runs.split(",") if r]
+    missing = [r for r in runs if not (Path(r) / "evaluations.npz").is_file()]
+    if not runs or missing:
+        raise ValueError(
+            f"--group {text!r}: {missing or 'no runs'} hold no evaluations.npz; allowed: run folders"
+        )
+    return name, runs
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--group", action="append", required=True, metavar="NAME=RUN,RUN,...")
+    ap.add_argument("--out", required=True, help="folder for seeds.json, curves.png, suite.csv, suite.md")
+    ap.add_argument(
+        "--suite-seeds", type=int, default=0, help="benchmark seeds per scenario (0: no suite run)"
+    )
+    ap.add_argument("--compare", default="zero,ftc,ppo_sign", help="controllers run beside them in the suite")
+    ap.add_argument("--scenarios", default=None, help="comma-separated (default: the benchmark suite)")
+    a = ap.parse_args(argv)
+    try:
+        groups = dict(_parse_group(g) for g in a.group)
+        if a.suite_seeds < 0:
+            raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
+    except ValueError as e:
+        ap.error(str(e))
+    from agents.policies import limit_torch_threads
+
+    limit_torch_threads()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = {}
+    refs = {}
+    privileged = {n for n, runs in groups.items() if ser.read_config(runs[0]).get("privileged")}
+    for name, runs in groups.items():
+        # a teacher needs its privileged observation: no selection, no suite episodes
+        sel = [None] * len(runs) if name in privileged else selection_scores(runs)
+        rows = []
+        for r, s in zip(runs, sel):
+            cfg = ser.read_config(r)
+            refs[r] = ftc_reference(r)
+            rows.append(
+                {
+                    "run": r,
+                    "seed": cfg["seed"],
+                    "timesteps": cfg["timesteps"],
+                    "train_time_s": cfg.get("train_time_s"),
+                    "wall_budget_s": _budget(cfg),
+                    "reference": refs[r],
+                    **time_to_reference(r, refs[r]),
+                    "selection_return": s,
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+        report[name] = {"runs": rows, "selected": None if name in privileged else runs[int(np.argmax(sel))]}
+    atomic_write(out / "seeds.json", json.dumps(report, indent=1) + "\n")
+    atomic_write(out / "seeds.md", seeds_markdown(report))
+    plot_curves(groups, refs, out / "curves.png")
+    if a.suite_seeds:
+        from riser_gym.scenarios import BENCHMARK_SUITE
+
+        scen = a.scenarios.split(",") if a.scenarios else list(BENCHMARK_SUITE)
+        singles = [c for c in a.compare.split(",") if c]
+        groups = {n: runs for n, runs in groups.items() if n not in privileged}
+        ctrls = singles + [r for runs in groups.values() for r in runs]
+        rows = suite_rows(ctrls, scen, a.suite_seeds, progress=lambda r: print(json.dumps(r), flush=True))
+        with open(out / "suite.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        write_suite_markdown(rows, groups, singles, out / "suite.md")
+
+
+def seeds_markdown(report: dict) -> str:
+    """One row per run: budget, steps, training time, evaluation returns, the reference, the time
+    to it (or the best reached) and the selection return (the selected seed in bold)."""
+    head = (
+        "| recipe | seed | budget [s] | env steps | training time [s] | final eval | best eval | "
+        "AdaptiveFTC, same episodes | time to AdaptiveFTC [s] | selection return (paper, seeds 20000-20004) |\n"
+        + "|---" * 10
+        + "|\n"
+    )
+    lines = []
+    for name, g in report.items():
+        for r in g["runs"]:
+            sel = "n/a (privileged)" if r["selection_return"] is None else f"{r['selection_return']:.0f}"
+            if r["run"] == g["selected"]:
+                sel = f"**{sel}** (selected)"
+            ttr = (
+                f"{r['time_s']:.0f}"
+                if r["reached"]
+                else f"not reached (best {r['best']:.0f} at {r['best_time_s']:.0f} s)"
+            )
+            lines.append(
+                f"| {name} | {r['seed']} | {r['wall_budget_s']} | {r['timesteps']:.3g} | {r['train_time_s']:.0f} | "
+                f"{r['final']:.0f} | {r['best']:.0f} | {r['reference']:.0f} | {ttr} | {sel} |"
+            )
+    return head + "\n".join(lines) + "\n"
+
+
+def write_suite_markdown(rows: list[dict], groups: dict, singles, path: Path) -> None:
+    """Per scenario, each group's mean over all its runs and seeds (compact table), and rliable."""
+    from agents.tables import compact_markdown
+
+    merged = [
+        {
+            **r,
+            "controller": next((g for g, runs in groups.items() if r["controller"] in runs), r["controller"]),
+        }
+        for r in rows
+    ]
+    scen = list(dict.fromkeys(r["scenario"] for r in rows))
+    md = compact_markdown(merged, scen, list(singles) + list(groups)) + "\n"
+    try:
+        agg = seed_aggregates(rows, groups, [c for c in singles if c != "zero"])
+        left = [s for s in scen if s not in scored_scenarios(rows)]
+        if left:
+            md += (
+                f"Left out of the scores (a ZeroControl episode without a finite RMS): {', '.join(left)}.\n\n"
+            )
+        md += "| controller | IQM | optimality gap |\n|---|---|---|\n"
+        for c, v in agg.items():
+            i, o = v["iqm"], v["og"]
+            md += f"| {c} | {i[0]:.3f} [{i[1]:.3f}, {i[2]:.3f}] | {o[0]:.3f} [{o[1]:.3f}, {o[2]:.3f}] |\n"
+    except ImportError as e:
+        md += f"(rliable aggregates left out: {e})\n"
+    atomic_write(path, md)
+
+
+if __name__ == "__main__":
+    main()

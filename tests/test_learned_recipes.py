@@ -1,0 +1,121 @@
+"""Smoke runs of the learned-baseline recipes of issue 17 (wall budget, RecurrentPPO, teacher-student).
+
+Each trains for a few seconds on 2 s episodes; what is checked is the machinery (budget stop
+and resume, saving and loading, the same evaluation episodes, the privileged observation), not
+learning.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents.train import CONFIG_DIR, ENV_ID, train  # noqa: E402
+
+SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
+
+
+def _yaml(name):
+    return yaml.safe_load((CONFIG_DIR / name).read_text())[ENV_ID]
+
+
+def test_parity_config_is_ppo_yml_with_a_wall_budget():
+    a, b = _yaml("ppo.yml"), _yaml("ppo_300s.yml")
+    assert b.pop("wall_budget_s") == 300 and b.pop("n_timesteps") > a.pop("n_timesteps")
+    assert a == b
+    t = _yaml("ppo_teacher.yml")
+    assert t.pop("privileged") is True
+    t.pop("n_timesteps")
+    assert t == {**a, "wall_budget_s": 300}
+
+
+def test_wall_budget_stops_saves_and_resumes(tmp_path):
+    from agents.vec_adapter import RiserSB3VecEnv
+
+    warm = RiserSB3VecEnv(1, **SHORT)  # the kernel's compilation is not what the budget measures
+    warm.reset()
+    warm.step(np.zeros((1, 3), np.float32))
+    warm.close()
+    run = tmp_path / "ppo"
+    train(
+        "ppo", out=run, timesteps=1e7, env_kwargs=SHORT, n_envs=2, eval_freq=64, eval_episodes=1,
+        checkpoint_freq=0, progress=False, budget_s=2.0,
+    )  # fmt: skip
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["stopped_by"] == "wall_budget_s" and cfg["wall_budget_s"] == 2.0
+    assert 2.0 <= cfg["train_time_s"] < 4.0 and cfg["train_time_s"] <= cfg["wall_time_s"]
+    d = np.load(run / "evaluations.npz")
+    assert len(d["train_time_s"]) == len(d["timesteps"]) >= 2 and np.all(np.diff(d["train_time_s"]) > 0)
+    # every evaluation ran the same episodes: the reference of multiseed is computed on them
+    from agents.multiseed import ftc_reference
+    from agents.trained import TrainedAgent
+
+    best = TrainedAgent(run / "best")
+    assert ftc_reference(run, best) == pytest.approx(d["results"].mean(axis=1).max(), rel=1e-5)
+    with pytest.raises(ValueError, match="budget_s=1: the run .* already trained"):
+        train(out=run, resume=True, budget_s=1.0, progress=False)
+    train(out=run, resume=True, budget_s=3.0, progress=False)
+    cfg2 = json.loads((run / "config.json").read_text())
+    assert cfg2["timesteps"] > cfg["timesteps"] and 3.0 <= cfg2["train_time_s"] < 5.0
+    with pytest.raises(ValueError, match=r"budget_s=-1\.0; allowed: a number of seconds > 0"):
+        train("ppo", out=tmp_path / "bad", env_kwargs=SHORT, budget_s=-1.0, progress=False)
+
+
+def test_recurrent_ppo_recipe_trains_saves_and_loads(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    import agents
+
+    run = tmp_path / "lstm"
+    train(
+        out=run, config=str(CONFIG_DIR / "ppo_lstm.yml"), timesteps=256, env_kwargs=SHORT, n_envs=2,
+        eval_freq=0, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["algo"] == "ppo_lstm" and cfg["policy"]["policy_class"] == "MlpLstmPolicy"
+    agent = agents.load(str(run))
+    env = agent.make_env()
+    obs, _ = env.reset(seed=0)
+    a0 = agent.predict(obs)[0]
+    a1 = agent.predict(obs)[0]  # same observation, later in the episode: the LSTM state moved
+    agent.reset()
+    assert np.array_equal(agent.predict(obs)[0], a0) and not np.array_equal(a0, a1)
+
+
+def test_teacher_student_recipe(tmp_path):
+    import agents
+    from agents.distill import distill
+    from agents.train import make_vec_env
+
+    venv = make_vec_env(2, SHORT, 1, None, seed=0, privileged=True)
+    obs = venv.reset()
+    assert obs.shape == (2, 15 + 15 + 45)
+    sim = venv.venv.venv.venv.sim  # VecMonitor -> PrivilegedObs -> RiserSB3VecEnv -> vector env
+    assert np.array_equal(obs[:, 15:18], sim.omega.astype(np.float32))
+    done = np.zeros(2, bool)
+    while not done.all():
+        o, _, done, infos = venv.step(np.zeros((2, 3), np.float32))
+    assert infos[0]["terminal_observation"].shape == (75,)
+    venv.close()
+    teacher = tmp_path / "teacher"
+    train(
+        out=teacher, config=str(CONFIG_DIR / "ppo_teacher.yml"), timesteps=128, env_kwargs=SHORT,
+        n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="has no best/ .* allowed: .* teacher_checkpoint='final'"):
+        distill(teacher, tmp_path / "s0", budget_s=0.01)
+    student = distill(
+        teacher, tmp_path / "student", budget_s=0.01, n_envs=2, grad_steps=5, batch_size=16,
+        teacher_checkpoint="final",
+    )  # fmt: skip
+    s = agents.load(str(student))
+    assert s.n_stack == 16 and s.obs_dim == 15 and s.config["recipe"] == "teacher_student"
+    assert s.predict(s.make_env().reset(seed=0)[0])[0].shape == (3,)
+    with pytest.raises(ValueError, match="teacher=.* was not trained with privileged: true"):
+        distill(student, tmp_path / "s2", budget_s=0.01)
+    with pytest.raises(ValueError, match="student setting history=0; allowed: a number > 0"):
+        distill(teacher, tmp_path / "s3", history=0)
