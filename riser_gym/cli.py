@@ -236,6 +236,7 @@ def cmd_train(a):
             a.algo,
             out=run,
             timesteps=a.timesteps,
+            budget_s=a.budget_seconds,
             seed=a.seed,
             config=a.config,
             env_kwargs=ekw,
@@ -318,6 +319,10 @@ def _suite_names() -> list[str]:
 
     return list(BENCHMARK_SUITE)
 
+
+#: the algorithms of ``riser-gym train`` and ``sweep`` (agents.train.ALGOS; named here so that the
+#: parser does not import torch; tests/test_cli.py checks they agree)
+TRAIN_ALGOS = ("ppo", "sac", "ppo_lstm")
 
 CONTROLLER_HELP = (
     "a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
@@ -438,10 +443,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(fn=cmd_benchmark)
 
     t = command(
-        "train", "train PPO or SAC (Stable-Baselines3) on the batched env; Ctrl-C saves a resumable run"
+        "train",
+        "train PPO, SAC (Stable-Baselines3) or RecurrentPPO (sb3-contrib, ppo_lstm) on the batched env; "
+        "Ctrl-C saves a resumable run",
     )
     t.add_argument(
-        "--algo", choices=["ppo", "sac"], default=None, help="algorithm (default ppo; a resumed run: its own)"
+        "--algo", choices=TRAIN_ALGOS, default=None, help="algorithm (default ppo; a resumed run: its own)"
     )
     t.add_argument(
         "--scenario",
@@ -455,6 +462,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="the run's total steps (default: n_timesteps of the YAML; resumed: the run's budget)",
+    )
+    t.add_argument(
+        "--budget-seconds",
+        type=float,
+        default=None,
+        help="stop once the run has trained this many seconds (default: wall_budget_s of the YAML, else "
+        "none); the run stays resumable with a larger budget",
     )
     t.add_argument("--config", default=None, help="rl-zoo3 YAML (default agents/configs/<algo>.yml)")
     t.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: n_envs of the YAML)")
@@ -516,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
         "train over seeds and hyperparameters with Ray Tune, evaluate each run with the "
         "benchmark's metrics (resumable; needs pip install -e '.[ray]')",
     )
-    w.add_argument("--algo", choices=["ppo", "sac"], default="ppo", help="algorithm")
+    w.add_argument("--algo", choices=TRAIN_ALGOS, default="ppo", help="algorithm")
     w.add_argument("--seeds", default="0", metavar="LIST", help="training seeds: 0-9, 0,3,7 or 2 (one seed)")
     w.add_argument(
         "--set",

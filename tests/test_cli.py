@@ -88,3 +88,10 @@ def test_file_path_controller_and_missing_resume_folder_are_one_line_errors(tmp_
     assert _one_line_error(r) and "'docs.snippets.byo_controller:make_policy'" in r.stderr
     r = run("train", "--resume", str(tmp_path / "missing"), "--no-progress")
     assert _one_line_error(r) and "does not exist" in r.stderr
+
+
+def test_train_algorithms_of_the_cli_are_those_of_agents_train():
+    from agents.train import ALGOS
+    from riser_gym.cli import TRAIN_ALGOS
+
+    assert sorted(TRAIN_ALGOS) == sorted(ALGOS)
