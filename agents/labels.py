@@ -4,7 +4,18 @@ from __future__ import annotations
 
 import functools
 
-CONTROLLERS = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known", "ppo_lstm", "ppo_student")
+CONTROLLERS = (
+    "zero",
+    "pd",
+    "ftc",
+    "ppo",
+    "sac",
+    "ppo_sign",
+    "sac_sign",
+    "ppo_known",
+    "ppo_lstm",
+    "ppo_student",
+)
 LABELS = {
     "zero": "ZeroControl",
     "pd": "BoundaryPD",
