@@ -98,6 +98,19 @@ def episode_scores(rows: list[dict]) -> dict:
     return out
 
 
+def scored_scenarios(rows: list[dict], scenarios) -> tuple[list, list]:
+    """(scenarios with a score, the others): a scenario has one when every ZeroControl episode of
+    it ran to the end with a positive transverse RMS (the score's reference)."""
+    keep, drop = [], []
+    for s in scenarios:
+        ref = [r for r in rows if r["scenario"] == s and r["controller"] == REFERENCE]
+        ok = ref and all(
+            not _truthy(r["terminated"]) and float(r["rms_f"]) > 0 and float(r["rms_g"]) > 0 for r in ref
+        )
+        (keep if ok else drop).append(s)
+    return keep, drop
+
+
 def score_matrices(rows: list[dict], scenarios, controllers) -> dict:
     """``{controller: array (seeds, scenarios)}`` of the scores; a controller is left out unless
     every scenario has the same seeds with a finite score (rliable needs a full matrix)."""
@@ -297,6 +310,7 @@ def rliable_section(
     parts = [definition_markdown() + "\n"]
     mats_by, agg_by = {}, {}
     for title, scen in suites.items():
+        scen, unscored = scored_scenarios(rows, scen)
         if not scen:
             continue
         mats = score_matrices(rows, scen, controllers)
@@ -305,6 +319,14 @@ def rliable_section(
             continue
         n_runs = next(iter(mats.values())).shape[0]
         parts.append(f"\n**{title}** ({len(scen)} scenarios x {n_runs} seeds: {', '.join(scen)})\n\n")
+        if unscored:
+            parts.append(
+                f"Left out: {', '.join(unscored)} (ZeroControl did not finish every episode there, so the "
+                "score has no reference).\n\n"
+            )
+        missing = [label(c) for c in controllers if c != REFERENCE and c not in mats]
+        if missing:
+            parts.append(f"Not scored (missing or non-finite episodes): {', '.join(missing)}.\n\n")
         mats_by[title], agg_by[title] = mats, aggregates(mats)
         parts.append(suite_table(mats, label, agg=agg_by[title]))
     paths = []
@@ -328,8 +350,9 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     from riser_gym import scenarios as sc
 
     label = label or labels.label
-    nominal = [s for s in scenarios if not sc.is_randomized(s)]
     rand = [s for s in scenarios if sc.is_randomized(s)]
+    mismatch = [s for s in scenarios if s in sc.MISMATCH]
+    nominal = [s for s in scenarios if s not in rand and s not in mismatch]
     md = []
     if rand:
         n = len({int(r["seed"]) for r in rows if r["scenario"] in rand})
@@ -340,11 +363,12 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
             "from every tuning and training seed. Same cells as above.\n\n"
             + tables.compact_markdown(rows, rand, controllers)
         )
-    suites = {"nominal": nominal, "randomised": rand}
+    suites = {"nominal": nominal, "model mismatch": mismatch, "randomised": rand}
     stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
     numbers = {}
     if have_rliable() and REFERENCE in controllers:
         for title, scen in suites.items():
+            scen = scored_scenarios(rows, scen)[0]
             mats = (
                 {c: m for c, m in score_matrices(rows, scen, controllers).items() if c != REFERENCE}
                 if scen

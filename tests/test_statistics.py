@@ -94,6 +94,21 @@ def test_rliable_aggregates_and_improvement():
     assert "IQM" in md and "| good |" in md and "nominal" in numbers
 
 
+def test_a_scenario_where_zero_control_fails_is_left_out_and_named():
+    pytest.importorskip("rliable")
+    if not statistics.have_rliable():
+        pytest.skip(statistics.rliable_problem())
+    rows = synthetic_rows()
+    for k in range(6):  # scenario "d": no control terminates, the controllers survive
+        rows.append(row("zero", "d", k, float("nan"), float("nan"), terminated=True))
+        rows.append(row("ftc", "d", k, 20.0, 20.0))
+        rows.append(row("good", "d", k, 10.0, 10.0))
+    assert statistics.scored_scenarios(rows, ["a", "d", "b"]) == (["a", "b"], ["d"])
+    md, _ = statistics.rliable_section(rows, {"nominal": ["a", "b", "c", "d"]}, ["zero", "ftc", "good"])
+    assert "Left out: d (ZeroControl did not finish" in md and "3 scenarios x 6 seeds" in md
+    assert "Not scored" not in md  # both controllers keep their rows on a, b and c
+
+
 def test_rliable_section_without_zero_or_rliable(monkeypatch):
     md, paths = statistics.rliable_section(synthetic_rows(), {"nominal": ["a"]}, ["ftc", "good"])
     assert "skipped" in md and paths == []
