@@ -147,18 +147,10 @@ def suite_rows(controllers, scenarios, n_seeds: int, seconds: float = 200.0, pro
 
 
 def scored_scenarios(rows: list[dict]) -> list[str]:
-    """The scenarios whose ZeroControl episodes all have a finite RMS (the score's reference)."""
-    scen = list(dict.fromkeys(r["scenario"] for r in rows))
-    zero = [r for r in rows if r["controller"] == "zero"]
-    return [
-        s
-        for s in scen
-        if all(
-            np.isfinite(float(r["rms_f"])) and np.isfinite(float(r["rms_g"]))
-            for r in zero
-            if r["scenario"] == s
-        )
-    ]
+    """The scenarios of ``rows`` (in order) whose ZeroControl episodes give the score a reference."""
+    from agents import statistics as st
+
+    return st.scored_scenarios(rows, list(dict.fromkeys(r["scenario"] for r in rows)))[0]
 
 
 def read_suite_csv(path: str | Path) -> list[dict]:

@@ -100,13 +100,11 @@ def episode_scores(rows: list[dict]) -> dict:
 
 def scored_scenarios(rows: list[dict], scenarios) -> tuple[list, list]:
     """(scenarios with a score, the others): a scenario has one when every ZeroControl episode of
-    it ran to the end with a positive transverse RMS (the score's reference)."""
+    it has a finite, positive transverse RMS (the score's reference)."""
     keep, drop = [], []
     for s in scenarios:
         ref = [r for r in rows if r["scenario"] == s and r["controller"] == REFERENCE]
-        ok = ref and all(
-            not _truthy(r["terminated"]) and float(r["rms_f"]) > 0 and float(r["rms_g"]) > 0 for r in ref
-        )
+        ok = ref and all(float(r["rms_f"]) > 0 and float(r["rms_g"]) > 0 for r in ref)  # NaN fails
         (keep if ok else drop).append(s)
     return keep, drop
 
@@ -321,8 +319,8 @@ def rliable_section(
         parts.append(f"\n**{title}** ({len(scen)} scenarios x {n_runs} seeds: {', '.join(scen)})\n\n")
         if unscored:
             parts.append(
-                f"Left out: {', '.join(unscored)} (ZeroControl did not finish every episode there, so the "
-                "score has no reference).\n\n"
+                f"Left out: {', '.join(unscored)} (ZeroControl, the score's reference, has no RMS there: "
+                "its episodes ended before the averaging start).\n\n"
             )
         missing = [label(c) for c in controllers if c != REFERENCE and c not in mats]
         if missing:

@@ -105,7 +105,9 @@ def test_a_scenario_where_zero_control_fails_is_left_out_and_named():
         rows.append(row("good", "d", k, 10.0, 10.0))
     assert statistics.scored_scenarios(rows, ["a", "d", "b"]) == (["a", "b"], ["d"])
     md, _ = statistics.rliable_section(rows, {"nominal": ["a", "b", "c", "d"]}, ["zero", "ftc", "good"])
-    assert "Left out: d (ZeroControl did not finish" in md and "3 scenarios x 6 seeds" in md
+    assert (
+        "Left out: d (ZeroControl, the score's reference, has no RMS" in md and "3 scenarios x 6 seeds" in md
+    )
     assert "Not scored" not in md  # both controllers keep their rows on a, b and c
 
 
