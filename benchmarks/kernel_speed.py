@@ -30,18 +30,17 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from riser_gym.initial import initial_state  # noqa: E402
-from riser_gym.params import LoadParams, NumericsParams, RiserParams, record_fields  # noqa: E402
-from riser_gym.scenarios import MODIFIERS  # noqa: E402
+from riser_gym.params import LoadParams, NumericsParams, RiserParams  # noqa: E402
+from riser_gym.scenarios import MODIFIER_SEP, build_config  # noqa: E402
 from riser_gym.simulator import Simulator  # noqa: E402
 
 MODELS = ("paper", "exact", "morison", "realistic")
 
 
 def records(model: str) -> tuple[RiserParams, LoadParams]:
-    """The riser and load records of the paper's model or of a scenario modifier."""
-    over = {} if model == "paper" else MODIFIERS[model].overrides
-    pick = lambda cls: cls(**{k: v for k, v in over.items() if k in record_fields(cls)})  # noqa: E731
-    return pick(RiserParams), pick(LoadParams)
+    """The riser and load records of the ``paper`` scenario on the paper's model or a modifier's."""
+    cfg = build_config("paper" if model == "paper" else f"paper{MODIFIER_SEP}{model}")
+    return cfg.riser, cfg.loads
 
 
 def measure(n_cells: int, n_envs: int, seconds: float, model: str = "paper") -> dict:

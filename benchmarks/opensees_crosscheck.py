@@ -32,8 +32,7 @@ import numpy as np
 
 from riser_gym.initial import initial_state
 from riser_gym.params import RiserParams
-from riser_gym.physics.forces import internal_forces
-from riser_gym.verification import free_simulator, static_equilibrium
+from riser_gym.verification import force_jacobian, free_simulator, static_equilibrium
 
 F_TOP = 1.0e4  # [N]
 Q_UNIFORM = 100.0  # [N/m]
@@ -69,20 +68,13 @@ def riser(strain: str) -> RiserParams:
 def rg_periods(r: RiserParams, n: int, modes: int = 5) -> tuple[np.ndarray, float]:
     """(first ``modes`` transverse periods, first axial period) [s] of riser-gym's discrete model
     linearised at rest: stiffness from a central difference of its internal forces."""
-    sim = free_simulator(n, r)
-    p, dz = sim.P[0], r.l / n
+    dz = r.l / n
     mass = np.full(n, r.m * dz)
     mass[-1] = 0.5 * r.m * dz + r.M
+    stiffness = -force_jacobian(np.zeros((3, n + 1)), free_simulator(n, r).P[0])
     out = []
     for d in (0, 2):  # f and h decouple at rest
-        K = np.empty((n, n))
-        for j in range(n):
-            xp, xm = np.zeros((3, n + 1)), np.zeros((3, n + 1))
-            xp[d, j + 1], xm[d, j + 1] = 1e-6, -1e-6
-            Fp, Fm = np.zeros_like(xp), np.zeros_like(xp)
-            internal_forces(xp, n, p, Fp, False)
-            internal_forces(xm, n, p, Fm, False)
-            K[:, j] = -(Fp[d, 1:] - Fm[d, 1:]) / 2e-6
+        K = stiffness[d * n : (d + 1) * n, d * n : (d + 1) * n]
         s = 1.0 / np.sqrt(mass)
         w2 = np.linalg.eigvalsh(0.5 * (K + K.T) * s[:, None] * s[None, :])
         out.append(2 * np.pi / np.sqrt(np.sort(w2)))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import gymnasium as gym
 import numpy as np
@@ -14,8 +13,7 @@ from riser_gym._jit import ensure_cache
 from riser_gym.info import single_builder
 from riser_gym.initial import initial_state
 from riser_gym.params import InvalidArgument, choice
-from riser_gym.physics.forces import max_frequency, substeps_for
-from riser_gym.physics.hydro import stability_w2
+from riser_gym.physics.forces import stability_frequency, substeps_for
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator
 
@@ -67,8 +65,7 @@ def check_integrable(cfg: EnvConfig, riser, loads, act, omega, x0) -> None:
     ensure_cache()
     row = np.zeros(Y.N_PARAM)
     Y.pack_params(row, riser, loads, cfg.numerics, cfg.task, act, omega, cfg.action_scale)
-    w2 = max_frequency(x0, cfg.numerics.n_cells, row) ** 2
-    w = math.sqrt(stability_w2(w2, x0, np.zeros_like(x0), 0.0, row, np.empty_like(x0), True))
+    w = stability_frequency(x0, np.zeros_like(x0), 0.0, row)  # the initial shapes are at rest
     if substeps_for(w, row) < 0:
         n = cfg.numerics
         need = w * n.control_period / (2.0 * n.cfl_safety)

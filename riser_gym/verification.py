@@ -91,12 +91,30 @@ def static_top(force, seconds: float = 1200.0, c: float = 3.2e3, n_cells: int = 
     return sim.x[0, :, -1].copy()
 
 
+def force_jacobian(x: np.ndarray, p: np.ndarray, step: float = 1e-6) -> np.ndarray:
+    """dF/dx of the discrete internal forces at the state x (3, N + 1) for the free nodes 1..N,
+    by central differences: (3N, 3N), rows and columns ordered (f_1..f_N, g_1..g_N, h_1..h_N);
+    ``p``: the env's packed parameter row (``Simulator.P[b]``)."""
+    N = x.shape[1] - 1
+    J = np.empty((3 * N, 3 * N))
+    Fp, Fm = np.zeros_like(x), np.zeros_like(x)
+    for i in range(3 * N):
+        d, j = divmod(i, N)
+        xp, xm = x.copy(), x.copy()
+        xp[d, j + 1] += step
+        xm[d, j + 1] -= step
+        internal_forces(xp, N, p, Fp, False)
+        internal_forces(xm, N, p, Fm, False)
+        J[:, i] = (Fp[:, 1:] - Fm[:, 1:]).ravel() / (2 * step)
+    return J
+
+
 def static_equilibrium(
     riser: RiserParams, n_cells: int = 20, top_force=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0), tol: float = 1e-13
 ) -> np.ndarray:
     """The static shape x (3, N + 1) [m] under a top force (3,) [N] and a uniform load q (3,) [N/m]
     (lumped: q dz per node, q dz / 2 at the top), by Newton's method on the discrete internal
-    forces (central-difference Jacobian); independent of the time integrator."""
+    forces (:func:`force_jacobian`); independent of the time integrator."""
     sim = free_simulator(n_cells, riser)
     p, N, dz = sim.P[0], n_cells, riser.l / n_cells
     ext = np.zeros((3, N + 1))
@@ -108,17 +126,8 @@ def static_equilibrium(
         internal_forces(xx, N, p, F, False)
         return (F + ext)[:, 1:].ravel()
 
-    step = 1e-6
     for _ in range(50):
-        r = residual(x)
-        J = np.empty((r.size, r.size))
-        for i in range(r.size):
-            d, j = divmod(i, N)
-            xp, xm = x.copy(), x.copy()
-            xp[d, j + 1] += step
-            xm[d, j + 1] -= step
-            J[:, i] = (residual(xp) - residual(xm)) / (2 * step)
-        dx = np.linalg.solve(J, -r)
+        dx = np.linalg.solve(force_jacobian(x, p), -residual(x))
         x[:, 1:] += dx.reshape(3, N)
         if np.abs(dx).max() <= tol * max(1.0, np.abs(x).max()):
             return x

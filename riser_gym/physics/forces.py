@@ -30,7 +30,7 @@ from riser_gym.physics.hydro import stability_w2
 def internal_forces(x, N, p, F, want_energy=False):
     """F = -dV_h/dx for nodes 1..N (F[:, 0] is left 0: the clamp), for the env's P row ``p``.
 
-    Returns (V_h [J], omega_max^2 bound [1/s^2], as in :func:`max_frequency`) when
+    Returns (V_h [J], omega_max^2 bound [1/s^2], as in :func:`stability_frequency`) when
     ``want_energy``, else (0, 0).
 
     Cell k contributes its flux q_k = dV_h/ds_k to node k and -q_k to node k + 1, so
@@ -242,14 +242,13 @@ def _paper_rows(sf, sg, e, T, EA):
 
 
 @njit
-def max_frequency(x, N, p):
-    """Gershgorin bound on the largest angular frequency of the tangent system [rad/s].
-
-    Row sums of |Hessian of V_h| divided by the lumped mass, from the current state; the kernel
-    gets it with the last force evaluation of each control period (:func:`internal_forces`).
-    """
-    _, w2 = internal_forces(x, N, p, np.empty_like(x), True)
-    return math.sqrt(w2)
+def stability_frequency(x, v, t, p):
+    """The substep rule's frequency bound [rad/s] of the state (x, v) at time t: the Gershgorin bound
+    on the tangent system (row sums of |Hessian of V_h| over the lumped masses), plus the Morison
+    drag rate (:func:`riser_gym.physics.hydro.stability_w2`). The kernel gets the same bound from the
+    last force evaluation of each control period."""
+    _, w2 = internal_forces(x, x.shape[1] - 1, p, np.empty_like(x), True)
+    return math.sqrt(stability_w2(w2, x, v, t, p, np.empty_like(x), True))
 
 
 @njit
@@ -268,5 +267,4 @@ def substeps_for(w, phys):
 @njit
 def n_substeps(x, v, t, phys):
     """Substeps per control period for the state (x, v) at time t (the kernel's rule)."""
-    _, w2 = internal_forces(x, x.shape[1] - 1, phys, np.empty_like(x), True)
-    return substeps_for(math.sqrt(stability_w2(w2, x, v, t, phys, np.empty_like(x), True)), phys)
+    return substeps_for(stability_frequency(x, v, t, phys), phys)
