@@ -17,12 +17,11 @@ benchmark load it like any run. After each round it is evaluated on the teacher 
 evaluation episodes (eval env seed = training seed + 10000, the same episodes every round);
 ``evaluations.npz`` holds those scores against the training time (teacher's plus student's).
 
-    python -m agents.distill --teacher runs/teacher_s0 --out runs/student_s0 --seed 0
+    riser-gym distill --teacher runs/teacher_s0 --out runs/student_s0 --seed 0  # or python -m agents.distill
 """
 
 from __future__ import annotations
 
-import argparse
 import io
 import time
 from pathlib import Path
@@ -240,26 +239,14 @@ def distill(
     return out
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--teacher", required=True, help="run folder of agents/configs/ppo_teacher.yml")
-    ap.add_argument("--out", required=True, help="student run folder")
-    ap.add_argument(
-        "--seed", type=int, default=0, help="seed of the rollouts, the init and the eval episodes"
-    )
-    ap.add_argument("--config", default=None, help="settings YAML (default agents/configs/student.yml)")
-    ap.add_argument(
-        "--budget-s", type=float, default=None, help="seconds of distillation (default: the YAML's)"
-    )
-    ap.add_argument("--force", action="store_true", help="delete the results already in --out first")
-    a = ap.parse_args(argv)
-    over = {} if a.budget_s is None else {"budget_s": a.budget_s}
-    try:
-        out = distill(a.teacher, a.out, seed=a.seed, config=a.config, force=a.force, **over)
-    except ValueError as e:
-        ap.error(str(e))
-    print(f"saved {out}/policy.safetensors, normalization.json, config.json, evaluations.npz")
+def main(argv=None) -> int:
+    """``python -m agents.distill ...`` is ``riser-gym distill ...``."""
+    import sys
+
+    from riser_gym.cli import main as cli_main
+
+    return cli_main(["distill", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

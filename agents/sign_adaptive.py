@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.trained import TrainedAgent, model_dir
+from agents.trained import TrainedAgent, is_path, model_dir
 from riser_gym import observation
 from riser_gym.policy import BatchedPolicy
 
@@ -93,9 +93,9 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.run = model_dir(run)
         self.config = json.loads((self.run / "config.json").read_text())
         self.window = int(self.config["window"])
-        self.base = TrainedAgent(self.config["base"], trust_pickle=trust_pickle)
+        self.base = TrainedAgent(self._ref(self.config["base"]), trust_pickle=trust_pickle)
         self.estimator = make_estimator(int(self.config["hidden"]))
-        source = model_dir(self.config["estimator"]) if "estimator" in self.config else self.run
+        source = model_dir(self._ref(self.config["estimator"])) if "estimator" in self.config else self.run
         self.estimator.load_state_dict(
             torch.load(source / "estimator.pt", map_location="cpu", weights_only=True)
         )
@@ -106,6 +106,14 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.sign_override = None
         self.mirror = bool(self.config.get("mirror_fg", False))
         self.reset()
+
+    def _ref(self, ref: str) -> str:
+        """A ``base``/``estimator`` entry: a shipped name, or a path; a relative path names a folder
+        beside this one (``../ppo_known_seed1``) if there is one, else is taken from the working
+        directory (a run trained with ``--base runs/...``)."""
+        if is_path(ref) and not Path(ref).expanduser().is_absolute() and (self.run / ref).is_dir():
+            return str(self.run / ref)
+        return ref
 
     obs_dtype = np.float32
 

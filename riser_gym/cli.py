@@ -262,8 +262,24 @@ def cmd_train(a):
 def cmd_train_sign(a):
     from agents.sign_adaptive import train
 
-    out = train(a.out, base=a.base, window=a.window, iterations=a.iterations, n_envs=a.n_envs, force=a.force)
+    out = train(
+        a.out,
+        base=a.base,
+        window=a.window,
+        iterations=a.iterations,
+        n_envs=a.n_envs,
+        seed=a.seed,
+        force=a.force,
+    )
     print(f"saved {out}/estimator.pt, config.json")
+
+
+def cmd_distill(a):
+    from agents.distill import distill
+
+    over = {} if a.budget_seconds is None else {"budget_s": a.budget_seconds}
+    out = distill(a.teacher, a.out, seed=a.seed, config=a.config, force=a.force, **over)
+    print(f"saved {out}/policy.safetensors, normalization.json, config.json, evaluations.npz")
 
 
 def cmd_convert_run(a):
@@ -281,7 +297,7 @@ def cmd_tune(a):
 
 DESCRIPTION = """riser-gym: boundary vibration control of a 3-D marine riser (Gymnasium env RiserVessel-v0).
 
-simulate and figures need only the core install; benchmark, train, train-sign and convert-run
+simulate and figures need only the core install; benchmark, train, train-sign, distill and convert-run
 need the [rl] extra (pip install -e ".[rl]"); benchmark --backend ray and sweep the [ray] extra,
 dataset the [dataset] extra."""
 
@@ -509,8 +525,32 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--iterations", type=int, default=4, help="DAgger rounds")
     e.add_argument("--n-envs", type=int, default=64, help="episodes per round")
     e.add_argument("--window", type=int, default=32, help="transitions the estimator looks at")
+    e.add_argument(
+        "--seed",
+        type=int,
+        default=10_000,
+        help="torch seed; round k's rollouts reset with SEED + 1000 k + i (keep clear of the benchmark's 0-9)",
+    )
     e.add_argument("--force", action="store_true", help="delete the results already in --out first")
     e.set_defaults(fn=cmd_train_sign)
+
+    d = command(
+        "distill",
+        "distil a privileged teacher run (agents/configs/ppo_teacher.yml) into a history-based "
+        "student by DAgger (agents/distill.py)",
+    )
+    d.add_argument("--teacher", required=True, help="run folder of agents/configs/ppo_teacher.yml")
+    d.add_argument("--out", required=True, help="student run folder")
+    d.add_argument("--seed", type=int, default=0, help="seed of the rollouts, the init and the eval episodes")
+    d.add_argument("--config", default=None, help="settings YAML (default agents/configs/student.yml)")
+    d.add_argument(
+        "--budget-seconds",
+        type=float,
+        default=None,
+        help="seconds of distillation (default: budget_s of the YAML)",
+    )
+    d.add_argument("--force", action="store_true", help="delete the results already in --out first")
+    d.set_defaults(fn=cmd_distill)
 
     c = command(
         "convert-run",
