@@ -35,30 +35,47 @@ from riser_gym.files import atomic_write, save_figure, subplots
 
 SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
 SELECT_EPISODES = 5
+SIGN_EVAL_EPISODES = 2  # a sign agent's evaluation episodes (riser-gym train's default)
 
 
-def ftc_reference(run: str | Path, controller="ftc") -> float:
-    """Mean return of ``controller`` (a baseline's name or an object with ``predict``) on the
-    evaluation episodes of ``run`` (see the module doc)."""
+def evaluation_episodes(run: str | Path) -> tuple[dict, int, int]:
+    """``(env_kwargs, eval env seed, episodes)`` of the fixed evaluation episodes of ``run``.
+
+    A sign agent (a ``base`` in its config) has no evaluations of its own: its episodes are the
+    first ``SIGN_EVAL_EPISODES`` of an env with its base's env kwargs, the direction drawn (omega
+    dropped), seeded with the base's training seed + 10000, as a base run trained now evaluates."""
+    cfg = ser.read_config(run)
+    if "base" in cfg:
+        from agents.sign_adaptive import SignAdaptiveAgent
+
+        base = SignAdaptiveAgent(run).base
+        ekw = dict(base.env_kwargs)
+        ekw.pop("omega", None)
+        return ekw, int(base.config["seed"]) + 10_000, SIGN_EVAL_EPISODES
+    if not cfg.get("eval_reseed"):
+        raise ValueError(f"run={str(run)!r} did not evaluate the same episodes each time (no eval_reseed)")
+    return dict(cfg["env_kwargs"]), int(cfg["seed"]) + 10_000, int(cfg["eval_episodes"])
+
+
+def episodes_return(controller, env_kwargs: dict, seed: int, episodes: int) -> float:
+    """Mean return of ``controller`` (a baseline's name, or an object with ``predict``/``reset``)
+    over ``episodes`` consecutive episodes of one env with kwargs ``env_kwargs`` seeded ``seed``
+    (the periodic evaluations' episodes of ``riser-gym train``)."""
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
     from agents.vec_adapter import RiserSB3VecEnv
     from baselines.controllers import make_controller
 
-    cfg = ser.read_config(run)
-    if not cfg.get("eval_reseed"):
-        raise ValueError(f"run={str(run)!r} did not evaluate the same episodes each time (no eval_reseed)")
-    ekw = dict(cfg["env_kwargs"])
     if isinstance(controller, str):
-        ctrl = make_controller(controller, gym.make("RiserVessel-v0", **ekw))
+        ctrl = make_controller(controller, gym.make("RiserVessel-v0", **env_kwargs))
     else:
         ctrl = controller
         ctrl.reset()
-    venv = RiserSB3VecEnv(1, **ekw)
-    venv.seed(int(cfg["seed"]) + 10_000)
+    venv = RiserSB3VecEnv(1, **env_kwargs)
+    venv.seed(seed)
     obs, start, ret, rets = venv.reset(), np.ones(1, bool), 0.0, []
-    while len(rets) < int(cfg["eval_episodes"]):
+    while len(rets) < episodes:
         act, _ = ctrl.predict(obs, episode_start=start)
         obs, r, done, _ = venv.step(np.asarray(act, np.float32).reshape(1, 3))
         ret += float(r[0])
@@ -70,32 +87,98 @@ def ftc_reference(run: str | Path, controller="ftc") -> float:
     return float(np.mean(rets))
 
 
+def ftc_reference(run: str | Path, controller="ftc") -> float:
+    """Mean return of ``controller`` (a baseline's name or an object with ``predict``) on the
+    evaluation episodes of ``run`` (see the module doc)."""
+    return episodes_return(controller, *evaluation_episodes(run))
+
+
+def sign_agent_row(run: str | Path) -> dict:
+    """A sign agent's final score on its evaluation episodes against AdaptiveFTC's, and its
+    training time (the base run's plus the estimator's): it has no periodic evaluations."""
+    from agents.sign_adaptive import SignAdaptiveAgent
+
+    agent = SignAdaptiveAgent(run)
+    episodes = evaluation_episodes(run)
+    ref = episodes_return("ftc", *episodes)
+    final = episodes_return(agent, *episodes)
+    base = agent.base.config
+    # a base run saved before the training-time column: its wall time (evaluations included)
+    t = float(base.get("train_time_s") or base["wall_time_s"]) + float(agent.config["wall_time_s"])
+    return {
+        "reference": ref,
+        "reached": final >= ref,
+        "time_s": t if final >= ref else None,
+        "steps": int(base["timesteps"]) if final >= ref else None,
+        "best": final,
+        "best_time_s": t,
+        "final": final,
+        "train_time_s": t,
+        "timesteps": int(base["timesteps"]),
+    }
+
+
 def curve(run: str | Path) -> dict:
     """``{"steps", "train_time_s", "score"}`` of a run's periodic evaluations (mean return); a
-    student's steps and time include its teacher's."""
+    student's steps and time include its teacher's; ``train_time_s`` is NaN for a run saved
+    before that column existed."""
     offset = float(ser.read_config(run).get("teacher_timesteps", 0))
     with np.load(Path(run) / "evaluations.npz", allow_pickle=False) as d:
-        if "train_time_s" not in d:
-            raise ValueError(f"run={str(run)!r}: its evaluations.npz has no train_time_s")
+        steps = d["timesteps"].astype(float) + offset
         return {
-            "steps": d["timesteps"].astype(float) + offset,
-            "train_time_s": d["train_time_s"].astype(float),
+            "steps": steps,
+            # runs trained before the training-time column: NaN (plotted against steps only)
+            "train_time_s": d["train_time_s"].astype(float)
+            if "train_time_s" in d
+            else np.full(len(steps), np.nan),
             "score": d["results"].mean(axis=1),
         }
 
 
-def time_to_reference(run: str | Path, reference: float) -> dict:
-    """First evaluation at or above ``reference`` (its time and steps), else None; and the best."""
+def time_to_reference(run: str | Path, reference: float | None) -> dict:
+    """First evaluation at or above ``reference`` (its time and steps), else None; and the best.
+    ``reference`` None (evaluations not on fixed episodes): ``reached`` is None."""
     c = curve(run)
-    hit = np.flatnonzero(c["score"] >= reference)
+    hit = np.flatnonzero(c["score"] >= reference) if reference is not None else np.zeros(0, int)
     b = int(np.argmax(c["score"]))
     return {
-        "reached": bool(len(hit)),
+        "reached": bool(len(hit)) if reference is not None else None,
         "time_s": float(c["train_time_s"][hit[0]]) if len(hit) else None,
         "steps": int(c["steps"][hit[0]]) if len(hit) else None,
         "best": float(c["score"][b]),
         "best_time_s": float(c["train_time_s"][b]),
         "final": float(c["score"][-1]),
+    }
+
+
+FLAT_TOLERANCE = 0.10  # the flattening rule's band, a fraction of the final level
+FLAT_SHARE = 0.25  # ... that must hold over at least this last share of the run's steps
+
+
+def flattened(runs) -> dict:
+    """Where the seed-mean learning curve of ``runs`` flattens (rule fixed before the runs).
+
+    The seed-mean evaluation return on the steps all runs cover (each run interpolated onto the
+    first one's evaluation steps) has a *final level*, the mean of its last 3 points. The curve
+    is flat from the first point after which every point is within ``FLAT_TOLERANCE`` of the
+    final level; it counts as flattened within the run only if that stretch is at least the last
+    ``FLAT_SHARE`` of the steps. Returns the steps (and the mean training time where every run
+    has one) from which it is flat, or None for both, and the final level.
+    """
+    cs = [curve(r) for r in runs if has_curve(r)]
+    end = min(c["steps"][-1] for c in cs)
+    x = cs[0]["steps"][cs[0]["steps"] <= end]
+    y = np.mean([np.interp(x, c["steps"], c["score"]) for c in cs], axis=0)
+    level = float(np.mean(y[-3:]))
+    off = np.abs(y - level) > FLAT_TOLERANCE * abs(level)
+    k = int(np.flatnonzero(off)[-1]) + 1 if off.any() else 0
+    ok = k < len(x) and x[k] <= x[-1] - FLAT_SHARE * (x[-1] - x[0])
+    t = np.mean([np.interp(x[k], c["steps"], c["train_time_s"]) for c in cs]) if ok else np.nan
+    return {
+        "steps": float(x[k]) if ok else None,
+        "train_time_s": float(t) if ok and np.isfinite(t) else None,
+        "final_level": level,
+        "steps_covered": float(end),
     }
 
 
@@ -183,12 +266,17 @@ def seed_aggregates(rows: list[dict], groups: dict, singles=()) -> dict:
 def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
     """Evaluation cost (-return, log scale, better is up) against env steps and training time:
     each seed (thin), the mean over seeds (thick) and the range of the seeds (band) on the span
-    all seeds cover; AdaptiveFTC's mean cost on the seeds' evaluation episodes (dashed)."""
+    all seeds cover; AdaptiveFTC's mean cost on the seeds' evaluation episodes (dashed). Runs
+    without periodic evaluations are left out, and runs without a training-time column from the
+    time axis."""
     fig, axes = subplots(1, 2, figsize=(12, 4.2), sharey=True)
     colors = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"]
     for (name, runs), color in zip(groups.items(), colors):
-        cs = [curve(r) for r in runs]
+        every = [curve(r) for r in runs if has_curve(r)]
         for ax, key in zip(axes, ("steps", "train_time_s")):
+            cs = [c for c in every if np.all(np.isfinite(c[key]))]
+            if not cs:
+                continue
             for c in cs:
                 ax.plot(c[key], -c["score"], "-", lw=0.6, alpha=0.5, color=color)
             lo, hi = max(c[key][0] for c in cs), min(c[key][-1] for c in cs)
@@ -197,7 +285,7 @@ def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
                 ys = -np.array([np.interp(grid, c[key], c["score"]) for c in cs])
                 ax.plot(grid, ys.mean(0), "-", lw=2, color=color, label=f"{name} (mean of {len(cs)} seeds)")
                 ax.fill_between(grid, ys.min(0), ys.max(0), color=color, alpha=0.15, lw=0)
-    ref = -float(np.mean(list(references.values())))
+    ref = -float(np.mean([v for v in references.values() if v is not None]))
     for ax, xl in zip(axes, ("environment steps", "training time [s] (evaluations not counted)")):
         ax.axhline(ref, ls="--", color="k", lw=1, label=f"AdaptiveFTC on the same episodes ({ref:.0f})")
         ax.set_xlabel(xl)
@@ -213,11 +301,18 @@ def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
 
 
 def _budget(cfg: dict) -> str:
-    """A run's wall budget [s]; a student's as teacher's + its own."""
+    """A run's budget: wall seconds (a student's as teacher's + its own), else env steps."""
     if cfg.get("recipe") == "teacher_student":
         t = ser.read_config(cfg["teacher"]).get("wall_budget_s")
-        return f"{t:g} + {cfg['student']['budget_s']:g}"
-    return f"{cfg['wall_budget_s']:g}" if cfg.get("wall_budget_s") else "none"
+        return f"{t:g} s + {cfg['student']['budget_s']:g} s"
+    if cfg.get("wall_budget_s"):
+        return f"{cfg['wall_budget_s']:g} s"
+    return f"{float(cfg.get('target_timesteps', cfg['timesteps'])):.3g} steps"
+
+
+def has_curve(run: str | Path) -> bool:
+    """Whether ``run`` has periodic evaluations (a sign agent has none)."""
+    return (Path(run) / "evaluations.npz").is_file()
 
 
 def _parse_group(text: str) -> tuple[str, list[str]]:
@@ -225,12 +320,34 @@ def _parse_group(text: str) -> tuple[str, list[str]]:
         raise ValueError(f"--group {text!r} is invalid; allowed: NAME=RUN,RUN,... (e.g. ppo=runs/a,runs/b)")
     name, runs = text.split("=", 1)
     runs = [r for r in runs.split(",") if r]
-    missing = [r for r in runs if not (Path(r) / "evaluations.npz").is_file()]
+    missing = [r for r in runs if not (Path(r) / ser.CONFIG_FILE).is_file()]
     if not runs or missing:
         raise ValueError(
-            f"--group {text!r}: {missing or 'no runs'} hold no evaluations.npz; allowed: run folders"
+            f"--group {text!r}: {missing or 'no runs'} hold no {ser.CONFIG_FILE}; allowed: run folders"
         )
     return name, runs
+
+
+def run_row(run: str) -> dict:
+    """A run's line of seeds.json without its selection return."""
+    cfg = ser.read_config(run)
+    if "base" in cfg:  # a sign agent: one evaluation at the end
+        return {"run": run, "seed": cfg.get("training_seed", cfg["seed"]), "wall_budget_s": "base + estimator",
+                **sign_agent_row(run)}  # fmt: skip
+    try:
+        ref = ftc_reference(run)
+    except ValueError:  # evaluations on episodes that changed from one to the next
+        ref = None
+    return {
+        "run": run,
+        "seed": cfg["seed"],
+        "timesteps": cfg["timesteps"],
+        "train_time_s": cfg.get("train_time_s"),
+        "wall_time_s": cfg.get("wall_time_s"),
+        "wall_budget_s": _budget(cfg),
+        "reference": ref,
+        **time_to_reference(run, ref),
+    }
 
 
 def main(argv=None) -> None:
@@ -262,22 +379,14 @@ def main(argv=None) -> None:
         sel = [None] * len(runs) if name in privileged else selection_scores(runs)
         rows = []
         for r, s in zip(runs, sel):
-            cfg = ser.read_config(r)
-            refs[r] = ftc_reference(r)
-            rows.append(
-                {
-                    "run": r,
-                    "seed": cfg["seed"],
-                    "timesteps": cfg["timesteps"],
-                    "train_time_s": cfg.get("train_time_s"),
-                    "wall_budget_s": _budget(cfg),
-                    "reference": refs[r],
-                    **time_to_reference(r, refs[r]),
-                    "selection_return": s,
-                }
-            )
+            rows.append({**run_row(r), "selection_return": s})
+            refs[r] = rows[-1]["reference"]
             print(json.dumps(rows[-1]), flush=True)
-        report[name] = {"runs": rows, "selected": None if name in privileged else runs[int(np.argmax(sel))]}
+        report[name] = {
+            "runs": rows,
+            "selected": None if name in privileged else runs[int(np.argmax(sel))],
+            "flattened": flattened(runs) if any(has_curve(r) for r in runs) else None,
+        }
     atomic_write(out / "seeds.json", json.dumps(report, indent=1) + "\n")
     atomic_write(out / "seeds.md", seeds_markdown(report))
     plot_curves(groups, refs, out / "curves.png")
@@ -296,11 +405,15 @@ def main(argv=None) -> None:
         write_suite_markdown(rows, groups, singles, out / "suite.md")
 
 
+def _num(v, fmt=".0f", none="n/a") -> str:
+    return none if v is None or not np.isfinite(v) else format(v, fmt)
+
+
 def seeds_markdown(report: dict) -> str:
     """One row per run: budget, steps, training time, evaluation returns, the reference, the time
     to it (or the best reached) and the selection return (the selected seed in bold)."""
     head = (
-        "| recipe | seed | budget [s] | env steps | training time [s] | final eval | best eval | "
+        "| recipe | seed | budget | env steps | training time [s] | final eval | best eval | "
         "AdaptiveFTC, same episodes | time to AdaptiveFTC [s] | selection return (paper, seeds 20000-20004) |\n"
         + "|---" * 10
         + "|\n"
@@ -311,16 +424,44 @@ def seeds_markdown(report: dict) -> str:
             sel = "n/a (privileged)" if r["selection_return"] is None else f"{r['selection_return']:.0f}"
             if r["run"] == g["selected"]:
                 sel = f"**{sel}** (selected)"
-            ttr = (
-                f"{r['time_s']:.0f}"
-                if r["reached"]
-                else f"not reached (best {r['best']:.0f} at {r['best_time_s']:.0f} s)"
-            )
+            if r["reached"] is None:
+                ttr = "n/a (evaluations not on fixed episodes)"
+            elif r["reached"]:
+                ttr = f"{r['time_s']:.0f}"
+            else:
+                ttr = f"not reached (best {r['best']:.0f} at {_num(r['best_time_s'])} s)"
+            t = _num(r["train_time_s"]) if r.get("train_time_s") else f"{_num(r.get('wall_time_s'))} (wall)"
             lines.append(
-                f"| {name} | {r['seed']} | {r['wall_budget_s']} | {r['timesteps']:.3g} | {r['train_time_s']:.0f} | "
-                f"{r['final']:.0f} | {r['best']:.0f} | {r['reference']:.0f} | {ttr} | {sel} |"
+                f"| {name} | {r['seed']} | {r['wall_budget_s']} | {r['timesteps']:.3g} | {t} | "
+                f"{r['final']:.0f} | {r['best']:.0f} | {_num(r['reference'])} | {ttr} | {sel} |"
             )
-    return head + "\n".join(lines) + "\n"
+    flat = [
+        f"* {name}: "
+        + (
+            "no learning curve"
+            if g["flattened"] is None
+            else (
+                f"flat from {g['flattened']['steps']:.3g} steps"
+                + (
+                    f" ({g['flattened']['train_time_s']:.0f} s of training)"
+                    if g["flattened"]["train_time_s"] is not None
+                    else ""
+                )
+                if g["flattened"]["steps"] is not None
+                else "not flattened"
+            )
+            + f" (final level {g['flattened']['final_level']:.0f}, curves to {g['flattened']['steps_covered']:.3g} steps)"
+        )
+        for name, g in report.items()
+    ]
+    return (
+        head
+        + "\n".join(lines)
+        + "\n\nFlattening of the seed-mean curve (`agents.multiseed.flattened`: every later evaluation within "
+        + f"{FLAT_TOLERANCE:.0%} of the final level over at least the last {FLAT_SHARE:.0%} of the steps):\n\n"
+        + "\n".join(flat)
+        + "\n"
+    )
 
 
 def write_suite_markdown(rows: list[dict], groups: dict, singles, path: Path) -> None:

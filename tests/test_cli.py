@@ -95,3 +95,17 @@ def test_train_algorithms_of_the_cli_are_those_of_agents_train():
     from riser_gym.cli import TRAIN_ALGOS
 
     assert sorted(TRAIN_ALGOS) == sorted(ALGOS)
+
+
+def test_distill_is_a_cli_command_and_agents_distill_runs_it(tmp_path):
+    missing = str(tmp_path / "no_teacher")
+    for r in (
+        run("distill", "--teacher", missing, "--out", str(tmp_path / "s")),
+        subprocess.run(
+            [sys.executable, "-m", "agents.distill", "--teacher", missing, "--out", str(tmp_path / "s")],
+            capture_output=True,
+            text=True,
+        ),
+    ):
+        assert _one_line_error(r) and "no_teacher" in r.stderr and "is missing" in r.stderr, r.stderr
+    assert not (tmp_path / "s").exists()

@@ -24,10 +24,11 @@ def _yaml(name):
     return yaml.safe_load((CONFIG_DIR / name).read_text())[ENV_ID]
 
 
-def test_parity_config_is_ppo_yml_with_a_wall_budget():
-    a, b = _yaml("ppo.yml"), _yaml("ppo_300s.yml")
-    assert b.pop("wall_budget_s") == 300 and b.pop("n_timesteps") > a.pop("n_timesteps")
-    assert a == b
+def test_parity_configs_are_ppo_and_sac_yml_with_a_wall_budget():
+    for algo in ("sac", "ppo"):
+        a, b = _yaml(f"{algo}.yml"), _yaml(f"{algo}_300s.yml")
+        assert b.pop("wall_budget_s") == 300 and b.pop("n_timesteps") > a.pop("n_timesteps")
+        assert a == b
     t = _yaml("ppo_teacher.yml")
     assert t.pop("privileged") is True
     t.pop("n_timesteps")

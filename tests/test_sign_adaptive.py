@@ -89,3 +89,26 @@ def test_fg_swap_index_maps_the_observation_of_the_swapped_plant():
         ob, *_ = eb.step(a[[1, 0, 2]])
     assert sorted(_SWAP_FG) == list(range(15)) and np.array_equal(oa[_SWAP_FG][_SWAP_FG], oa)
     assert np.array_equal(ob, oa[_SWAP_FG])
+
+
+def test_a_seed_folder_names_its_base_and_estimator_beside_it(tmp_path):
+    """``base``/``estimator`` given as ``../<folder>`` resolve beside the agent's own folder, so a
+    copied tree of seed folders loads from any working directory."""
+    import shutil
+
+    from agents.sign_adaptive import SignAdaptiveAgent
+    from agents.trained import MODELS_DIR
+
+    shutil.copytree(MODELS_DIR / "sac_known", tmp_path / "sac_known_seed5")
+    shutil.copytree(MODELS_DIR / "ppo_sign", tmp_path / "ppo_sign_seed5")
+    cfg = json.loads((MODELS_DIR / "sac_sign" / "config.json").read_text())
+    cfg.update(base="../sac_known_seed5", estimator="../ppo_sign_seed5")
+    (tmp_path / "sac_sign_seed5").mkdir()
+    (tmp_path / "sac_sign_seed5" / "config.json").write_text(json.dumps(cfg))
+    copy, shipped = SignAdaptiveAgent(tmp_path / "sac_sign_seed5"), SignAdaptiveAgent("sac_sign")
+    assert copy.base.run.resolve() == (tmp_path / "sac_known_seed5").resolve()
+    obs = np.random.default_rng(0).normal(size=(4, 15)).astype(np.float32)
+    for agent in (copy, shipped):
+        agent.reset()
+    for _ in range(3):
+        assert np.array_equal(copy.predict(obs)[0], shipped.predict(obs)[0])

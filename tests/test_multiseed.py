@@ -1,0 +1,57 @@
+"""agents.multiseed's rules on synthetic learning curves: flattening, time to the reference."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents.multiseed import flattened, seeds_markdown, time_to_reference
+
+
+def _run(path, steps, scores, times=True):
+    path.mkdir()
+    (path / "config.json").write_text(json.dumps({"seed": 0, "timesteps": int(steps[-1])}))
+    d = {"timesteps": np.asarray(steps), "results": np.asarray(scores, float)[:, None].repeat(2, 1)}
+    if times:
+        d["train_time_s"] = np.asarray(steps, float) / 1000.0
+    np.savez(path / "evaluations.npz", **d)
+    return path
+
+
+def test_a_curve_that_levels_off_is_flat_from_where_it_stays_in_the_band(tmp_path):
+    steps = np.arange(1, 11) * 1000
+    a = _run(tmp_path / "a", steps, [-9000, -5000, -3000, -2100, -2000, -2050, -1990, -2000, -2010, -2000])
+    b = _run(tmp_path / "b", steps, [-9000, -5000, -3000, -1900, -2000, -1950, -2010, -2000, -1990, -2000])
+    f = flattened([a, b])
+    assert f["steps"] == 4000 and f["train_time_s"] == pytest.approx(4.0)
+    assert f["final_level"] == pytest.approx(-2000)
+
+
+def test_a_curve_still_rising_or_flat_only_at_its_end_is_not_flattened(tmp_path):
+    steps = np.arange(1, 11) * 1000
+    rising = _run(tmp_path / "r", steps, np.linspace(-9000, -2000, 10))
+    assert flattened([rising])["steps"] is None
+    late = _run(tmp_path / "l", steps, [-9000] * 8 + [-2000, -2000])  # flat over the last 20 % only
+    assert flattened([late])["steps"] is None
+
+
+def test_runs_without_a_time_column_give_steps_only(tmp_path):
+    steps = np.arange(1, 11) * 1000
+    old = _run(tmp_path / "o", steps, [-5000] + [-2000] * 9, times=False)
+    f = flattened([old])
+    assert f["steps"] == 2000 and f["train_time_s"] is None
+    t = time_to_reference(old, None)
+    assert t["reached"] is None and t["best"] == -2000
+    row = {"run": str(old), "seed": 0, "wall_budget_s": "1e4 steps", "timesteps": 1e4, "train_time_s": None,
+           "wall_time_s": 12.0, "reference": None, "selection_return": -3000.0, **t}  # fmt: skip
+    md = seeds_markdown({"x": {"runs": [row], "selected": str(old), "flattened": f}})
+    assert "n/a (evaluations not on fixed episodes)" in md and "12 (wall)" in md
+    assert "x: flat from 2e+03 steps (final level -2000" in md
+
+
+def test_time_to_reference_is_the_first_evaluation_at_or_above_it(tmp_path):
+    steps = np.arange(1, 6) * 1000
+    r = _run(tmp_path / "t", steps, [-9000, -4000, -3000, -3500, -2500])
+    t = time_to_reference(r, -3100)
+    assert t["reached"] and t["steps"] == 3000 and t["time_s"] == pytest.approx(3.0)
+    assert not time_to_reference(r, -1000)["reached"]
