@@ -1,8 +1,10 @@
 """Several training seeds per recipe: learning curves, time to the reference, selection, suite scores.
 
-A *group* is one recipe trained with several seeds (run folders of ``riser-gym train`` or of
-:mod:`agents.distill`, trained with ``eval_reseed``: every periodic evaluation runs the same
-``eval_episodes`` episodes of the training scenario, eval env seed = training seed + 10000).
+A *group* is one recipe trained with several seeds: run folders of ``riser-gym train`` or of
+:mod:`agents.distill` (trained with ``eval_reseed``: every periodic evaluation runs the same
+``eval_episodes`` episodes of the training scenario, eval env seed = training seed + 10000;
+runs saved before that have curves but no reference), or sign agents (a base run lifted by a
+sign estimator: one evaluation at the end, no curve).
 
 * **Reference** (:func:`ftc_reference`): AdaptiveFTC's mean return on exactly those episodes.
 * **Time to the reference** (:func:`time_to_reference`): the training time (wall time without
@@ -35,15 +37,14 @@ from riser_gym.files import atomic_write, save_figure, subplots
 
 SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
 SELECT_EPISODES = 5
-SIGN_EVAL_EPISODES = 2  # a sign agent's evaluation episodes (riser-gym train's default)
 
 
 def evaluation_episodes(run: str | Path) -> tuple[dict, int, int]:
     """``(env_kwargs, eval env seed, episodes)`` of the fixed evaluation episodes of ``run``.
 
     A sign agent (a ``base`` in its config) has no evaluations of its own: its episodes are the
-    first ``SIGN_EVAL_EPISODES`` of an env with its base's env kwargs, the direction drawn (omega
-    dropped), seeded with the base's training seed + 10000, as a base run trained now evaluates."""
+    base run's number of evaluation episodes (2 if not recorded) of an env with the base's env
+    kwargs but the direction drawn (omega dropped), seeded with the base's training seed + 10000."""
     cfg = ser.read_config(run)
     if "base" in cfg:
         from agents.sign_adaptive import SignAdaptiveAgent
@@ -51,7 +52,7 @@ def evaluation_episodes(run: str | Path) -> tuple[dict, int, int]:
         base = SignAdaptiveAgent(run).base
         ekw = dict(base.env_kwargs)
         ekw.pop("omega", None)
-        return ekw, int(base.config["seed"]) + 10_000, SIGN_EVAL_EPISODES
+        return ekw, int(base.config["seed"]) + 10_000, int(base.config.get("eval_episodes", 2))
     if not cfg.get("eval_reseed"):
         raise ValueError(f"run={str(run)!r} did not evaluate the same episodes each time (no eval_reseed)")
     return dict(cfg["env_kwargs"]), int(cfg["seed"]) + 10_000, int(cfg["eval_episodes"])
@@ -87,6 +88,18 @@ def episodes_return(controller, env_kwargs: dict, seed: int, episodes: int) -> f
     return float(np.mean(rets))
 
 
+def training_seed(folder: str | Path) -> int:
+    """The training seed of an agent folder; a sign agent's is its base run's."""
+    cfg = ser.read_config(folder)
+    if "training_seed" in cfg:
+        return int(cfg["training_seed"])
+    if "base" in cfg:
+        from agents.sign_adaptive import SignAdaptiveAgent
+
+        return int(SignAdaptiveAgent(folder).base.config["seed"])
+    return int(cfg["seed"])
+
+
 def ftc_reference(run: str | Path, controller="ftc") -> float:
     """Mean return of ``controller`` (a baseline's name or an object with ``predict``) on the
     evaluation episodes of ``run`` (see the module doc)."""
@@ -103,8 +116,11 @@ def sign_agent_row(run: str | Path) -> dict:
     ref = episodes_return("ftc", *episodes)
     final = episodes_return(agent, *episodes)
     base = agent.base.config
-    # a base run saved before the training-time column: its wall time (evaluations included)
-    t = float(base.get("train_time_s") or base["wall_time_s"]) + float(agent.config["wall_time_s"])
+    est = float(agent.config["wall_time_s"])
+    # a base run saved before the training-time column has only its wall time (evaluations in)
+    train_t = float(base["train_time_s"]) + est if base.get("train_time_s") is not None else None
+    wall_t = float(base["wall_time_s"]) + est
+    t = train_t if train_t is not None else wall_t
     return {
         "reference": ref,
         "reached": final >= ref,
@@ -113,7 +129,8 @@ def sign_agent_row(run: str | Path) -> dict:
         "best": final,
         "best_time_s": t,
         "final": final,
-        "train_time_s": t,
+        "train_time_s": train_t,
+        "wall_time_s": wall_t,
         "timesteps": int(base["timesteps"]),
     }
 
@@ -146,7 +163,7 @@ def time_to_reference(run: str | Path, reference: float | None) -> dict:
         "time_s": float(c["train_time_s"][hit[0]]) if len(hit) else None,
         "steps": int(c["steps"][hit[0]]) if len(hit) else None,
         "best": float(c["score"][b]),
-        "best_time_s": float(c["train_time_s"][b]),
+        "best_time_s": float(c["train_time_s"][b]) if np.isfinite(c["train_time_s"][b]) else None,
         "final": float(c["score"][-1]),
     }
 
@@ -158,28 +175,33 @@ FLAT_SHARE = 0.25  # ... that must hold over at least this last share of the run
 def flattened(runs) -> dict:
     """Where the seed-mean learning curve of ``runs`` flattens (rule fixed before the runs).
 
-    The seed-mean evaluation return on the steps all runs cover (each run interpolated onto the
-    first one's evaluation steps) has a *final level*, the mean of its last 3 points. The curve
-    is flat from the first point after which every point is within ``FLAT_TOLERANCE`` of the
-    final level; it counts as flattened within the run only if that stretch is at least the last
-    ``FLAT_SHARE`` of the steps. Returns the steps (and the mean training time where every run
-    has one) from which it is flat, or None for both, and the final level.
+    The grid is the first run's evaluation steps inside the span every run covers; the curve is
+    the mean over runs of each run's evaluation return interpolated onto it. Its *final level* is
+    the mean of its last 3 points. The curve is flat from the first point k from which every
+    point is within ``FLAT_TOLERANCE`` x |final level| of the final level (a NaN point is not);
+    it counts as flattened within the runs only if the grid has at least 4 points and the flat
+    stretch covers at least the last ``FLAT_SHARE`` of the grid's span. Returns ``steps`` (and
+    ``train_time_s``, the mean over runs at that step, where every run has a time column) from
+    which it is flat, else None for both; ``final_level``; ``steps_covered``: the grid's end.
     """
     cs = [curve(r) for r in runs if has_curve(r)]
-    end = min(c["steps"][-1] for c in cs)
-    x = cs[0]["steps"][cs[0]["steps"] <= end]
+    start, end = max(c["steps"][0] for c in cs), min(c["steps"][-1] for c in cs)
+    x = cs[0]["steps"][(cs[0]["steps"] >= start) & (cs[0]["steps"] <= end)]
+    out = {"steps": None, "train_time_s": None, "final_level": None, "steps_covered": float(end)}
+    if len(x) < 4:
+        return out
     y = np.mean([np.interp(x, c["steps"], c["score"]) for c in cs], axis=0)
     level = float(np.mean(y[-3:]))
-    off = np.abs(y - level) > FLAT_TOLERANCE * abs(level)
+    out["final_level"] = level if np.isfinite(level) else None
+    if not np.isfinite(level):
+        return out
+    off = ~(np.abs(y - level) <= FLAT_TOLERANCE * abs(level))
     k = int(np.flatnonzero(off)[-1]) + 1 if off.any() else 0
-    ok = k < len(x) and x[k] <= x[-1] - FLAT_SHARE * (x[-1] - x[0])
-    t = np.mean([np.interp(x[k], c["steps"], c["train_time_s"]) for c in cs]) if ok else np.nan
-    return {
-        "steps": float(x[k]) if ok else None,
-        "train_time_s": float(t) if ok and np.isfinite(t) else None,
-        "final_level": level,
-        "steps_covered": float(end),
-    }
+    if k >= len(x) or x[k] > x[-1] - FLAT_SHARE * (x[-1] - x[0]):
+        return out
+    t = np.mean([np.interp(x[k], c["steps"], c["train_time_s"]) for c in cs])
+    out.update(steps=float(x[k]), train_time_s=float(t) if np.isfinite(t) else None)
+    return out
 
 
 def selection_scores(runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0) -> list[float]:
@@ -264,39 +286,53 @@ def seed_aggregates(rows: list[dict], groups: dict, singles=()) -> dict:
 
 
 def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
-    """Evaluation cost (-return, log scale, better is up) against env steps and training time:
-    each seed (thin), the mean over seeds (thick) and the range of the seeds (band) on the span
-    all seeds cover; AdaptiveFTC's mean cost on the seeds' evaluation episodes (dashed). Runs
-    without periodic evaluations are left out, and runs without a training-time column from the
-    time axis."""
-    fig, axes = subplots(1, 2, figsize=(12, 4.2), sharey=True)
-    colors = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9"]
-    for (name, runs), color in zip(groups.items(), colors):
-        every = [curve(r) for r in runs if has_curve(r)]
-        for ax, key in zip(axes, ("steps", "train_time_s")):
+    """One row per recipe: evaluation cost (-return, log scale, better is up) against env steps
+    (left) and training time (right); each seed (thin), the mean over seeds (thick) and their
+    range (band) on the span all seeds cover; AdaptiveFTC's mean cost on those seeds' evaluation
+    episodes (dashed). Runs without periodic evaluations are left out, and runs without a
+    training-time column from the time axis."""
+    rows = {n: [r for r in runs if has_curve(r)] for n, runs in groups.items()}
+    rows = {n: runs for n, runs in rows.items() if runs}
+    if not rows:
+        raise ValueError("no run of any group has periodic evaluations to plot")
+    fig, axes = subplots(len(rows), 2, figsize=(11, 2.3 * len(rows) + 0.6), squeeze=False)
+    for (name, runs), ax_row in zip(rows.items(), axes):
+        every = [curve(r) for r in runs]
+        refs = [references[r] for r in runs if references.get(r) is not None]
+        for ax, key in zip(ax_row, ("steps", "train_time_s")):
             cs = [c for c in every if np.all(np.isfinite(c[key]))]
-            if not cs:
-                continue
             for c in cs:
-                ax.plot(c[key], -c["score"], "-", lw=0.6, alpha=0.5, color=color)
-            lo, hi = max(c[key][0] for c in cs), min(c[key][-1] for c in cs)
+                ax.plot(c[key], -c["score"], "-", lw=0.7, alpha=0.6, color="#0072B2")
+            lo, hi = (max(c[key][0] for c in cs), min(c[key][-1] for c in cs)) if cs else (0, 0)
             if hi > lo:
                 grid = np.linspace(lo, hi, 80)
                 ys = -np.array([np.interp(grid, c[key], c["score"]) for c in cs])
-                ax.plot(grid, ys.mean(0), "-", lw=2, color=color, label=f"{name} (mean of {len(cs)} seeds)")
-                ax.fill_between(grid, ys.min(0), ys.max(0), color=color, alpha=0.15, lw=0)
-    ref = -float(np.mean([v for v in references.values() if v is not None]))
-    for ax, xl in zip(axes, ("environment steps", "training time [s] (evaluations not counted)")):
-        ax.axhline(ref, ls="--", color="k", lw=1, label=f"AdaptiveFTC on the same episodes ({ref:.0f})")
-        ax.set_xlabel(xl)
-        ax.set_yscale("log")
-        ax.grid(color="0.9", lw=0.6)
-    axes[0].invert_yaxis()
-    axes[0].set_ylabel("evaluation cost = -return (paper; log, better is up)")
-    axes[1].legend(fontsize=7.5, loc="lower right")
-    fig.suptitle("Learning curves over training seeds (band: range of the seeds)", fontsize=10)
+                ax.plot(
+                    grid,
+                    ys.mean(0),
+                    "-",
+                    lw=2,
+                    color="#0072B2",
+                    label=f"mean of {len(cs)} seed{'s' if len(cs) > 1 else ''}",
+                )
+                ax.fill_between(grid, ys.min(0), ys.max(0), color="#0072B2", alpha=0.15, lw=0)
+            if refs:
+                ax.axhline(-np.mean(refs), ls="--", color="k", lw=1, label="AdaptiveFTC, same episodes")
+            if not cs:
+                ax.text(0.5, 0.5, "no training-time column", ha="center", va="center", transform=ax.transAxes)
+            ax.set_yscale("log")
+            ax.invert_yaxis()
+            ax.grid(color="0.9", lw=0.6)
+        ax_row[0].set_ylabel(f"{name}\n-return", fontsize=8)
+        ax_row[1].legend(fontsize=7, loc="lower right")
+    axes[-1][0].set_xlabel("environment steps")
+    axes[-1][1].set_xlabel("training time [s] (evaluations not counted)")
+    fig.suptitle(
+        "Learning curves over training seeds: evaluation cost (log, better is up; band: range of the seeds)",
+        fontsize=10,
+    )
     fig.tight_layout()
-    save_figure(fig, Path(path), dpi=100)
+    save_figure(fig, Path(path), dpi=90)
     return Path(path)
 
 
@@ -332,12 +368,13 @@ def run_row(run: str) -> dict:
     """A run's line of seeds.json without its selection return."""
     cfg = ser.read_config(run)
     if "base" in cfg:  # a sign agent: one evaluation at the end
-        return {"run": run, "seed": cfg.get("training_seed", cfg["seed"]), "wall_budget_s": "base + estimator",
-                **sign_agent_row(run)}  # fmt: skip
-    try:
-        ref = ftc_reference(run)
-    except ValueError:  # evaluations on episodes that changed from one to the next
-        ref = None
+        return {
+            "run": run,
+            "seed": training_seed(run),
+            "wall_budget_s": "base + estimator",
+            **sign_agent_row(run),
+        }
+    ref = ftc_reference(run) if cfg.get("eval_reseed") else None  # else: episodes changed between evaluations
     return {
         "run": run,
         "seed": cfg["seed"],
@@ -387,9 +424,10 @@ def main(argv=None) -> None:
             "selected": None if name in privileged else runs[int(np.argmax(sel))],
             "flattened": flattened(runs) if any(has_curve(r) for r in runs) else None,
         }
-    atomic_write(out / "seeds.json", json.dumps(report, indent=1) + "\n")
+    atomic_write(out / "seeds.json", json.dumps(report, indent=1, allow_nan=False) + "\n")
     atomic_write(out / "seeds.md", seeds_markdown(report))
-    plot_curves(groups, refs, out / "curves.png")
+    if any(has_curve(r) for runs in groups.values() for r in runs):
+        plot_curves(groups, refs, out / "curves.png")
     if a.suite_seeds:
         from riser_gym.scenarios import BENCHMARK_SUITE
 
@@ -407,6 +445,20 @@ def main(argv=None) -> None:
 
 def _num(v, fmt=".0f", none="n/a") -> str:
     return none if v is None or not np.isfinite(v) else format(v, fmt)
+
+
+def _flat_text(f: dict | None) -> str:
+    if f is None:
+        return "no learning curve"
+    if f["final_level"] is None:
+        return f"too few evaluations on the steps all seeds cover (to {f['steps_covered']:.3g})"
+    if f["steps"] is None:
+        text = "not flattened"
+    else:
+        text = f"flat from {f['steps']:.3g} steps"
+        if f["train_time_s"] is not None:
+            text += f" ({f['train_time_s']:.0f} s of training)"
+    return text + f" (final level {f['final_level']:.0f}, curves to {f['steps_covered']:.3g} steps)"
 
 
 def seeds_markdown(report: dict) -> str:
@@ -427,33 +479,19 @@ def seeds_markdown(report: dict) -> str:
             if r["reached"] is None:
                 ttr = "n/a (evaluations not on fixed episodes)"
             elif r["reached"]:
-                ttr = f"{r['time_s']:.0f}"
+                ttr = f"{r['time_s']:.0f}" + (" (wall)" if r.get("train_time_s") is None else "")
             else:
                 ttr = f"not reached (best {r['best']:.0f} at {_num(r['best_time_s'])} s)"
-            t = _num(r["train_time_s"]) if r.get("train_time_s") else f"{_num(r.get('wall_time_s'))} (wall)"
+            t = (
+                _num(r["train_time_s"])
+                if r.get("train_time_s") is not None
+                else f"{_num(r.get('wall_time_s'))} (wall)"
+            )
             lines.append(
                 f"| {name} | {r['seed']} | {r['wall_budget_s']} | {r['timesteps']:.3g} | {t} | "
                 f"{r['final']:.0f} | {r['best']:.0f} | {_num(r['reference'])} | {ttr} | {sel} |"
             )
-    flat = [
-        f"* {name}: "
-        + (
-            "no learning curve"
-            if g["flattened"] is None
-            else (
-                f"flat from {g['flattened']['steps']:.3g} steps"
-                + (
-                    f" ({g['flattened']['train_time_s']:.0f} s of training)"
-                    if g["flattened"]["train_time_s"] is not None
-                    else ""
-                )
-                if g["flattened"]["steps"] is not None
-                else "not flattened"
-            )
-            + f" (final level {g['flattened']['final_level']:.0f}, curves to {g['flattened']['steps_covered']:.3g} steps)"
-        )
-        for name, g in report.items()
-    ]
+    flat = [f"* {name}: {_flat_text(g['flattened'])}" for name, g in report.items()]
     return (
         head
         + "\n".join(lines)

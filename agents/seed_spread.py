@@ -20,30 +20,34 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import serialization as ser
+from agents.multiseed import training_seed
 from riser_gym.files import atomic_write
 
 SEED_FOLDER = re.compile(r"(?:^|.*/)(?P<name>[a-z0-9_]+)_seed(?P<seed>\d+)/?$")
 SETTINGS = ("scenarios", "seeds", "episode_seconds")  # what the two runs must share
-
-
-def training_seed(folder: str | Path) -> int:
-    """The training seed of an agent folder (a sign agent's is its base's: ``training_seed``)."""
-    cfg = ser.read_config(folder)
-    return int(cfg.get("training_seed", cfg.get("seed", 0)))
+SAME = ("rms_f", "rms_g", "return", "terminated")  # a baseline's episode in both runs: equal
 
 
 def recipe_of(controller: str) -> tuple[str, int] | None:
     """``(recipe, training seed)`` of a benchmark controller: a seed folder
-    ``.../<name>_seed<S>``, or a shipped agent (its folder's training seed); None for a baseline."""
-    from agents.trained import SHIPPED, model_dir
+    ``.../<name>_seed<S>``, or a shipped agent (its folder's training seed); None for a baseline
+    (a name of :data:`baselines.controllers.CONTROLLERS`). Anything else is refused."""
+    from agents.trained import SHIPPED, _baselines, model_dir
 
     m = SEED_FOLDER.match(controller)
     if m:
         return m["name"], int(m["seed"])
     if controller in SHIPPED:
         return controller, training_seed(model_dir(controller))
-    return None
+    if controller in _baselines():
+        return None
+    raise ValueError(
+        f"controller {controller!r} is neither a baseline, a shipped agent nor a seed folder .../<name>_seed<S>"
+    )
+
+
+def _same(a, b) -> bool:
+    return a == b or (isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b))
 
 
 def load_run(folder: str | Path) -> tuple[dict, list[dict]]:
@@ -60,13 +64,14 @@ def load_run(folder: str | Path) -> tuple[dict, list[dict]]:
 def join(main: str | Path, seeds: str | Path) -> tuple[list[dict], dict, list[str]]:
     """Rows of both runs with each learned controller renamed ``<recipe>#<seed>``, the recipes'
     run names ``{recipe: [<recipe>#<seed>, ...]}`` (the selected seed first) and the baselines.
-    Refused unless both runs share scenarios, seeds and episode length, a baseline both hold
-    gives the same returns in both, and no training seed is in both."""
+    Refused unless both runs share scenarios, seeds and episode length, both hold ``zero`` and
+    every baseline episode both hold has the same RMS, return and termination, no training seed
+    is in both, and every recipe has its shipped agent (by name) in ``main``."""
     (m1, r1), (m2, r2) = load_run(main), load_run(seeds)
     for k in SETTINGS:
         if m1[k] != m2[k]:
             raise ValueError(f"{k}: {m1[k]!r} in {main} but {m2[k]!r} in {seeds}; both runs need the same")
-    groups, baselines, rows, owner = {}, [], [], {}
+    groups, baselines, rows, owner, shipped = {}, [], [], {}, set()
     for source, rs in ((main, r1), (seeds, r2)):
         names = {}
         for c in dict.fromkeys(r["controller"] for r in rs):
@@ -78,16 +83,32 @@ def join(main: str | Path, seeds: str | Path) -> tuple[list[dict], dict, list[st
                 continue
             run = f"{rec[0]}#{rec[1]}"
             if run in owner:
-                raise ValueError(f"{run} is in both {owner[run]} ({c}) and {source}")
+                raise ValueError(f"{run} is in both {owner[run]} and {source} ({c})")
             owner[run] = f"{source} ({c})"
+            if source == main and not SEED_FOLDER.match(c):
+                shipped.add(rec[0])
             groups.setdefault(rec[0], []).append(run)
             names[c] = run
         rows += [{**r, "controller": names[r["controller"]]} for r in rs if names[r["controller"]]]
+    missing = [g for g in groups if g not in shipped]
+    if missing:
+        raise ValueError(
+            f"{missing}: no shipped agent of that name in {main} (the selected seed, listed first)"
+        )
     first = {(r["controller"], r["scenario"], r["seed"]): r for r in r1}
-    for r in r2:  # a baseline in both runs: the same episodes give the same numbers
-        k = (r["controller"], r["scenario"], r["seed"])
-        if k[0] in baselines and k in first and first[k]["return"] != r["return"]:
-            raise ValueError(f"{k}: return {first[k]['return']!r} in {main} but {r['return']!r} in {seeds}")
+    both = [r for r in r2 if (r["controller"], r["scenario"], r["seed"]) in first]
+    if not any(r["controller"] == "zero" for r in both):
+        raise ValueError(
+            "both runs need the zero controller's episodes (the check that they are the same episodes)"
+        )
+    for r in both:  # a baseline in both runs: the same episodes give the same numbers
+        a = first[r["controller"], r["scenario"], r["seed"]]
+        bad = [k for k in SAME if not _same(a[k], r[k])]
+        if bad:
+            raise ValueError(
+                f"{r['controller']} on {r['scenario']} seed {r['seed']}: {bad[0]} {a[bad[0]]!r} in {main} but "
+                f"{r[bad[0]]!r} in {seeds}; the runs are not on the same episodes"
+            )
     return rows, groups, baselines
 
 

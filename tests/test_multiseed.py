@@ -31,8 +31,22 @@ def test_a_curve_still_rising_or_flat_only_at_its_end_is_not_flattened(tmp_path)
     steps = np.arange(1, 11) * 1000
     rising = _run(tmp_path / "r", steps, np.linspace(-9000, -2000, 10))
     assert flattened([rising])["steps"] is None
-    late = _run(tmp_path / "l", steps, [-9000] * 8 + [-2000, -2000])  # flat over the last 20 % only
-    assert flattened([late])["steps"] is None
+    late = _run(tmp_path / "l", steps, [-9000] * 7 + [-2000] * 3)  # flat from 8000: after the 7750 cut
+    f = flattened([late])
+    assert f["final_level"] == pytest.approx(-2000) and f["steps"] is None
+    edge = _run(tmp_path / "e", steps, [-9000] * 6 + [-2000] * 4)  # flat from 7000: inside the last 25 %
+    assert flattened([edge])["steps"] == 7000
+    nan = _run(tmp_path / "n", steps, [-2000] * 5 + [np.nan] + [-2000] * 4)  # a NaN point is off the band
+    assert flattened([nan])["steps"] == 7000
+
+
+def test_only_the_steps_every_run_covers_count(tmp_path):
+    a = _run(tmp_path / "a", np.arange(1, 11) * 1000, [-9000] * 4 + [-2000] * 6)
+    b = _run(tmp_path / "b", np.arange(5, 11) * 1000, [-2000] * 6)  # starts at 5000
+    f = flattened([a, b])
+    assert f["steps"] == 5000 and f["steps_covered"] == 10000
+    short = _run(tmp_path / "s", [9000, 10000], [-2000, -2000])
+    assert flattened([a, short])["final_level"] is None  # 2 common points: too few
 
 
 def test_runs_without_a_time_column_give_steps_only(tmp_path):
