@@ -82,6 +82,26 @@ def algo_of(algo: str | None, hp: dict) -> str:
     return algo or "ppo"
 
 
+def check_hyperparams(algo: str, hp_raw: dict, path) -> None:
+    """Refuse a YAML key that ``algo``'s constructor does not take (a SAC YAML run as PPO, a typo)."""
+    import inspect
+
+    accepted = set(inspect.signature(algo_class(algo).__init__).parameters)
+    zoo = {"n_envs", "n_timesteps", "policy", "normalize", "frame_stack"}
+    bad = sorted(k for k in hp_raw if k not in accepted | zoo | set(RUN_KEYS))
+    if bad:
+        others = [
+            a
+            for a in ALGOS
+            if a != algo and all(k in inspect.signature(algo_class(a).__init__).parameters for k in bad)
+        ]
+        hint = f"; it looks like a {others[0]} YAML: pass --algo {others[0]}" if others else ""
+        raise ValueError(
+            f"{path}: {bad} are not {algo} hyperparameters; allowed: {sorted(accepted - {'self', 'policy', 'env'})} "
+            f"and {sorted(zoo | set(RUN_KEYS))}{hint}"
+        )
+
+
 def load_hyperparams(algo: str, path: str | Path | None = None) -> dict:
     """The rl-zoo3 hyperparameters of ``algo`` for RiserVessel-v0."""
     path = Path(path) if path else CONFIG_DIR / f"{algo}.yml"
@@ -443,9 +463,12 @@ def train(
             raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")
         hp_raw = load_hyperparams(algo or "ppo", config)
         algo = algo_of(algo, hp_raw)
-        prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
+        check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
+        if budget_s is not None and not (np.isfinite(float(budget_s)) and float(budget_s) > 0):
+            raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
+        prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         if energy_shaping is None:

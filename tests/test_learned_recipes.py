@@ -7,6 +7,7 @@ learning.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 
 import numpy as np
@@ -120,3 +121,19 @@ def test_teacher_student_recipe(tmp_path):
         distill(student, tmp_path / "s2", budget_s=0.01)
     with pytest.raises(ValueError, match="student setting history=0; allowed: a number > 0"):
         distill(teacher, tmp_path / "s3", history=0)
+
+
+def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):
+    from agents.train import algo_of, check_hyperparams, load_hyperparams
+
+    for name, algo in [("ppo", "ppo"), ("ppo_300s", "ppo"), ("sac", "sac"), ("sac_300s", "sac"),
+                       ("ppo_teacher", "ppo"), ("ppo_lstm", None)]:  # fmt: skip
+        if algo is None and importlib.util.find_spec("sb3_contrib") is None:
+            continue
+        path = CONFIG_DIR / f"{name}.yml"
+        hp = load_hyperparams(algo or "ppo", path)
+        check_hyperparams(algo_of(algo, hp), hp, path)
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match=r"\['buffer_size'.* are not ppo hyperparameters.*pass --algo sac"):
+        train(config=str(CONFIG_DIR / "sac_300s.yml"), out=out, progress=False)
+    assert not out.exists()
