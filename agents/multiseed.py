@@ -339,7 +339,10 @@ def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
 def _budget(cfg: dict) -> str:
     """A run's budget: wall seconds (a student's as teacher's + its own), else env steps."""
     if cfg.get("recipe") == "teacher_student":
-        t = ser.read_config(cfg["teacher"]).get("wall_budget_s")
+        try:
+            t = ser.read_config(cfg["teacher"]).get("wall_budget_s")
+        except FileNotFoundError:  # the teacher run is not here (a shipped student): its training time
+            t = cfg["teacher_train_time_s"]
         return f"{t:g} s + {cfg['student']['budget_s']:g} s"
     if cfg.get("wall_budget_s"):
         return f"{cfg['wall_budget_s']:g} s"

@@ -2,9 +2,10 @@
 
 The main benchmark (``docs/benchmark/``) runs each shipped agent ``agents/models/<name>``: the
 seed of its recipe chosen by the selection rule of ``docs/learned-baselines.md``. A second
-benchmark run with the same scenarios, seeds and episode length (``docs/benchmark_seeds/``) runs
+benchmark run with the same scenarios and episode length (``docs/benchmark_seeds/``) runs
 the other training seeds, shipped as ``agents/models/<name>_seed<S>``. This module joins the two
-runs. Per recipe and scenario it gives the transverse RMS of each training seed. It also gives
+runs (on the evaluation seeds the second run has, the first n of the main run's). Per recipe and
+scenario it gives the transverse RMS of each training seed. It also gives
 rliable's IQM and optimality gap over runs = (training seed, evaluation seed) pairs (the spread
 over both), next to those of the selected seed over evaluation seeds alone.
 
@@ -22,9 +23,10 @@ import numpy as np
 
 from agents.multiseed import training_seed
 from riser_gym.files import atomic_write
+from riser_gym.scenarios import suite_seeds
 
 SEED_FOLDER = re.compile(r"(?:^|.*/)(?P<name>[a-z0-9_]+)_seed(?P<seed>\d+)/?$")
-SETTINGS = ("scenarios", "seeds", "episode_seconds")  # what the two runs must share
+SETTINGS = ("scenarios", "episode_seconds")  # what the two runs must share (and seeds: a prefix)
 SAME = ("rms_f", "rms_g", "return", "terminated")  # a baseline's episode in both runs: equal
 
 
@@ -64,13 +66,19 @@ def load_run(folder: str | Path) -> tuple[dict, list[dict]]:
 def join(main: str | Path, seeds: str | Path) -> tuple[list[dict], dict, list[str]]:
     """Rows of both runs with each learned controller renamed ``<recipe>#<seed>``, the recipes'
     run names ``{recipe: [<recipe>#<seed>, ...]}`` (the selected seed first) and the baselines.
-    Refused unless both runs share scenarios, seeds and episode length, both hold ``zero`` and
+    ``main``'s rows are kept on the seeds ``seeds`` ran (the first n of each scenario's, n <=
+    ``main``'s). Refused unless both runs share scenarios and episode length, both hold ``zero`` and
     every baseline episode both hold has the same RMS, return and termination, no training seed
     is in both, and every recipe has its shipped agent (by name) in ``main``."""
     (m1, r1), (m2, r2) = load_run(main), load_run(seeds)
     for k in SETTINGS:
         if m1[k] != m2[k]:
             raise ValueError(f"{k}: {m1[k]!r} in {main} but {m2[k]!r} in {seeds}; both runs need the same")
+    if m2["seeds"] > m1["seeds"]:
+        raise ValueError(
+            f"seeds: {m2['seeds']} in {seeds} but {m1['seeds']} in {main}; allowed: at most {m1['seeds']}"
+        )
+    r1 = [r for r in r1 if r["seed"] in suite_seeds(r["scenario"], m2["seeds"])]  # the episodes both ran
     groups, baselines, rows, owner, shipped = {}, [], [], {}, set()
     for source, rs in ((main, r1), (seeds, r2)):
         names = {}

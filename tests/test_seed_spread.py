@@ -64,6 +64,9 @@ def test_join_refuses_runs_on_other_episodes_or_a_seed_twice(two_runs, tmp_path)
     _copy_run(two_runs / "seeds", tmp_path / "short", lambda d: d["meta"].update(episode_seconds=20.0))
     with pytest.raises(ValueError, match="episode_seconds: 30.0 in .* but 20.0"):
         join(two_runs / "main", tmp_path / "short")
+    _copy_run(two_runs / "seeds", tmp_path / "more", lambda d: d["meta"].update(seeds=2))
+    with pytest.raises(ValueError, match="seeds: 2 in .* but 1 in .*; allowed: at most 1"):
+        join(two_runs / "main", tmp_path / "more")
     with pytest.raises(ValueError, match="holds no results.json"):
         join(two_runs / "main", tmp_path)
 
