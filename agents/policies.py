@@ -63,10 +63,13 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     folder = model_dir(name_or_path)
     config = ser.read_config(folder)
     if "base" in config:
+        base = config["base"]
+        if is_path(base) and (folder / base).is_dir():  # a folder beside the lift's own
+            base = os.path.normpath(folder / base)
         raise ValueError(
-            f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {config['base']!r} (a policy "
+            f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {base!r} (a policy "
             f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
-            f"load_sb3({config['base']!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift"
+            f"load_sb3({base!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift"
         )
     if ser.is_legacy(folder):
         raise ser.legacy_error(folder)

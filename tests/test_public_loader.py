@@ -3,6 +3,7 @@ its VecEnv, actions equal to agents.load's), the README snippet, the model cards
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -84,8 +85,12 @@ def test_load_sb3_is_a_real_sb3_model_with_the_same_actions(name):
 def test_load_sb3_refuses_a_sign_adaptive_agent_with_a_hint():
     import agents
 
-    with pytest.raises(ValueError, match="load_sb3\\('ppo_known'\\)"):
+    with pytest.raises(ValueError, match="load_sb3\\('[^']*ppo_known_seed0'\\)") as e:
         agents.load_sb3("ppo_sign")
+    hint = re.search(r"load_sb3\('([^']*)'\)", str(e.value))[1]
+    model, venv = agents.load_sb3(hint)  # the hint names the lift's base as a loadable path
+    assert type(model).__name__ == "PPO"
+    venv.close()
 
 
 def test_import_agents_loads_no_torch():
