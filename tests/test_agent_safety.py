@@ -59,13 +59,14 @@ def test_shipped_name_is_the_shipped_model_whatever_the_cwd_holds(tmp_path, monk
     from agents.policies import MODELS_DIR, is_agent, load_agent
 
     marker = tmp_path / "MARKER"
-    for name in ("ppo", "ppo_known", "zero"):
+    for name in ("ppo", "ppo_known", "zero", "ppo_known_seed0"):
         _plant(tmp_path / name, marker)
-    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cwd").mkdir()
+    monkeypatch.chdir(tmp_path / "cwd")  # ../ppo_known_seed0 from here is a planted folder too
     agent = load_agent("ppo")
     assert agent.run == MODELS_DIR / "ppo"
-    sign = load_agent("ppo_sign")  # its base is the shipped ppo_known, not ./ppo_known
-    assert sign.base.run == MODELS_DIR / "ppo_known"
+    sign = load_agent("ppo_sign")  # its base is the folder beside it, not one the cwd reaches
+    assert sign.base.run.resolve() == (MODELS_DIR / "ppo_known_seed0").resolve()
     assert not is_agent("zero") and is_agent("ppo") and is_agent("./ppo")
     a, _ = agent.predict(np.zeros(15, np.float32))
     assert a.shape == (3,)

@@ -37,7 +37,7 @@ def test_load_gives_predict_reset_and_the_training_env(name):
     assert callable(policy.predict) and callable(policy.reset)
     env = policy.make_env(episode_seconds=1.2, scenario="sign_flip")
     cfg = json.loads((MODELS_DIR / name / "config.json").read_text())
-    base = cfg if "env_kwargs" in cfg else json.loads((MODELS_DIR / cfg["base"] / "config.json").read_text())
+    base = cfg if "env_kwargs" in cfg else policy.base.config  # a sign agent: its base's
     assert env.unwrapped.config.task.include_action is bool(base["env_kwargs"]["include_action"])
     assert env.unwrapped.config.max_episode_steps == 20  # the override: 1.2 s
     obs, _ = env.reset(seed=0)

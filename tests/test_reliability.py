@@ -162,6 +162,7 @@ def test_runaway_state_is_a_divergence_in_bounded_time():
         max_displacement=1e6,
     )
     venv.reset(seed=0)
+    venv.step(np.zeros((4, 3)))  # the first step compiles the kernel: not what is bounded here
     worst, flagged = 0.0, False
     for _ in range(3000):
         t0 = time.perf_counter()
