@@ -9,7 +9,7 @@ import os
 from pathlib import Path
 
 from agents import serialization as ser
-from agents.sign_adaptive import SignAdaptiveAgent
+from agents.sign_adaptive import SignAdaptiveAgent, resolve_ref
 from agents.trained import (  # noqa: F401  (re-exported: the names callers use)
     MODELS_DIR,
     SHIPPED,
@@ -63,9 +63,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     folder = model_dir(name_or_path)
     config = ser.read_config(folder)
     if "base" in config:
-        base = config["base"]
-        if is_path(base) and (folder / base).is_dir():  # a folder beside the lift's own
-            base = os.path.normpath(folder / base)
+        base = resolve_ref(folder, config["base"])
         raise ValueError(
             f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {base!r} (a policy "
             f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "

@@ -28,6 +28,7 @@ applied to the sign of the control gain.
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -81,6 +82,15 @@ def transitions(prev_obs: np.ndarray, obs: np.ndarray) -> np.ndarray:
     )
 
 
+def resolve_ref(folder: str | Path, ref: str) -> str:
+    """A sign agent's ``base``/``estimator`` entry: a shipped name, or a path; a relative path names
+    a folder beside ``folder`` (``../ppo_known_seed1``) if there is one, else is taken from the
+    working directory (a run trained with ``--base runs/...``)."""
+    if is_path(ref) and not Path(ref).expanduser().is_absolute() and (Path(folder) / ref).is_dir():
+        return os.path.normpath(Path(folder) / ref)
+    return ref
+
+
 class SignAdaptiveAgent(BatchedPolicy):
     """The lifted known-direction policy driven by the learned sign estimate (``predict``/``reset``).
 
@@ -93,9 +103,13 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.run = model_dir(run)
         self.config = json.loads((self.run / "config.json").read_text())
         self.window = int(self.config["window"])
-        self.base = TrainedAgent(self._ref(self.config["base"]), trust_pickle=trust_pickle)
+        self.base = TrainedAgent(resolve_ref(self.run, self.config["base"]), trust_pickle=trust_pickle)
         self.estimator = make_estimator(int(self.config["hidden"]))
-        source = model_dir(self._ref(self.config["estimator"])) if "estimator" in self.config else self.run
+        source = (
+            model_dir(resolve_ref(self.run, self.config["estimator"]))
+            if "estimator" in self.config
+            else self.run
+        )
         self.estimator.load_state_dict(
             torch.load(source / "estimator.pt", map_location="cpu", weights_only=True)
         )
@@ -106,14 +120,6 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.sign_override = None
         self.mirror = bool(self.config.get("mirror_fg", False))
         self.reset()
-
-    def _ref(self, ref: str) -> str:
-        """A ``base``/``estimator`` entry: a shipped name, or a path; a relative path names a folder
-        beside this one (``../ppo_known_seed1``) if there is one, else is taken from the working
-        directory (a run trained with ``--base runs/...``)."""
-        if is_path(ref) and not Path(ref).expanduser().is_absolute() and (self.run / ref).is_dir():
-            return str(self.run / ref)
-        return ref
 
     obs_dtype = np.float32
 

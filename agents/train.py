@@ -82,6 +82,16 @@ def algo_of(algo: str | None, hp: dict) -> str:
     return algo or "ppo"
 
 
+def _checked_budget(budget_s) -> float | None:
+    """``budget_s`` as seconds (None: no wall budget); refused unless finite and > 0."""
+    if budget_s is None:
+        return None
+    budget_s = float(budget_s)
+    if not (np.isfinite(budget_s) and budget_s > 0):
+        raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
+    return budget_s
+
+
 def check_hyperparams(algo: str, hp_raw: dict, path) -> None:
     """Refuse a YAML key that ``algo``'s constructor does not take (a SAC YAML run as PPO, a typo)."""
     import inspect
@@ -466,8 +476,7 @@ def train(
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
-        if budget_s is not None and not (np.isfinite(float(budget_s)) and float(budget_s) > 0):
-            raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
+        budget_s = _checked_budget(budget_s)  # before --force deletes anything
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
@@ -480,10 +489,7 @@ def train(
         }
         settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in settings.items()}
         settings["eval_reseed"] = EVAL_RESEED
-    if budget_s is not None:
-        budget_s = float(budget_s)
-        if not (np.isfinite(budget_s) and budget_s > 0):
-            raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
+    budget_s = _checked_budget(budget_s)
     t_prev_train = float(prev.get("train_time_s", prev.get("wall_time_s", 0.0)))
     if budget_s is not None and t_prev_train >= budget_s:
         raise ValueError(
