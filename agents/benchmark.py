@@ -38,11 +38,8 @@ import io
 import json
 import os
 import shlex
-import signal
-import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from contextlib import contextmanager
+from contextlib import closing
 from dataclasses import fields
 from pathlib import Path
 from urllib.parse import quote
@@ -54,6 +51,7 @@ from agents.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
 from agents.labels import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
 from agents.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
+from riser_gym.pool import imap_unordered, sigint_ignored
 from riser_gym.scenarios import BENCHMARK_SUITE, RANDOMIZED, RANDOMIZED_SEED0, is_randomized, suite_seeds  # noqa: F401
 
 # the suite lives with the scenarios (riser_gym.scenarios); these names are kept for the callers
@@ -100,46 +98,7 @@ class BenchmarkInterrupted(KeyboardInterrupt):
         )
 
 
-# ---- pool workers -------------------------------------------------------------------------------
-
-
-def _exit_with_parent(ppid: int, period: float = 0.5) -> None:
-    while os.getppid() == ppid:
-        time.sleep(period)
-    os._exit(1)
-
-
-def _init_worker() -> None:
-    """Pool initializer: ignore SIGINT (the parent handles Ctrl-C) and exit once the parent is gone."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked by the parent while forking
-    threading.Thread(
-        target=_exit_with_parent, args=(os.getppid(),), daemon=True, name="exit-with-parent"
-    ).start()
-
-
-@contextmanager
-def _sigint_ignored():
-    """Ignore SIGINT in the block (main thread only), so a second Ctrl-C cannot cut a cleanup short."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    prev = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, prev)
-
-
-def _stop_pool(ex: ProcessPoolExecutor) -> None:
-    """Cancel the pending jobs and terminate the workers (after Ctrl-C or an error)."""
-    with _sigint_ignored():
-        procs = list((getattr(ex, "_processes", None) or {}).values())
-        ex.shutdown(wait=False, cancel_futures=True)
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.join(5)
+# ---- running the jobs ---------------------------------------------------------------------------
 
 
 def _run_jobs(
@@ -161,25 +120,9 @@ def _run_jobs(
         for job in jobs:
             yield (job, *run_job(job, policy=(policies or {}).get(job.controller)))
         return
-    ex = ProcessPoolExecutor(workers, initializer=_init_worker)
-    ok = False
-    try:
-        # SIGINT blocked while the workers fork: none gets it before its initializer ignores it
-        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-        try:
-            pending = {ex.submit(run_job, job): job for job in jobs}
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield (pending.pop(fut), *fut.result())
-        ok = True
-    finally:
-        if ok:
-            ex.shutdown()
-        else:
-            _stop_pool(ex)
+    with closing(imap_unordered(run_job, jobs, workers)) as results:
+        for i, result in results:
+            yield (jobs[i], *result)
 
 
 # ---- files of a run -----------------------------------------------------------------------------
@@ -525,7 +468,7 @@ def benchmark(
         bar.close()
         return _write_results(out, header_line, [done[_key(j)] for j in jobs], s, time.time() - t0)
     except KeyboardInterrupt:
-        with _sigint_ignored():
+        with sigint_ignored():
             runs.close()
             bar.close()
             kept = sum(k in keys for k in read_episodes(csv_path)[1])  # the file, not `done`: the

@@ -23,9 +23,10 @@ import os
 import signal
 import sys
 import tempfile
-import threading
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
+
+from riser_gym.pool import sigint_deferred
 
 RAY_HINT = 'pip install -e ".[ray]"'
 
@@ -44,32 +45,6 @@ def temp_dir() -> Path:
     Ray's socket paths must stay under 107 characters)."""
     uid = os.getuid() if hasattr(os, "getuid") else "user"
     return Path(tempfile.gettempdir()) / f"riser-gym-ray-{uid}"
-
-
-@contextmanager
-def _sigint_deferred(block: bool = False):
-    """Hold a Ctrl-C back while Ray starts or stops (main thread only): a SIGINT in the block is
-    recorded and raised as KeyboardInterrupt at its end, so it never cuts ``ray.init`` or
-    ``ray.shutdown`` short (Python runs the handler in the main thread whichever thread the
-    signal reaches). ``block``: SIGINT is also blocked in the block, and so in the processes Ray
-    starts there (they inherit the mask): a Ctrl-C in the terminal stops the driver only, and no
-    Ray process prints a traceback."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    got = []
-    prev = signal.signal(signal.SIGINT, lambda *_: got.append(True))
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if block else None
-    try:
-        yield
-    finally:
-        if mask is not None:
-            signal.pthread_sigmask(
-                signal.SIG_SETMASK, mask
-            )  # a pending SIGINT is delivered (and recorded) here
-        signal.signal(signal.SIGINT, prev)
-    if got and prev not in (signal.SIG_IGN, None):
-        raise KeyboardInterrupt
 
 
 @contextmanager
@@ -121,7 +96,7 @@ def ray_session(workers: int | None = None, address: str | None = None):
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     groups: list = []  # the process groups of the local Ray's processes
     try:
-        with _sigint_deferred(block=True), nullcontext() if address else _own_session(groups):
+        with sigint_deferred(block=True), nullcontext() if address else _own_session(groups):
             try:
                 ray.init(**kw)
             except (ConnectionError, RuntimeError) as e:
@@ -131,7 +106,7 @@ def ray_session(workers: int | None = None, address: str | None = None):
                 ) from None
         yield ray
     finally:  # also after a Ctrl-C held back during ray.init
-        with _sigint_deferred():
+        with sigint_deferred():
             if ray.is_initialized():
                 ray.shutdown()
             _kill_groups(groups)
@@ -188,7 +163,7 @@ def run_jobs_ray(jobs, workers: int, address: str | None = None):
             ok = True
         finally:
             if not ok:
-                with _sigint_deferred():
+                with sigint_deferred():
                     for ref in pending:
                         try:
                             ray.cancel(ref, force=True)

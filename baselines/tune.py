@@ -19,7 +19,6 @@ import argparse
 import itertools
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import gymnasium as gym
 import numpy as np
@@ -27,6 +26,7 @@ import numpy as np
 import riser_gym  # noqa: F401
 from baselines.controllers import AdaptiveFTC, FTCGains, PlantInfo, ZeroControl
 from riser_gym.metrics import episode_metrics, rollout
+from riser_gym.pool import imap_unordered
 
 # Earlier passes (3 seeds): k1 in 1e6..1e7, k2 in 1e4..1e5, beta up to 4.9e-3, gamma 1e-6..1e-5,
 # k_cap 8 or 12 put the best f/g gains at the k1 = 1e7 edge, beta = 4.9e-4, k_cap = 12 mattering
@@ -82,6 +82,14 @@ def _episode(args):
     return episode_metrics(rollout(pol, env, seed=seed))
 
 
+def _run(jobs: list, workers: int) -> list:
+    """``_episode`` of every job, in the jobs' order, on ``workers`` processes (Ctrl-C stops them)."""
+    out = [None] * len(jobs)
+    for i, m in imap_unordered(_episode, jobs, workers):
+        out[i] = m
+    return out
+
+
 def score(ms, zeros, keys=("rms_f", "rms_g")) -> float:
     vals = []
     for m, z in zip(ms, zeros):
@@ -101,10 +109,8 @@ def main(argv=None):
     grid = QUICK_GRID if args.quick else GRID
     combos = [dict(zip(grid, v)) for v in itertools.product(*grid.values())]
     t0 = time.time()
-    with ProcessPoolExecutor(args.workers) as ex:
-        zeros = list(ex.map(_episode, [("zero", None, case) for case in CASES]))
-        jobs = [("ftc", c, case) for c in combos for case in CASES]
-        res = list(ex.map(_episode, jobs, chunksize=4))
+    zeros = _run([("zero", None, case) for case in CASES], args.workers)
+    res = _run([("ftc", c, case) for c in combos for case in CASES], args.workers)
     rows = []
     n = len(CASES)
     for i, c in enumerate(combos):

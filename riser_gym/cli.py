@@ -290,9 +290,13 @@ def cmd_convert_run(a):
 
 
 def cmd_tune(a):
-    from baselines.tune import main as tune_main
+    try:
+        from baselines.tune import main as tune_main
 
-    tune_main(["--out", a.out] + (["--quick"] if a.quick else []))
+        tune_main(["--out", a.out] + (["--quick"] if a.quick else []))
+    except KeyboardInterrupt:
+        print(f"riser-gym: tune interrupted; {a.out} not written", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 DESCRIPTION = """riser-gym: boundary vibration control of a 3-D marine riser (Gymnasium env RiserVessel-v0).

@@ -1,0 +1,102 @@
+"""riser_gym.pool: a Ctrl-C at any moment of a pool's wait stops it and the interpreter exits; a
+job's error reaches the caller; the SIGINT helpers pass a recorded Ctrl-C on."""
+
+import signal
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from riser_gym.pool import imap_unordered, sigint_deferred, sigint_recorded
+
+# Thousands of 2 ms jobs on 2 workers, so the parent spends its time in the pool's wait; SIGINT
+# at a drawn moment. Before the handler only recorded the signal, a KeyboardInterrupt raised in
+# concurrent.futures' wait left a future's lock held and the exit hung in about 1 run of 3.
+INTERRUPTED = textwrap.dedent(
+    """
+    import os, random, signal, sys, threading, time
+    from riser_gym.pool import imap_unordered
+    random.seed(int(sys.argv[1]))
+    got = []
+    try:
+        for i, r in imap_unordered(time.sleep, [0.002] * 20000, 2):
+            got.append(i)
+            if len(got) == 1:
+                delay = random.uniform(0.05, 0.5)
+                threading.Timer(delay, os.kill, (os.getpid(), signal.SIGINT)).start()
+    except KeyboardInterrupt:
+        print("interrupted after", len(got), flush=True)
+    """
+)
+
+
+@pytest.mark.parametrize("draw", range(12))
+def test_sigint_during_the_wait_stops_the_pool_and_the_process_exits(draw):
+    try:
+        r = subprocess.run(
+            [sys.executable, "-c", INTERRUPTED, str(draw)], capture_output=True, text=True, timeout=60
+        )
+    except subprocess.TimeoutExpired:
+        pytest.fail("the process did not exit within 60 s of its Ctrl-C")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("interrupted after "), r.stdout + r.stderr
+    assert 1 <= int(r.stdout.split()[-1]) < 20000
+    assert "Traceback" not in r.stderr
+
+
+def test_results_are_indexed_and_a_job_error_reaches_the_caller():
+    assert sorted(imap_unordered(abs, [-3, 1, -2], 2)) == [(0, 3), (1, 1), (2, 2)]
+    with pytest.raises(TypeError):
+        list(imap_unordered(abs, [1, "x", 2], 2))
+
+
+def test_a_recorded_sigint_is_passed_on_at_the_end_of_a_deferred_block():
+    seen = []
+    with pytest.raises(KeyboardInterrupt):
+        with sigint_deferred():
+            signal.raise_signal(signal.SIGINT)
+            seen.append("block ran to its end")
+    assert seen == ["block ran to its end"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_nothing_is_recorded_where_sigint_is_ignored():
+    prev = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with sigint_recorded() as got:
+            signal.raise_signal(signal.SIGINT)
+        assert not got
+        got.deliver()  # nothing to pass on
+    finally:
+        signal.signal(signal.SIGINT, prev)
+
+
+def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
+    """The terminal's Ctrl-C (SIGINT to the process group) while the tuning episodes run."""
+    import os
+    import time
+
+    out = tmp_path / "tune.json"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "riser_gym.cli", "tune", "--quick", "--out", str(out)],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        time.sleep(8)  # imports, the first episodes under way
+        os.killpg(p.pid, signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail("riser-gym tune did not exit within 30 s of its Ctrl-C")
+    finally:
+        try:
+            os.killpg(p.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    assert p.returncode == 130, err
+    assert err.strip() == f"riser-gym: tune interrupted; {out} not written", err
+    assert not out.exists()
