@@ -390,6 +390,15 @@ def run_row(run: str) -> dict:
     }
 
 
+def kept_groups(path: Path, groups: dict) -> dict:
+    """The groups of the report at ``path`` in its order, those named in ``groups`` emptied (to
+    be filled again in place); a group new to the report comes after them."""
+    if not path.is_file():
+        raise ValueError(f"--update: {path} does not exist; allowed: a folder with seeds.json")
+    old = json.loads(path.read_text())
+    return {n: ({"runs": []} if n in groups else g) for n, g in old.items()}
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--group", action="append", required=True, metavar="NAME=RUN,RUN,...")
@@ -399,11 +408,18 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--compare", default="zero,ftc,ppo_sign", help="controllers run beside them in the suite")
     ap.add_argument("--scenarios", default=None, help="comma-separated (default: the benchmark suite)")
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the groups of --out/seeds.json that no --group names (seeds.md and curves.png "
+        "are written from them all)",
+    )
     a = ap.parse_args(argv)
     try:
         groups = dict(_parse_group(g) for g in a.group)
         if a.suite_seeds < 0:
             raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
+        report = kept_groups(Path(a.out) / "seeds.json", groups) if a.update else {}
     except ValueError as e:
         ap.error(str(e))
     from agents.policies import limit_torch_threads
@@ -411,8 +427,7 @@ def main(argv=None) -> None:
     limit_torch_threads()
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = {}
-    refs = {}
+    refs = {row["run"]: row["reference"] for g in report.values() for row in g["runs"]}
     privileged = {n for n, runs in groups.items() if ser.read_config(runs[0]).get("privileged")}
     for name, runs in groups.items():
         # a teacher needs its privileged observation: no selection, no suite episodes
@@ -429,8 +444,9 @@ def main(argv=None) -> None:
         }
     atomic_write(out / "seeds.json", json.dumps(report, indent=1, allow_nan=False) + "\n")
     atomic_write(out / "seeds.md", seeds_markdown(report))
-    if any(has_curve(r) for runs in groups.values() for r in runs):
-        plot_curves(groups, refs, out / "curves.png")
+    every = {n: [row["run"] for row in g["runs"]] for n, g in report.items()}
+    if any(has_curve(r) for runs in every.values() for r in runs):
+        plot_curves(every, refs, out / "curves.png")
     if a.suite_seeds:
         from riser_gym.scenarios import BENCHMARK_SUITE
 

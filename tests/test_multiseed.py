@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from agents.multiseed import flattened, seeds_markdown, time_to_reference
+from agents.multiseed import flattened, kept_groups, seeds_markdown, time_to_reference
 
 
 def _run(path, steps, scores, times=True):
@@ -69,3 +69,13 @@ def test_time_to_reference_is_the_first_evaluation_at_or_above_it(tmp_path):
     t = time_to_reference(r, -3100)
     assert t["reached"] and t["steps"] == 3000 and t["time_s"] == pytest.approx(3.0)
     assert not time_to_reference(r, -1000)["reached"]
+
+
+def test_update_keeps_the_other_groups_in_their_order_and_refuses_a_missing_report(tmp_path):
+    old = {"a": {"runs": [{"run": "x"}]}, "b": {"runs": [{"run": "y"}]}, "c": {"runs": []}}
+    (tmp_path / "seeds.json").write_text(json.dumps(old))
+    kept = kept_groups(tmp_path / "seeds.json", {"b": ["z"]})
+    assert list(kept) == ["a", "b", "c"]
+    assert kept["a"] == old["a"] and kept["b"] == {"runs": []}
+    with pytest.raises(ValueError, match="seeds.json does not exist"):
+        kept_groups(tmp_path / "nothing" / "seeds.json", {"b": ["z"]})

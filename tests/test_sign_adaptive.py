@@ -96,12 +96,12 @@ def test_a_seed_folder_names_its_base_and_estimator_beside_it(tmp_path):
     copied tree of seed folders loads from any working directory."""
     import shutil
 
-    from agents.sign_adaptive import SignAdaptiveAgent
-    from agents.trained import MODELS_DIR
+    from agents.sign_adaptive import SignAdaptiveAgent, resolve_ref
+    from agents.trained import MODELS_DIR, model_dir
 
-    shutil.copytree(MODELS_DIR / "sac_known", tmp_path / "sac_known_seed5")
-    shutil.copytree(MODELS_DIR / "ppo_sign", tmp_path / "ppo_sign_seed5")
     cfg = json.loads((MODELS_DIR / "sac_sign" / "config.json").read_text())
+    for key, copy_name in (("base", "sac_known_seed5"), ("estimator", "ppo_sign_seed5")):
+        shutil.copytree(model_dir(resolve_ref(MODELS_DIR / "sac_sign", cfg[key])), tmp_path / copy_name)
     cfg.update(base="../sac_known_seed5", estimator="../ppo_sign_seed5")
     (tmp_path / "sac_sign_seed5").mkdir()
     (tmp_path / "sac_sign_seed5" / "config.json").write_text(json.dumps(cfg))
