@@ -455,7 +455,7 @@ def train(
             dict(prev["env_kwargs"]),
         )
         seed, energy_shaping = int(prev["seed"]), float(prev["energy_shaping"])
-        budget_s = prev.get("wall_budget_s") if budget_s is None else budget_s
+        budget_s = _checked_budget(prev.get("wall_budget_s") if budget_s is None else budget_s)
         total = int(float(timesteps)) if timesteps is not None else int(prev.get("target_timesteps", done))
         if total <= done:
             raise ValueError(
@@ -489,7 +489,6 @@ def train(
         }
         settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in settings.items()}
         settings["eval_reseed"] = EVAL_RESEED
-    budget_s = _checked_budget(budget_s)
     t_prev_train = float(prev.get("train_time_s", prev.get("wall_time_s", 0.0)))
     if budget_s is not None and t_prev_train >= budget_s:
         raise ValueError(

@@ -1,10 +1,12 @@
 """riser_gym.pool: a Ctrl-C at any moment of a pool's wait stops it and the interpreter exits; a
 job's error reaches the caller; the SIGINT helpers pass a recorded Ctrl-C on."""
 
+import os
 import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -74,9 +76,6 @@ def test_nothing_is_recorded_where_sigint_is_ignored():
 
 def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
     """The terminal's Ctrl-C (SIGINT to the process group) while the tuning episodes run."""
-    import os
-    import time
-
     out = tmp_path / "tune.json"
     p = subprocess.Popen(
         [sys.executable, "-m", "riser_gym.cli", "tune", "--quick", "--out", str(out)],
