@@ -13,6 +13,7 @@ CONTROLLERS = (
     "ppo_sign",
     "sac_sign",
     "ppo_known",
+    "sac_known",
     "ppo_lstm",
     "ppo_student",
 )
@@ -25,6 +26,7 @@ LABELS = {
     "ppo_sign": "PPO + learned sign estimator",
     "sac_sign": "SAC + learned sign estimator",
     "ppo_known": "PPO, omega=+1 known (ablation)",
+    "sac_known": "SAC, omega=+1 known (ablation)",
     "ppo_lstm": "RecurrentPPO (LSTM)",
     "ppo_student": "PPO student of a privileged teacher",
 }

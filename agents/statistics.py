@@ -18,11 +18,14 @@ performance profiles (fraction of episodes with score > tau). rliable is an opti
 (``pip install riser-gym[stats]``); without it :func:`rliable_section` returns a one-line note.
 
 rliable's stratified bootstrap draws from NumPy's global generator; :func:`_seeded` seeds it
-(and restores the caller's state), so the intervals are reproducible.
+(and restores the caller's state), so the intervals are reproducible. Each controller's bootstrap
+has its own stream (:func:`_stream`: the seed and its name), so its interval depends on its own
+scores only, not on which other controllers are in the run.
 """
 
 from __future__ import annotations
 
+import zlib
 from contextlib import contextmanager
 
 import numpy as np
@@ -135,6 +138,22 @@ def _seeded(seed: int = SEED):
         np.random.set_state(state)
 
 
+def _stream(seed: int, controller) -> int:
+    """The bootstrap seed of one controller: ``seed`` plus the CRC-32 of its name (mod 2**32)."""
+    return (int(seed) + zlib.crc32(str(controller).encode())) % 2**32
+
+
+def _per_controller(estimate, inputs: dict, seed: int) -> tuple[dict, dict]:
+    """``estimate({c: inputs[c]})`` for each controller alone, under its own bootstrap stream;
+    the per-controller parts of rliable's two returned dicts, merged."""
+    first, second = {}, {}
+    for c, x in inputs.items():
+        with _seeded(_stream(seed, c)):
+            a, b = estimate({c: x})
+        first[c], second[c] = a[c], b[c]
+    return first, second
+
+
 def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
     """``{controller: {"iqm": (point, lo, hi), "og": (point, lo, hi)}}`` (rliable, 95 % CIs)."""
     from rliable import library as rly
@@ -143,8 +162,7 @@ def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
     def func(x):
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, gamma=1.0)])
 
-    with _seeded(seed):
-        point, ci = rly.get_interval_estimates(matrices, func, reps=reps)
+    point, ci = _per_controller(lambda m: rly.get_interval_estimates(m, func, reps=reps), matrices, seed)
     return {
         c: {
             "iqm": (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])),
@@ -164,8 +182,9 @@ def improvement(matrices: dict, over: str = BASELINE, reps: int = POI_REPS, seed
     pairs = {c: (m, matrices[over]) for c, m in matrices.items() if c != over}
     if not pairs:
         return {}
-    with _seeded(seed):
-        point, ci = rly.get_interval_estimates(pairs, metrics.probability_of_improvement, reps=reps)
+    point, ci = _per_controller(
+        lambda m: rly.get_interval_estimates(m, metrics.probability_of_improvement, reps=reps), pairs, seed
+    )
     return {c: (float(point[c]), float(np.ravel(ci[c])[0]), float(np.ravel(ci[c])[1])) for c in pairs}
 
 
@@ -173,8 +192,9 @@ def profiles(matrices: dict, taus=TAUS, reps: int = REPS, seed: int = SEED):
     """rliable's performance profiles: ``(profiles, cis)`` by controller over ``taus``."""
     from rliable import library as rly
 
-    with _seeded(seed):
-        return rly.create_performance_profile(matrices, np.asarray(taus), reps=reps)
+    return _per_controller(
+        lambda m: rly.create_performance_profile(m, np.asarray(taus), reps=reps), matrices, seed
+    )
 
 
 # ---- figures ------------------------------------------------------------------------------------

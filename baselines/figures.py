@@ -45,10 +45,10 @@ CONTROLLER_COLORS = {
     "ppo_sign": OKABE_ITO["green"],
     "sac_sign": "#44AA99",
     "ppo_known": OKABE_ITO["black"],
-    "sac_known": "#882255",
+    "sac_known": "#999933",
 }
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)
-EXTRA_COLORS = ("#332288", "#117733", "#DDCC77", "#AA4499", "#88CCEE", "#999933", "#661100")
+EXTRA_COLORS = ("#332288", "#117733", "#DDCC77", "#AA4499", "#88CCEE", "#661100")
 #: directions f, g, h inside one controller's figure
 DIR_COLORS = (OKABE_ITO["blue"], OKABE_ITO["orange"], OKABE_ITO["green"])
 

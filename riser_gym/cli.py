@@ -346,12 +346,13 @@ TRAIN_ALGOS = ("ppo", "sac", "ppo_lstm")
 
 CONTROLLER_HELP = (
     "a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
-    "ppo_sign, sac_sign), a run folder given as a path (./run, runs/ppo) or your own controller "
+    "ppo_sign, sac_sign, ppo_lstm, ppo_student), a run folder given as a path (./run, runs/ppo) or your own controller "
     "as module:attr (imports that module)"
 )
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from agents.labels import CONTROLLERS as BENCHMARK_CONTROLLERS
     from riser_gym import __version__
 
     p = argparse.ArgumentParser(prog="riser-gym", description=DESCRIPTION, formatter_class=_Formatter)
@@ -409,8 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--controllers",
         default=None,
         metavar="LIST",
-        help="comma list, each " + CONTROLLER_HELP + " (default: zero,pd,ftc,ppo,sac,ppo_sign,"
-        "sac_sign,ppo_known)",
+        help="comma list, each " + CONTROLLER_HELP + " (default: " + ",".join(BENCHMARK_CONTROLLERS) + ")",
     )
     b.add_argument(
         "--scenarios",

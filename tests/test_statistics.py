@@ -86,8 +86,20 @@ def test_rliable_aggregates_and_improvement():
         assert og == pytest.approx(1 - np.mean(np.minimum(m, 1))) and lo <= og <= hi
     assert agg["good"]["iqm"][0] == pytest.approx(0.8, abs=0.05)
     assert agg == statistics.aggregates(mats, reps=300)  # seeded: reproducible
+    alone = statistics.aggregates({"good": mats["good"]}, reps=300)
+    assert alone["good"] == agg["good"]  # a controller's interval does not depend on the others
+    other = statistics.aggregates({"good": mats["good"]}, reps=300, seed=1)
+    assert other["good"]["iqm"][1:] != agg["good"]["iqm"][1:]  # the seed does reach the bootstrap
     poi = statistics.improvement(mats, over="ftc", reps=100)
     assert set(poi) == {"good"} and poi["good"][0] == pytest.approx(1.0)
+    mid = mats["ftc"] + 0.1 * np.sin(np.arange(mats["ftc"].size)).reshape(mats["ftc"].shape)
+    mid_alone = statistics.improvement({"ftc": mats["ftc"], "mid": mid}, over="ftc", reps=100)["mid"]
+    assert 0 < mid_alone[1] < mid_alone[0] < mid_alone[2] < 1  # a real interval, not a degenerate one
+    mats_more = {**mats, "mid": mid, "worse": mats["good"] - 0.5}
+    assert statistics.improvement(mats_more, over="ftc", reps=100)["mid"] == mid_alone
+    prof, cis = statistics.profiles(mats_more, reps=50)
+    prof1, cis1 = statistics.profiles({"good": mats["good"]}, reps=50)
+    assert np.array_equal(cis["good"], cis1["good"]) and np.array_equal(prof["good"], prof1["good"])
     md, numbers = statistics.report_sections(
         rows + [row("zero", "a~rand", 0, 1.0, 1.0)], ["a", "b", "c"], ["zero", "ftc", "good"], label=str
     )
