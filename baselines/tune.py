@@ -10,7 +10,11 @@ acceptance tests and the benchmark evaluate. The score is the mean over these 12
 deflection over the riser and over t in [100, 200] s; a terminated episode scores 10. The h
 direction gets its own pick by the same score on rms_h (``score_h``).
 
-    python -m baselines.tune [--quick] [--out tune_results.json]
+    python -m baselines.tune [--quick] [--out tune_results.json] [--resume | --force]
+
+Each finished episode is appended at once to ``OUT.episodes.jsonl``; ``--resume`` runs only the
+episodes not in it (the same results file as an uninterrupted run: the metrics round-trip
+exactly through JSON), ``--force`` starts again.
 """
 
 from __future__ import annotations
@@ -18,13 +22,16 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import riser_gym  # noqa: F401
 from baselines.controllers import AdaptiveFTC, FTCGains, PlantInfo, ZeroControl
+from riser_gym.files import append_line
 from riser_gym.metrics import episode_metrics, rollout
 from riser_gym.pool import imap_unordered
 
@@ -82,12 +89,42 @@ def _episode(args):
     return episode_metrics(rollout(pol, env, seed=seed))
 
 
-def _run(jobs: list, workers: int) -> list:
-    """``_episode`` of every job, in the jobs' order, on ``workers`` processes (Ctrl-C stops them)."""
-    out = [None] * len(jobs)
-    for i, m in imap_unordered(_episode, jobs, workers):
+def _plain(m: dict) -> dict:
+    """The metrics with NumPy scalars as Python ones (JSON)."""
+    return {k: v.item() if isinstance(v, np.generic) else v for k, v in m.items()}
+
+
+def _finished(log: Path) -> dict:
+    """``{job key: metrics}`` of the episodes in ``log``; a partial last line is cut off first."""
+    if not log.is_file():
+        return {}
+    data = log.read_bytes()
+    if data and not data.endswith(b"\n"):
+        os.truncate(log, data.rfind(b"\n") + 1)
+        data = data[: data.rfind(b"\n") + 1]
+    recs = (json.loads(line) for line in data.decode().splitlines() if line.strip())
+    return {r["job"]: r["m"] for r in recs}
+
+
+def _run(jobs: list, workers: int, log: Path | None = None) -> list:
+    """``_episode`` of every job, in the jobs' order, on ``workers`` processes (Ctrl-C stops them).
+    With ``log``: each finished episode is appended to it at once, and a job already there is not
+    run again."""
+    keys = [json.dumps(j, sort_keys=True) for j in jobs]
+    done = _finished(log) if log is not None else {}
+    out = [done.get(k) for k in keys]
+    todo = [i for i, m in enumerate(out) if m is None]
+    for k, m in imap_unordered(_episode, [jobs[i] for i in todo], workers):
+        i = todo[k]
         out[i] = m
+        if log is not None:
+            append_line(log, json.dumps({"job": keys[i], "m": _plain(m)}))
     return out
+
+
+def episodes_log(out) -> Path:
+    """Where the finished episodes of a run writing ``out`` are kept."""
+    return Path(f"{out}.episodes.jsonl")
 
 
 def score(ms, zeros, keys=("rms_f", "rms_g")) -> float:
@@ -105,12 +142,25 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default="tune_results.json")
+    again = ap.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume", action="store_true", help="run only the episodes not in OUT.episodes.jsonl"
+    )
+    again.add_argument("--force", action="store_true", help="delete OUT.episodes.jsonl first")
     args = ap.parse_args(argv)
+    log = episodes_log(args.out)
+    if log.exists() and not (args.resume or args.force):
+        ap.error(
+            f"--out {args.out}: {log} holds the episodes of an earlier run; allowed: --resume "
+            "(run only the missing episodes) or --force (start again)"
+        )
+    if args.force:
+        log.unlink(missing_ok=True)
     grid = QUICK_GRID if args.quick else GRID
     combos = [dict(zip(grid, v)) for v in itertools.product(*grid.values())]
     t0 = time.time()
-    zeros = _run([("zero", None, case) for case in CASES], args.workers)
-    res = _run([("ftc", c, case) for c in combos for case in CASES], args.workers)
+    zeros = _run([("zero", None, case) for case in CASES], args.workers, log)
+    res = _run([("ftc", c, case) for c in combos for case in CASES], args.workers, log)
     rows = []
     n = len(CASES)
     for i, c in enumerate(combos):

@@ -4,6 +4,7 @@ train, train-sign, convert-run, sweep, dataset, tune. Every input is checked bef
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
@@ -293,9 +294,17 @@ def cmd_tune(a):
     try:
         from baselines.tune import main as tune_main
 
-        tune_main(["--out", a.out] + (["--quick"] if a.quick else []))
+        flags = [f for f, on in (("--quick", a.quick), ("--resume", a.resume), ("--force", a.force)) if on]
+        tune_main(["--out", a.out, *flags])
     except KeyboardInterrupt:
-        print(f"riser-gym: tune interrupted; {a.out} not written", file=sys.stderr)
+        from baselines.tune import episodes_log
+
+        print(
+            f"riser-gym: tune interrupted; {a.out} not written; the finished episodes are in "
+            f"{episodes_log(a.out)}; continue with: riser-gym tune --resume --out {shlex.quote(a.out)}"
+            + (" --quick" if a.quick else ""),
+            file=sys.stderr,
+        )
         raise SystemExit(130) from None
 
 
@@ -655,6 +664,11 @@ def build_parser() -> argparse.ArgumentParser:
     u = command("tune", "rerun the AdaptiveFTC gain search")
     u.add_argument("--out", default="tune_results.json", help="results file")
     u.add_argument("--quick", action="store_true", help="a small grid (a smoke run)")
+    again = u.add_mutually_exclusive_group()
+    again.add_argument(
+        "--resume", action="store_true", help="run only the episodes not in OUT.episodes.jsonl"
+    )
+    again.add_argument("--force", action="store_true", help="delete OUT.episodes.jsonl first")
     u.set_defaults(fn=cmd_tune)
     return p
 

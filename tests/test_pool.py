@@ -1,6 +1,7 @@
 """riser_gym.pool: a Ctrl-C at any moment of a pool's wait stops it and the interpreter exits; a
 job's error reaches the caller; the SIGINT helpers pass a recorded Ctrl-C on."""
 
+import json
 import os
 import signal
 import subprocess
@@ -97,5 +98,10 @@ def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
         except ProcessLookupError:
             pass
     assert p.returncode == 130, err
-    assert err.strip() == f"riser-gym: tune interrupted; {out} not written", err
+    log = tmp_path / "tune.json.episodes.jsonl"
+    assert err.strip() == (
+        f"riser-gym: tune interrupted; {out} not written; the finished episodes are in {log}; "
+        f"continue with: riser-gym tune --resume --out {out} --quick"
+    ), err
     assert not out.exists()
+    assert all("job" in json.loads(line) for line in log.read_text().splitlines())  # each line whole
