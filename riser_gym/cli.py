@@ -8,6 +8,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from agents.trained import SHIPPED
+
 
 def _kv(items):
     """Parse ``key=value`` pairs (values as Python literals where possible)."""
@@ -354,9 +356,10 @@ def _suite_names() -> list[str]:
 TRAIN_ALGOS = ("ppo", "sac", "ppo_lstm")
 
 CONTROLLER_HELP = (
-    "a baseline (zero, pd, ftc, ftc-table1), a shipped agent (ppo, sac, ppo_known, sac_known, "
-    "ppo_sign, sac_sign, ppo_lstm, ppo_student), a run folder given as a path (./run, runs/ppo) or your own controller "
-    "as module:attr (imports that module)"
+    "a baseline (zero, pd, ftc, ftc-table1), a shipped agent ("
+    + ", ".join(SHIPPED)
+    + "), a run folder given as a path (./run, runs/ppo) or your own controller as module:attr "
+    "(imports that module)"
 )
 
 
