@@ -400,7 +400,9 @@ def kept_groups(path: Path, groups: dict) -> dict:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--group", action="append", required=True, metavar="NAME=RUN,RUN,...")
     ap.add_argument("--out", required=True, help="folder for seeds.json, curves.png, suite.csv, suite.md")
     ap.add_argument(

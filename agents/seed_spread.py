@@ -184,7 +184,9 @@ def spread_markdown(rows: list[dict], groups: dict, baselines) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--main", default="docs/benchmark", help="benchmark folder of the shipped agents")
     ap.add_argument("--seeds", default="docs/benchmark_seeds", help="benchmark folder of the other seeds")
     ap.add_argument("--out", default=None, help="markdown file (default: SEEDS/spread.md)")

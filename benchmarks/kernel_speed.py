@@ -95,7 +95,9 @@ def compare(other: str, rounds: int) -> None:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--seconds", type=float, default=1.0, help="per model, n_cells and round")
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds; the median is shown")
     ap.add_argument("--n-envs", type=int, default=64, help="envs per kernel call (amortises the call)")

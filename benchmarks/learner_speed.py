@@ -82,7 +82,9 @@ def measure(lib: str, algo: str, warmup: float, seconds: float, sde: bool = True
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--seconds", type=float, default=20.0, help="measured seconds per learner")
     ap.add_argument("--warmup", type=float, default=15.0, help="seconds before the measurement")
     a = ap.parse_args(argv)

@@ -190,7 +190,9 @@ def os_transient(ops, r: RiserParams, n: int, dt: float = 1e-3) -> np.ndarray:
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--cells", type=int, nargs="+", default=[20, 100], help="riser-gym grids")
     ap.add_argument("--fine", type=int, default=1000, help="elements of the OpenSees reference")
     ap.add_argument("--dt", type=float, default=1e-3, help="OpenSees transient time step [s]")

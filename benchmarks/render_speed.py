@@ -22,7 +22,7 @@ from baselines.controllers import AdaptiveFTC, PlantInfo
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], allow_abbrev=False)
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--scenario", default="paper")

@@ -139,7 +139,9 @@ def soak(total, rng):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     p.add_argument("--steps", type=float, default=1e6, help="soak steps (default 1e6)")
     p.add_argument("--kwargs", type=int, default=1000, help="keyword fuzz trials (default 1000)")
     p.add_argument("--seed", type=int, default=0)

@@ -16,7 +16,9 @@ import timeit
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("--number", type=int, default=50000)
     ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args()

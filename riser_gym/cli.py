@@ -367,12 +367,17 @@ def build_parser() -> argparse.ArgumentParser:
     from agents.labels import CONTROLLERS as BENCHMARK_CONTROLLERS
     from riser_gym import __version__
 
-    p = argparse.ArgumentParser(prog="riser-gym", description=DESCRIPTION, formatter_class=_Formatter)
+    # allow_abbrev=False: a misspelt long option (--resum) is an error, not another option
+    p = argparse.ArgumentParser(
+        prog="riser-gym", description=DESCRIPTION, formatter_class=_Formatter, allow_abbrev=False
+    )
     p.add_argument("--version", action="version", version=f"riser-gym {__version__}")
     sub = p.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
 
     def command(name, help_, **kw):
-        return sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter, **kw)
+        return sub.add_parser(
+            name, help=help_, description=help_, formatter_class=_Formatter, allow_abbrev=False, **kw
+        )
 
     scen = _scenario_names()
     s = command(

@@ -48,6 +48,21 @@ def test_simulate_output_paths_checked_before_the_episode(tmp_path):
     assert _one_line_error(r) and "key=value" in r.stderr
 
 
+def test_a_misspelt_long_option_is_refused_not_read_as_another(tmp_path):
+    """argparse would read --resum as --resume and --seed as --seeds; every parser refuses that."""
+    from riser_gym.cli import build_parser
+
+    p = build_parser()
+    sub = next(a for a in p._actions if a.dest == "cmd")
+    assert not p.allow_abbrev and not any(c.allow_abbrev for c in sub.choices.values())
+    out = tmp_path / "t.json"
+    r = run("tune", "--resum", "--out", str(out))
+    assert r.returncode == 2 and "unrecognized arguments: --resum" in r.stderr
+    assert not out.exists() and not (tmp_path / "t.json.episodes.jsonl").exists()
+    r = run("benchmark", "--seed", "1", "--out", str(tmp_path / "b"), "--no-progress")
+    assert r.returncode == 2 and "--seed" in r.stderr and not (tmp_path / "b").exists()
+
+
 def test_every_option_has_help_with_its_default():
     from riser_gym.cli import build_parser
 
