@@ -18,7 +18,8 @@ selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, 
 ``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
 the run is saved and resumable with a larger budget) and ``privileged: true`` (the observation
 gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`: a teacher for
-:mod:`agents.distill`, not an agent for the plain env).
+:mod:`agents.distill`, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may be rl-zoo3's
+``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
 """
 
 from __future__ import annotations
@@ -204,6 +205,27 @@ def _parse_policy_kwargs(s, key: str = "policy_kwargs") -> dict:
     return value
 
 
+# keys that may be rl-zoo3's linear schedule "lin_<start>" (start at progress 1, 0 at the end)
+SCHEDULE_KEYS = ("learning_rate", "clip_range")
+
+
+def _schedule(key: str, value):
+    """A number, or for ``"lin_<start>"`` SB3's :class:`LinearSchedule` from start to 0 over the
+    run's ``total`` steps (a resumed run continues it: progress is steps done / the run's total)."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    text = value[4:] if isinstance(value, str) and value.startswith("lin_") else value
+    try:
+        start = float(text)
+    except (TypeError, ValueError):
+        start = None
+    if isinstance(value, bool) or start is None or not (np.isfinite(start) and start > 0):
+        raise ValueError(
+            f"{key}={value!r}; allowed: a number > 0 or 'lin_<number > 0>' (linear from it to 0)"
+        )
+    return LinearSchedule(start, 0.0, 1.0) if isinstance(value, str) and value.startswith("lin_") else start
+
+
 def split_hyperparams(hp: dict):
     """(algo kwargs, n_envs, n_timesteps, normalize kwargs or None, frame_stack)."""
     hp = {k: v for k, v in hp.items() if k not in RUN_KEYS}
@@ -218,7 +240,10 @@ def split_hyperparams(hp: dict):
     frame_stack = int(hp.pop("frame_stack", 1) or 1)
     if "policy_kwargs" in hp:
         hp["policy_kwargs"] = _parse_policy_kwargs(hp["policy_kwargs"])
-    for k in ("learning_rate", "buffer_size", "batch_size", "n_steps", "learning_starts"):
+    for k in SCHEDULE_KEYS:
+        if k in hp:
+            hp[k] = _schedule(k, hp[k])
+    for k in ("buffer_size", "batch_size", "n_steps", "learning_starts"):
         if k in hp and isinstance(hp[k], str):
             hp[k] = float(hp[k])
     for k in (

@@ -34,6 +34,9 @@ def test_parity_configs_are_ppo_and_sac_yml_with_a_wall_budget():
     assert t.pop("privileged") is True
     t.pop("n_timesteps")
     assert t == {**a, "wall_budget_s": 300}
+    lin, ppo = _yaml("ppo_lin.yml"), _yaml("ppo.yml")
+    rate = lin.pop("learning_rate")
+    assert rate.startswith("lin_") and float(rate[4:]) == ppo.pop("learning_rate") and lin == ppo
 
 
 def test_wall_budget_stops_saves_and_resumes(tmp_path):

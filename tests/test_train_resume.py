@@ -238,3 +238,45 @@ def test_train_sign_refuses_an_existing_run_unless_forced(tmp_path, capsys):
     assert (out / "estimator.pt").read_bytes() != b"old" and (out / "notes.txt").read_text() == "mine"
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["machine"]["cpu_count"] == os.cpu_count()
+
+
+def test_linear_learning_rate_follows_the_runs_total_across_a_resume(tmp_path):
+    """``learning_rate: lin_<start>`` (rl-zoo3) decays to 0 over the run's total steps; a run
+    resumed from a checkpoint continues the same schedule."""
+    import torch
+    import yaml
+
+    from agents import serialization as ser
+    from agents.train import split_hyperparams, train
+
+    start = 1e-3
+    for bad in ("lin_x", "fast", "lin_-1", True, 0.0):
+        with pytest.raises(ValueError, match=r"learning_rate=.*allowed: a number > 0 or 'lin_"):
+            split_hyperparams({"learning_rate": bad})
+    sched = split_hyperparams({"learning_rate": f"lin_{start}"})[0]["learning_rate"]
+    assert [sched(p) for p in (1.0, 0.5, 0.0)] == [start, start / 2, 0.0]
+    conf = tmp_path / "lin.yml"
+    hp = {"n_envs": 2, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "learning_rate": f"lin_{start}"}
+    conf.write_text(yaml.safe_dump({"RiserVessel-v0": hp}))
+
+    def lr(folder):  # the learning rate of the last update before ``folder`` was saved
+        state = torch.load(folder / ser.STATE_FILE, weights_only=True)
+        return state["params"]["policy.optimizer"]["param_groups"][0]["lr"]
+
+    run = tmp_path / "run"
+    kw = dict(eval_freq=0, progress=False)
+    train(config=str(conf), out=run, timesteps=192, env_kwargs=EK, checkpoint_freq=64, **kw)
+    # updates after 64, 128, 192 steps, at lr start x (1 - steps/192); a checkpoint at step k is
+    # saved while the rollout that ends at k is collected, so it holds the lr of the update before
+    want = {64: start, 128: start * (1 - 64 / 192), 192: start * (1 - 128 / 192)}
+    for k, v in want.items():
+        assert lr(run / "checkpoints" / f"step_{k}") == pytest.approx(v, rel=1e-9)
+    assert lr(run) == 0.0
+    # as after SIGKILL at step ~100: only the step-64 checkpoint is left; resume to the same total
+    for k in (128, 192):
+        (run / "checkpoints" / f"step_{k}").rename(tmp_path / f"gone_{k}")
+    for f in (ser.POLICY_FILE, ser.STATE_FILE, ser.CONFIG_FILE, ser.NORM_FILE):
+        (run / f).unlink(missing_ok=True)
+    train(out=run, resume=True, **kw)
+    # the resumed run's update after step 128 used progress 1 - 128/192 of the run, not of the resume
+    assert lr(run / "checkpoints" / "step_192") == pytest.approx(want[192], rel=1e-9) and lr(run) == 0.0
