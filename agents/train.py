@@ -18,8 +18,8 @@ selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, 
 ``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
 the run is saved and resumable with a larger budget) and ``privileged: true`` (the observation
 gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`: a teacher for
-:mod:`agents.distill`, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may be rl-zoo3's
-``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
+:mod:`agents.distill`, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
+be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
 """
 
 from __future__ import annotations
@@ -211,10 +211,11 @@ SCHEDULE_KEYS = ("learning_rate", "clip_range")
 
 def _schedule(key: str, value):
     """A number, or for ``"lin_<start>"`` SB3's :class:`LinearSchedule` from start to 0 over the
-    run's ``total`` steps (a resumed run continues it: progress is steps done / the run's total)."""
+    run's total steps (a resumed run continues it: progress is steps done / the run's total)."""
     from stable_baselines3.common.utils import LinearSchedule
 
-    text = value[4:] if isinstance(value, str) and value.startswith("lin_") else value
+    linear = isinstance(value, str) and value.startswith("lin_")
+    text = value[4:] if linear else value
     try:
         start = float(text)
     except (TypeError, ValueError):
@@ -223,7 +224,7 @@ def _schedule(key: str, value):
         raise ValueError(
             f"{key}={value!r}; allowed: a number > 0 or 'lin_<number > 0>' (linear from it to 0)"
         )
-    return LinearSchedule(start, 0.0, 1.0) if isinstance(value, str) and value.startswith("lin_") else start
+    return LinearSchedule(start, 0.0, 1.0) if linear else start
 
 
 def split_hyperparams(hp: dict):

@@ -137,18 +137,23 @@ def score(ms, zeros, keys=("rms_f", "rms_g")) -> float:
     return float(np.mean(vals))
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
-    )
-    ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", default="tune_results.json")
+def add_options(ap) -> None:
+    """The options of a run, shared by ``python -m baselines.tune`` and ``riser-gym tune``."""
+    ap.add_argument("--out", default="tune_results.json", help="results file")
+    ap.add_argument("--quick", action="store_true", help="a small grid (a smoke run)")
     again = ap.add_mutually_exclusive_group()
     again.add_argument(
         "--resume", action="store_true", help="run only the episodes not in OUT.episodes.jsonl"
     )
     again.add_argument("--force", action="store_true", help="delete OUT.episodes.jsonl first")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
+    add_options(ap)
+    ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     log = episodes_log(args.out)
     if log.exists() and not (args.resume or args.force):

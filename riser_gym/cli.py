@@ -669,14 +669,10 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(fn=cmd_dataset)
 
+    from baselines.tune import add_options as tune_options
+
     u = command("tune", "rerun the AdaptiveFTC gain search")
-    u.add_argument("--out", default="tune_results.json", help="results file")
-    u.add_argument("--quick", action="store_true", help="a small grid (a smoke run)")
-    again = u.add_mutually_exclusive_group()
-    again.add_argument(
-        "--resume", action="store_true", help="run only the episodes not in OUT.episodes.jsonl"
-    )
-    again.add_argument("--force", action="store_true", help="delete OUT.episodes.jsonl first")
+    tune_options(u)
     u.set_defaults(fn=cmd_tune)
     return p
 
