@@ -30,6 +30,7 @@ import io
 import json
 import os
 import platform
+import shlex
 import signal
 import threading
 import time
@@ -288,9 +289,15 @@ EVAL_RESEED = True
 class TrainingInterrupted(KeyboardInterrupt):
     """Training was interrupted (Ctrl-C); the run was saved and can be resumed."""
 
-    def __init__(self, run: Path, timesteps: int):
-        super().__init__(f"interrupted at step {timesteps}; saved {run}")
-        self.run, self.timesteps = run, timesteps
+    def __init__(self, run: Path, timesteps: int, total: int):
+        super().__init__(f"interrupted at step {timesteps} of {total}; saved {run}")
+        self.run, self.timesteps, self.total = run, timesteps, total
+
+    def resume_command(self) -> str:
+        """The command that continues the run (past its total when it has all its steps: a
+        Ctrl-C in the last update)."""
+        more = f" --timesteps {2 * self.total}" if self.timesteps >= self.total else ""
+        return f"riser-gym train --resume {shlex.quote(str(self.run))}{more}"
 
 
 class _MonitorWriter:
@@ -710,7 +717,7 @@ def train(
         venv.close()
         eval_env.close()
     if interrupted:
-        raise TrainingInterrupted(out, int(model.num_timesteps))
+        raise TrainingInterrupted(out, int(model.num_timesteps), total)
     return out
 
 

@@ -253,8 +253,8 @@ def cmd_train(a):
         )
     except TrainingInterrupted as e:
         print(
-            f"riser-gym: training interrupted at step {e.timesteps}; saved {e.run} (loadable); "
-            f"resume with: riser-gym train --resume {e.run}",
+            f"riser-gym: training interrupted at step {e.timesteps} of {e.total}; saved {e.run} "
+            f"(loadable); resume with: {e.resume_command()}",
             file=sys.stderr,
             flush=True,
         )

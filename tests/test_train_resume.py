@@ -280,3 +280,16 @@ def test_linear_learning_rate_follows_the_runs_total_across_a_resume(tmp_path):
     train(out=run, resume=True, **kw)
     # the resumed run's update after step 128 used progress 1 - 128/192 of the run, not of the resume
     assert lr(run / "checkpoints" / "step_192") == pytest.approx(want[192], rel=1e-9) and lr(run) == 0.0
+
+
+def test_the_resume_hint_after_ctrl_c_is_a_command_that_runs():
+    """A Ctrl-C in the last update leaves a run with all its steps: plain --resume would be
+    refused, so the hint asks for a larger total; a folder name with a space is quoted."""
+    import shlex
+
+    from agents.train import TrainingInterrupted
+
+    mid = TrainingInterrupted(Path("runs/my run"), 4096, 8192).resume_command()
+    assert shlex.split(mid) == ["riser-gym", "train", "--resume", "runs/my run"]
+    end = TrainingInterrupted(Path("runs/ppo"), 8192, 8192).resume_command()
+    assert shlex.split(end) == ["riser-gym", "train", "--resume", "runs/ppo", "--timesteps", "16384"]
