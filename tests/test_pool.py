@@ -86,8 +86,12 @@ def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
         text=True,
         start_new_session=True,
     )
+    log = tmp_path / "tune.json.episodes.jsonl"
     try:
-        time.sleep(8)  # imports, the first episodes under way
+        t0 = time.time()  # Ctrl-C once the first episode is logged (the quick run lasts seconds)
+        while not (log.is_file() and log.read_bytes()) and p.poll() is None and time.time() - t0 < 60:
+            time.sleep(0.02)
+        assert p.poll() is None, "riser-gym tune ended before its Ctrl-C"
         os.killpg(p.pid, signal.SIGINT)
         _, err = p.communicate(timeout=30)
     except subprocess.TimeoutExpired:
@@ -98,7 +102,6 @@ def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
         except ProcessLookupError:
             pass
     assert p.returncode == 130, err
-    log = tmp_path / "tune.json.episodes.jsonl"
     assert err.strip() == (
         f"riser-gym: tune interrupted; {out} not written; the finished episodes are in {log}; "
         f"continue with: riser-gym tune --resume --out {out} --quick"
