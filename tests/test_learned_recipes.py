@@ -25,7 +25,7 @@ def _yaml(name):
     return yaml.safe_load((CONFIG_DIR / name).read_text())[ENV_ID]
 
 
-def test_recipe_configs_differ_from_ppo_sac_and_ppo_lstm_yml_only_where_stated():
+def test_recipe_configs_differ_from_ppo_sac_ppo_lin_and_ppo_lstm_yml_only_where_stated():
     for algo in ("sac", "ppo"):
         a, b = _yaml(f"{algo}.yml"), _yaml(f"{algo}_300s.yml")
         assert b.pop("wall_budget_s") == 300 and b.pop("n_timesteps") > a.pop("n_timesteps")
@@ -37,6 +37,8 @@ def test_recipe_configs_differ_from_ppo_sac_and_ppo_lstm_yml_only_where_stated()
     lin, ppo = _yaml("ppo_lin.yml"), _yaml("ppo.yml")
     rate = lin.pop("learning_rate")
     assert rate.startswith("lin_") and float(rate[4:]) == ppo.pop("learning_rate") and lin == ppo
+    lin, long = _yaml("ppo_lin.yml"), _yaml("ppo_lin_1e7.yml")
+    assert long.pop("n_timesteps") == 1e7 and lin.pop("n_timesteps") == 4e6 and lin == long
     lin, lstm = _yaml("ppo_lstm_lin.yml"), _yaml("ppo_lstm.yml")
     assert lin.pop("learning_rate") == "lin_3e-4" and lstm.pop("learning_rate") == 3e-4
     assert lin.pop("n_timesteps") == 2e6 and lstm.pop("wall_budget_s") == 300
