@@ -44,6 +44,10 @@ def test_recipe_configs_differ_from_ppo_sac_ppo_lin_and_ppo_lstm_yml_only_where_
     assert lin.pop("n_timesteps") == 2e6 and lstm.pop("wall_budget_s") == 300
     lstm.pop("n_timesteps")
     assert lin == lstm
+    lin, slow = _yaml("ppo_lstm_lin.yml"), _yaml("ppo_lstm_slow.yml")
+    assert slow.pop("learning_rate") == "lin_1e-4" and lin.pop("learning_rate") == "lin_3e-4"
+    assert slow.pop("target_kl") == 0.01 and lin.pop("target_kl") == 0.03
+    assert slow.pop("n_timesteps") == 4e6 and lin.pop("n_timesteps") == 2e6 and lin == slow
 
 
 def test_wall_budget_stops_saves_and_resumes(tmp_path):
