@@ -25,7 +25,7 @@ def _yaml(name):
     return yaml.safe_load((CONFIG_DIR / name).read_text())[ENV_ID]
 
 
-def test_recipe_configs_differ_from_ppo_sac_ppo_lin_and_ppo_lstm_yml_only_where_stated():
+def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     for algo in ("sac", "ppo"):
         a, b = _yaml(f"{algo}.yml"), _yaml(f"{algo}_300s.yml")
         assert b.pop("wall_budget_s") == 300 and b.pop("n_timesteps") > a.pop("n_timesteps")
@@ -48,6 +48,12 @@ def test_recipe_configs_differ_from_ppo_sac_ppo_lin_and_ppo_lstm_yml_only_where_
     assert slow.pop("learning_rate") == "lin_1e-4" and lin.pop("learning_rate") == "lin_3e-4"
     assert slow.pop("target_kl") == 0.01 and lin.pop("target_kl") == 0.03
     assert slow.pop("n_timesteps") == 4e6 and lin.pop("n_timesteps") == 2e6 and lin == slow
+    t, slow = _yaml("ppo_teacher.yml"), _yaml("ppo_teacher_slow.yml")
+    assert slow.pop("learning_rate") == "lin_1e-4" and t.pop("learning_rate") == 3e-4
+    assert slow.pop("target_kl") == 0.01 and t.pop("target_kl") == 0.03
+    assert slow.pop("n_timesteps") == 3e6 and t.pop("wall_budget_s") == 300
+    t.pop("n_timesteps")
+    assert t == slow
 
 
 def test_wall_budget_stops_saves_and_resumes(tmp_path):
