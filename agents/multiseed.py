@@ -15,9 +15,10 @@ sign estimator: one evaluation at the end, no curve).
   20000..20000+n-1 (the sweep's evaluation seeds, :data:`agents.sweep.EVAL_SEED0`: disjoint from
   the benchmark's 0..9 and 1e8.., the training envs' and the evaluations' 10000..).
 * **Suite scores** (:func:`suite_rows`): benchmark episodes (:func:`agents.jobs.run_job`) of
-  every run of every group on the scenarios and seeds given, one process; :func:`seed_aggregates`
-  gives rliable's IQM and optimality gap of the normalised score (:mod:`agents.statistics`)
-  over runs = (training seed, evaluation seed) pairs, so the intervals hold both spreads.
+  every run of every group on the scenarios and seeds given (on ``--workers`` processes);
+  :func:`seed_aggregates` gives rliable's IQM and optimality gap of the normalised score
+  (:mod:`agents.statistics`) over runs = (training seed, evaluation seed) pairs, so the
+  intervals hold both spreads.
 
     python -m agents.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
         --group ppo_lstm=... --out docs/learned --suite-seeds 3
@@ -28,6 +29,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -204,51 +206,57 @@ def flattened(runs) -> dict:
     return out
 
 
-def selection_scores(runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0) -> list[float]:
+def run_episodes(jobs, workers: int = 1, progress=None) -> list[dict]:
+    """:func:`agents.jobs.run_job`'s metrics of each job, in the jobs' order, on ``workers``
+    processes (:func:`riser_gym.pool.imap_unordered`); ``progress(metrics)`` as each one ends."""
+    from agents.jobs import run_job
+
+    out = [None] * len(jobs)
+    if workers == 1:
+        done = ((i, run_job(j)) for i, j in enumerate(jobs))
+    else:
+        from riser_gym.pool import imap_unordered
+
+        done = imap_unordered(run_job, jobs, workers)
+    with closing(done) as results:
+        for i, (m, _) in results:
+            out[i] = m
+            if progress:
+                progress(m)
+    return out
+
+
+def selection_scores(
+    runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0, workers: int = 1
+) -> list[float]:
     """Mean return of each run's final policy on ``paper``, reset seeds 20000.. (the rule)."""
-    from agents.jobs import Job, run_job
+    from agents.jobs import Job
 
-    return [
-        float(
-            np.mean(
-                [
-                    run_job(Job(str(r), "paper", SELECT_SEED0 + i, seconds))[0]["return"]
-                    for i in range(episodes)
-                ]
-            )
-        )
-        for r in runs
-    ]
+    jobs = [Job(str(r), "paper", SELECT_SEED0 + i, seconds) for r in runs for i in range(episodes)]
+    ret = np.array([m["return"] for m in run_episodes(jobs, workers)], float)
+    return [float(np.mean(x)) for x in ret.reshape(len(runs), episodes)]
 
 
-def suite_rows(controllers, scenarios, n_seeds: int, seconds: float = 200.0, progress=None) -> list[dict]:
-    """Benchmark episodes (:func:`agents.jobs.run_job`, one process) of every controller."""
-    from agents.jobs import Job, run_job
+SUITE_KEYS = ("controller", "scenario", "seed", "rms_f", "rms_g", "rms_h", "return", "terminated")
+
+
+def suite_rows(
+    controllers, scenarios, n_seeds: int, seconds: float = 200.0, progress=None, workers: int = 1
+) -> list[dict]:
+    """Benchmark episodes (:func:`agents.jobs.run_job`) of every controller, on ``workers``
+    processes; rows in the order scenario, controller, seed."""
+    from agents.jobs import Job
     from riser_gym.scenarios import suite_seeds
 
-    rows = []
-    for sc in scenarios:
-        for c in controllers:
-            for seed in suite_seeds(sc, n_seeds):
-                m = run_job(Job(str(c), sc, seed, seconds))[0]
-                rows.append(
-                    {
-                        k: m[k]
-                        for k in (
-                            "controller",
-                            "scenario",
-                            "seed",
-                            "rms_f",
-                            "rms_g",
-                            "rms_h",
-                            "return",
-                            "terminated",
-                        )
-                    }
-                )
-                if progress:
-                    progress(rows[-1])
-    return rows
+    jobs = [
+        Job(str(c), sc, seed, seconds)
+        for sc in scenarios
+        for c in controllers
+        for seed in suite_seeds(sc, n_seeds)
+    ]
+    row = lambda m: {k: m[k] for k in SUITE_KEYS}  # noqa: E731
+    report = (lambda m: progress(row(m))) if progress else None
+    return [row(m) for m in run_episodes(jobs, workers, report)]
 
 
 def scored_scenarios(rows: list[dict]) -> list[str]:
@@ -409,6 +417,9 @@ def main(argv=None) -> None:
         "--suite-seeds", type=int, default=0, help="benchmark seeds per scenario (0: no suite run)"
     )
     ap.add_argument("--compare", default="zero,ftc,ppo_sign", help="controllers run beside them in the suite")
+    ap.add_argument(
+        "--workers", type=int, default=1, help="processes for the selection and suite episodes (default 1)"
+    )
     ap.add_argument("--scenarios", default=None, help="comma-separated (default: the benchmark suite)")
     ap.add_argument(
         "--update",
@@ -418,9 +429,11 @@ def main(argv=None) -> None:
     )
     a = ap.parse_args(argv)
     try:
-        groups = dict(_parse_group(g) for g in a.group)
         if a.suite_seeds < 0:
             raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
+        if a.workers < 1:
+            raise ValueError(f"--workers {a.workers}; allowed: an integer >= 1")
+        groups = dict(_parse_group(g) for g in a.group)
         report = kept_groups(Path(a.out) / "seeds.json", groups) if a.update else {}
     except ValueError as e:
         ap.error(str(e))
@@ -433,7 +446,7 @@ def main(argv=None) -> None:
     privileged = {n for n, runs in groups.items() if ser.read_config(runs[0]).get("privileged")}
     for name, runs in groups.items():
         # a teacher needs its privileged observation: no selection, no suite episodes
-        sel = [None] * len(runs) if name in privileged else selection_scores(runs)
+        sel = [None] * len(runs) if name in privileged else selection_scores(runs, workers=a.workers)
         rows = []
         for r, s in zip(runs, sel):
             rows.append({**run_row(r), "selection_return": s})
@@ -456,7 +469,9 @@ def main(argv=None) -> None:
         singles = [c for c in a.compare.split(",") if c]
         groups = {n: runs for n, runs in groups.items() if n not in privileged}
         ctrls = singles + [r for runs in groups.values() for r in runs]
-        rows = suite_rows(ctrls, scen, a.suite_seeds, progress=lambda r: print(json.dumps(r), flush=True))
+        rows = suite_rows(
+            ctrls, scen, a.suite_seeds, progress=lambda r: print(json.dumps(r), flush=True), workers=a.workers
+        )
         with open(out / "suite.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()

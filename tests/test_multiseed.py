@@ -79,3 +79,25 @@ def test_update_keeps_the_other_groups_in_their_order_and_refuses_a_missing_repo
     assert kept["a"] == old["a"] and kept["b"] == {"runs": []}
     with pytest.raises(ValueError, match="seeds.json does not exist"):
         kept_groups(tmp_path / "nothing" / "seeds.json", {"b": ["z"]})
+
+
+def test_suite_rows_on_two_processes_equal_those_of_one_in_the_same_order():
+    from agents.multiseed import suite_rows
+
+    args = (["zero", "ftc"], ["paper", "tight_saturation"], 1, 3.0)
+    one = suite_rows(*args)
+    seen = []
+    two = suite_rows(*args, progress=seen.append, workers=2)
+    assert [(r["scenario"], r["controller"]) for r in one] == [
+        ("paper", "zero"), ("paper", "ftc"), ("tight_saturation", "zero"), ("tight_saturation", "ftc")
+    ]  # fmt: skip
+    assert two == one and sorted(map(str, seen)) == sorted(map(str, one))
+
+
+def test_a_worker_count_below_one_is_refused_before_anything_runs(tmp_path, capsys):
+    from agents.multiseed import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["--group", f"x={tmp_path / 'run'}", "--out", str(tmp_path / "out"), "--workers", "0"])
+    assert e.value.code == 2 and "--workers 0; allowed: an integer >= 1" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
