@@ -65,6 +65,14 @@ def _algo_classes():
 
 # the policy class each algorithm's agents are saved with
 POLICY_CLASSES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "ppo_lstm": "MlpLstmPolicy"}
+# besides it, these (agents' own classes, by name: nothing else is imported)
+OWN_POLICIES = {"ppo": ("SignEquivariantPolicy",)}
+
+
+def _own_policy(name: str):
+    from agents.equivariant import SignEquivariantPolicy
+
+    return {"SignEquivariantPolicy": SignEquivariantPolicy}[name]
 
 
 def activation(name: str):
@@ -135,9 +143,10 @@ def policy_spec(model) -> dict:
             lstm_kwargs=pol.lstm_kwargs,
         )
     json.dumps(kwargs)  # everything left is plain JSON
+    own = type(model.policy).__name__
     return {
         "algo": algo,
-        "policy_class": POLICY_CLASSES[algo],
+        "policy_class": own if own in OWN_POLICIES.get(algo, ()) else POLICY_CLASSES[algo],
         "observation_space": space_to_json(model.observation_space),
         "action_space": space_to_json(model.action_space),
         "kwargs": kwargs,
@@ -174,13 +183,14 @@ def build_policy(spec: dict):
         raise ImportError("this agent is a RecurrentPPO (algo 'ppo_lstm'): pip install sb3-contrib")
     if spec.get("algo") not in algos:
         raise ValueError(f"policy algo={spec.get('algo')!r} is unknown; allowed: {sorted(algos)}")
-    wanted = POLICY_CLASSES[spec["algo"]]
-    if spec.get("policy_class") != wanted:
+    wanted = (POLICY_CLASSES[spec["algo"]], *OWN_POLICIES.get(spec["algo"], ()))
+    if spec.get("policy_class") not in wanted:
         raise ValueError(
             f"policy_class={spec.get('policy_class')!r} is not supported for algo {spec['algo']!r}; "
-            f"allowed: {wanted!r}"
+            f"allowed: {', '.join(map(repr, wanted))}"
         )
-    cls = algos[spec["algo"]].policy_aliases[wanted]
+    name = spec["policy_class"]
+    cls = algos[spec["algo"]].policy_aliases[name] if name == wanted[0] else _own_policy(name)
     policy = cls(
         space_from_json(spec["observation_space"]),
         space_from_json(spec["action_space"]),

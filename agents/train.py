@@ -20,6 +20,9 @@ the run is saved and resumable with a larger budget) and ``privileged: true`` (t
 gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`: a teacher for
 :mod:`agents.distill`, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
 be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
+``policy: 'SignEquivariantPolicy'`` (PPO, ``include_action``, not privileged) trains
+:class:`agents.equivariant.SignEquivariantPolicy`, equivariant to the sign of each control
+direction by construction.
 """
 
 from __future__ import annotations
@@ -55,6 +58,7 @@ ALGOS = {
 }
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
 RUN_KEYS = ("wall_budget_s", "privileged")
+EQUIVARIANT = "SignEquivariantPolicy"  # agents.equivariant's policy, by its YAML name
 
 
 def algo_class(algo: str):
@@ -77,11 +81,30 @@ def algo_of(algo: str | None, hp: dict) -> str:
         if algo not in (None, "ppo", "ppo_lstm"):
             raise ValueError(f"algo={algo!r} with policy 'MlpLstmPolicy'; allowed: 'ppo' or 'ppo_lstm'")
         return "ppo_lstm"
+    if policy == EQUIVARIANT:
+        if algo not in (None, "ppo"):
+            raise ValueError(f"algo={algo!r} with policy {EQUIVARIANT!r}; allowed: 'ppo'")
+        return "ppo"
     if policy != "MlpPolicy":
-        raise ValueError(f"policy={policy!r} is not supported; allowed: 'MlpPolicy', 'MlpLstmPolicy'")
+        raise ValueError(
+            f"policy={policy!r} is not supported; allowed: 'MlpPolicy', 'MlpLstmPolicy', {EQUIVARIANT!r}"
+        )
     if algo == "ppo_lstm":
         raise ValueError("algo='ppo_lstm' needs policy: 'MlpLstmPolicy' in its YAML")
     return algo or "ppo"
+
+
+def _check_equivariant(hp_raw: dict, env_kwargs: dict) -> None:
+    """Refuse the equivariant policy where the observation holds no past actions to flip."""
+    if hp_raw.get("policy") != EQUIVARIANT:
+        return
+    privileged, acts = bool(hp_raw.get("privileged", False)), env_kwargs.get("include_action")
+    if privileged or not acts:
+        raise ValueError(
+            f"policy {EQUIVARIANT!r} with include_action={acts!r}, privileged={privileged!r}; "
+            "allowed: include_action=True, privileged=False (it flips the past actions in the "
+            "observation)"
+        )
 
 
 def _checked_budget(budget_s) -> float | None:
@@ -507,12 +530,13 @@ def train(
         hp_raw = load_hyperparams(algo or "ppo", config)
         algo = algo_of(algo, hp_raw)
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
+        ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
+        _check_equivariant(hp_raw, ekw)  # before --force deletes anything
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)
-        ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         if energy_shaping is None:
             energy_shaping = float(load_training_options().get("energy_shaping", 0.0))
         settings = {
@@ -563,8 +587,18 @@ def train(
         privileged=privileged,
     )
     cls = algo_class(algo)
+    policy = hp_raw.get("policy", "MlpPolicy")
+    if policy == EQUIVARIANT:
+        from agents.equivariant import SignEquivariantPolicy as policy
+        from agents.equivariant import flip_index, pin_action_means
+
+        flips = flip_index(venv.observation_space.shape[0] // frame_stack, frame_stack)
+        hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "flip_index": flips}
+        for v in (venv, eval_env):  # the normalisation commutes with the flips
+            if ser.find_vecnormalize(v) is not None:
+                pin_action_means(ser.find_vecnormalize(v), flips)
     model = cls(
-        hp_raw.get("policy", "MlpPolicy"),
+        policy,
         venv,
         seed=run_seed,
         verbose=verbose,

@@ -1,0 +1,135 @@
+"""A PPO policy that is equivariant to the sign of each control direction by its architecture.
+
+The plant's symmetry (:mod:`agents.sign_adaptive`): the gain omega_d and the command a_d reach
+the vessel as their product (saturation and the quantizer are odd; only the bias fault breaks
+it), so the plant with omega_d and commands a_d behaves as the plant with -omega_d and commands
+-a_d, and its observation differs only in the sign of the past actions a_d it holds
+(``include_action``). With omega_d drawn +1 or -1 alike, the best policy of the observation
+history is therefore equivariant under the group G = {+1, -1}^3 that multiplies the action
+entries of direction d in every stacked frame by s_d and the action by s_d.
+
+:class:`SignEquivariantPolicy` averages SB3's actor-critic MLP over G (the 8 sign patterns):
+mean(o) = 1/8 sum_s s * mu(s.o) and value(o) = 1/8 sum_s V(s.o). So pi(s.o) = s * pi(o) and
+V(s.o) = V(o) hold for every parameter value (the Gaussian's standard deviation does not depend
+on the observation), from the first update on; nothing about omega is given to it. The
+observation normalisation must commute with the flips: training keeps the running mean of
+the action entries at 0 (:class:`ZeroMeanAt`), so they are only scaled. The policy learns from
+reward and observations alone, as the other end-to-end recipes.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+from riser_gym.observation import N_ACTION
+
+#: the group's elements: the 8 sign patterns over the directions (f, g, h)
+SIGNS = np.array(list(itertools.product((1.0, -1.0), repeat=N_ACTION)), np.float32)
+
+
+def flip_index(frame_size: int, frame_stack: int) -> list[list[int]]:
+    """For each direction, the indices of its past action in a ``VecFrameStack`` observation of
+    ``frame_stack`` frames of ``frame_size`` values, each ending with the last action."""
+    if frame_size <= N_ACTION:
+        raise ValueError(f"frame_size={frame_size}; allowed: more than the {N_ACTION} action values")
+    return [[f * frame_size + frame_size - N_ACTION + d for f in range(frame_stack)] for d in range(N_ACTION)]
+
+
+class SignEquivariantPolicy(ActorCriticPolicy):
+    """SB3's ``MlpPolicy`` for PPO averaged over the sign flips of the directions (module doc).
+
+    ``flip_index[d]``: the observation indices that change sign with direction d (its past
+    actions, :func:`flip_index`). Gaussian actions without gSDE only.
+    """
+
+    def __init__(self, observation_space, action_space, lr_schedule, flip_index: list[list[int]], **kwargs):
+        n_obs, n_act = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
+        index = [[int(i) for i in ix] for ix in flip_index]
+        if len(index) != n_act or any(not 0 <= i < n_obs for ix in index for i in ix):
+            raise ValueError(
+                f"flip_index={flip_index!r}; allowed: {n_act} lists of observation indices in [0, {n_obs})"
+            )
+        if kwargs.get("use_sde"):
+            raise ValueError("use_sde=True; allowed: False (SignEquivariantPolicy has Gaussian actions)")
+        if not np.allclose(action_space.low, -action_space.high):
+            raise ValueError(f"action_space {action_space}; allowed: bounds symmetric about 0")
+        self.flip_index = index
+        super().__init__(observation_space, action_space, lr_schedule, **kwargs)
+        obs_signs = np.ones((len(SIGNS), n_obs), np.float32)
+        for g, s in enumerate(SIGNS):
+            for d, ix in enumerate(index):
+                obs_signs[g, ix] = s[d]
+        self.register_buffer("obs_signs", th.as_tensor(obs_signs), persistent=False)
+        self.register_buffer("act_signs", th.as_tensor(SIGNS), persistent=False)
+
+    def _get_constructor_parameters(self) -> dict:
+        return {**super()._get_constructor_parameters(), "flip_index": self.flip_index}
+
+    def _mean_and_value(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """The action mean and the value of ``obs`` (batch, n_obs), averaged over the group."""
+        n = obs.shape[0]
+        orbit = (obs.float().reshape(1, n, -1) * self.obs_signs[:, None, :]).reshape(len(SIGNS) * n, -1)
+        features = self.extract_features(orbit)
+        if self.share_features_extractor:
+            latent_pi, latent_vf = self.mlp_extractor(features)
+        else:
+            latent_pi = self.mlp_extractor.forward_actor(features[0])
+            latent_vf = self.mlp_extractor.forward_critic(features[1])
+        mean = self.action_net(latent_pi).reshape(len(SIGNS), n, -1) * self.act_signs[:, None, :]
+        value = self.value_net(latent_vf).reshape(len(SIGNS), n, 1)
+        return mean.mean(0), value.mean(0)
+
+    def _distribution(self, mean: th.Tensor):
+        if not isinstance(self.action_dist, DiagGaussianDistribution):
+            raise TypeError(
+                f"{type(self.action_dist).__name__}: SignEquivariantPolicy needs Gaussian actions"
+            )
+        return self.action_dist.proba_distribution(mean, self.log_std)
+
+    def forward(self, obs: th.Tensor, deterministic: bool = False):
+        mean, values = self._mean_and_value(obs)
+        distribution = self._distribution(mean)
+        actions = distribution.get_actions(deterministic=deterministic)
+        log_prob = distribution.log_prob(actions)
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
+
+    def evaluate_actions(self, obs: th.Tensor, actions: th.Tensor):
+        mean, values = self._mean_and_value(obs)
+        distribution = self._distribution(mean)
+        return values, distribution.log_prob(actions), distribution.entropy()
+
+    def get_distribution(self, obs: th.Tensor):
+        return self._distribution(self._mean_and_value(obs)[0])
+
+    def predict_values(self, obs: th.Tensor) -> th.Tensor:
+        return self._mean_and_value(obs)[1]
+
+
+class ZeroMeanAt(RunningMeanStd):
+    """A ``RunningMeanStd`` whose mean stays 0 at ``index``: those entries are only scaled by the
+    normalisation, which then commutes with their sign flips."""
+
+    def __init__(self, rms: RunningMeanStd, index):
+        super().__init__(shape=np.shape(rms.mean))
+        self.mean, self.var, self.count = (
+            np.array(rms.mean, np.float64),
+            np.array(rms.var, np.float64),
+            rms.count,
+        )
+        self.index = np.asarray(index, int).ravel()
+        self.mean[self.index] = 0.0
+
+    def update(self, arr: np.ndarray) -> None:
+        super().update(arr)
+        self.mean[self.index] = 0.0
+
+
+def pin_action_means(vn, index) -> None:
+    """Keep the running observation mean of the ``VecNormalize`` ``vn`` at 0 at ``index``."""
+    vn.obs_rms = ZeroMeanAt(vn.obs_rms, index)
