@@ -66,7 +66,9 @@ def test_the_policy_is_equivariant_and_its_value_invariant_for_every_sign_patter
 def test_bad_flip_indices_and_gsde_are_refused():
     with pytest.raises(ValueError, match=r"flip_index=\[\[0\]\]; allowed: 3 lists of observation indices"):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0]])
-    with pytest.raises(ValueError, match="flip_index=.*allowed: 3 lists of observation indices in \\[0, 60\\)"):
+    with pytest.raises(
+        ValueError, match="flip_index=.*allowed: 3 lists of observation indices in \\[0, 60\\)"
+    ):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0], [1], [60]])
     with pytest.raises(ValueError, match="use_sde=True; allowed: False"):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=flip_index(FRAME, STACK), use_sde=True)
@@ -110,7 +112,9 @@ def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched
     run = tmp_path / "eq"
     run.mkdir()
     (run / "keep.txt").write_text("x")
-    with pytest.raises(ValueError, match="include_action=False, privileged=False; allowed: include_action=True"):
+    with pytest.raises(
+        ValueError, match="include_action=False, privileged=False; allowed: include_action=True"
+    ):
         train(
             out=run, config=str(CONFIG_DIR / "ppo_equivariant.yml"), timesteps=64,
             env_kwargs={**SHORT, "include_action": False}, force=True, progress=False,
