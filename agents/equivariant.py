@@ -10,11 +10,12 @@ entries of direction d in every stacked frame by s_d and the action by s_d.
 
 :class:`SignEquivariantPolicy` averages SB3's actor-critic MLP over G (the 8 sign patterns):
 mean(o) = 1/8 sum_s s * mu(s.o) and value(o) = 1/8 sum_s V(s.o). So pi(s.o) = s * pi(o) and
-V(s.o) = V(o) hold for every parameter value (the Gaussian's standard deviation does not depend
-on the observation), from the first update on; nothing about omega is given to it. The
-observation normalisation must commute with the flips: training keeps the running mean of
-the action entries at 0 (:class:`ZeroMeanAt`), so they are only scaled. The policy learns from
-reward and observations alone, as the other end-to-end recipes.
+V(s.o) = V(o) hold for every parameter value, from the first update on, up to rounding (the 8
+terms are summed in another order; the Gaussian's standard deviation does not depend on the
+observation); nothing about omega is given to it. The observation normalisation must commute
+with the flips: training keeps the running mean of the action entries at 0
+(:class:`ZeroMeanAt`), so they are only scaled. The policy learns from reward and observations
+alone, as the other end-to-end recipes.
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ def flip_index(frame_size: int, frame_stack: int) -> list[list[int]]:
     return [[f * frame_size + frame_size - N_ACTION + d for f in range(frame_stack)] for d in range(N_ACTION)]
 
 
+def _lists(x) -> bool:
+    return isinstance(x, (list, tuple)) and all(isinstance(ix, (list, tuple)) for ix in x)
+
+
 class SignEquivariantPolicy(ActorCriticPolicy):
     """SB3's ``MlpPolicy`` for PPO averaged over the sign flips of the directions (module doc).
 
@@ -50,11 +55,19 @@ class SignEquivariantPolicy(ActorCriticPolicy):
 
     def __init__(self, observation_space, action_space, lr_schedule, flip_index: list[list[int]], **kwargs):
         n_obs, n_act = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
-        index = [[int(i) for i in ix] for ix in flip_index]
-        if len(index) != n_act or any(not 0 <= i < n_obs for ix in index for i in ix):
+        flat = [i for ix in flip_index for i in ix] if _lists(flip_index) else None
+        if (
+            flat is None
+            or len(flip_index) != n_act
+            or not all(flip_index)
+            or not all(type(i) is int and 0 <= i < n_obs for i in flat)
+            or len(set(flat)) != len(flat)
+        ):
             raise ValueError(
-                f"flip_index={flip_index!r}; allowed: {n_act} lists of observation indices in [0, {n_obs})"
+                f"flip_index={flip_index!r}; allowed: {n_act} non-empty lists of distinct integer "
+                f"observation indices in [0, {n_obs})"
             )
+        index = [list(ix) for ix in flip_index]
         if kwargs.get("use_sde"):
             raise ValueError("use_sde=True; allowed: False (SignEquivariantPolicy has Gaussian actions)")
         if not np.allclose(action_space.low, -action_space.high):
@@ -125,9 +138,12 @@ class ZeroMeanAt(RunningMeanStd):
         self.index = np.asarray(index, int).ravel()
         self.mean[self.index] = 0.0
 
-    def update(self, arr: np.ndarray) -> None:
-        super().update(arr)
+    def update_from_moments(self, batch_mean, batch_var, batch_count) -> None:
+        super().update_from_moments(batch_mean, batch_var, batch_count)
         self.mean[self.index] = 0.0
+
+    def copy(self) -> ZeroMeanAt:
+        return ZeroMeanAt(self, self.index)
 
 
 def pin_action_means(vn, index) -> None:

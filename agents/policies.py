@@ -48,7 +48,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
     training-only energy shaping), with the training env kwargs updated by ``overrides``.
 
-    The model is ``cls("MlpPolicy", venv, **hyperparams)`` (the run's hyperparameters, CPU) with
+    The model is ``cls(policy, venv, **hyperparams)`` (the run's policy class and hyperparameters, CPU) with
     ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
     ``venv``'s observations gives the actions of :func:`load_agent` on the raw ones (tested
     equal). Only plain PPO/SAC agents: a sign-adaptive agent (``ppo_sign``, ``sac_sign``) is not
@@ -86,7 +86,13 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
         norm_state=norm_state,
     )
     cls = ser._algo_classes()[config["algo"]]
-    model = cls("MlpPolicy", venv, seed=seed, device="cpu", **hp)
+    policy = ser.policy_class(config["policy"])
+    if "flip_index" in config["policy"]["kwargs"]:  # agents.equivariant's policy
+        hp["policy_kwargs"] = {
+            **hp.get("policy_kwargs", {}),
+            "flip_index": config["policy"]["kwargs"]["flip_index"],
+        }
+    model = cls(policy, venv, seed=seed, device="cpu", **hp)
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
     model.policy.set_training_mode(False)
     return model, venv

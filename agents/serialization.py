@@ -176,8 +176,8 @@ def _resolve_classes(kwargs: dict) -> dict:
     return kw
 
 
-def build_policy(spec: dict):
-    """A fresh SB3 policy (CPU, eval mode) from :func:`policy_spec`'s description."""
+def policy_class(spec: dict):
+    """The SB3 policy class of :func:`policy_spec`'s description (only the allowed ones)."""
     algos = _algo_classes()
     if spec.get("algo") == "ppo_lstm" and "ppo_lstm" not in algos:
         raise ImportError("this agent is a RecurrentPPO (algo 'ppo_lstm'): pip install sb3-contrib")
@@ -190,8 +190,12 @@ def build_policy(spec: dict):
             f"allowed: {', '.join(map(repr, wanted))}"
         )
     name = spec["policy_class"]
-    cls = algos[spec["algo"]].policy_aliases[name] if name == wanted[0] else _own_policy(name)
-    policy = cls(
+    return algos[spec["algo"]].policy_aliases[name] if name == wanted[0] else _own_policy(name)
+
+
+def build_policy(spec: dict):
+    """A fresh SB3 policy (CPU, eval mode) from :func:`policy_spec`'s description."""
+    policy = policy_class(spec)(
         space_from_json(spec["observation_space"]),
         space_from_json(spec["action_space"]),
         lr_schedule=lambda _: 0.0,

@@ -64,12 +64,26 @@ def test_the_policy_is_equivariant_and_its_value_invariant_for_every_sign_patter
 
 
 def test_bad_flip_indices_and_gsde_are_refused():
-    with pytest.raises(ValueError, match=r"flip_index=\[\[0\]\]; allowed: 3 lists of observation indices"):
+    with pytest.raises(
+        ValueError,
+        match=r"flip_index=\[\[0\]\]; allowed: 3 non-empty lists of distinct integer observation indices",
+    ):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0]])
     with pytest.raises(
-        ValueError, match="flip_index=.*allowed: 3 lists of observation indices in \\[0, 60\\)"
+        ValueError,
+        match="flip_index=.*allowed: 3 non-empty lists of distinct integer observation indices in \\[0, 60\\)",
     ):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0], [1], [60]])
+    for bad in (
+        [[], [], []],
+        [[0], [0], [1]],
+        [[True], [1], [2]],
+        [["13"], [1], [2]],
+        [[1.0], [1], [2]],
+        "abc",
+    ):
+        with pytest.raises(ValueError, match="allowed: 3 non-empty lists of distinct integer"):
+            SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=bad)
     with pytest.raises(ValueError, match="use_sde=True; allowed: False"):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=flip_index(FRAME, STACK), use_sde=True)
 
@@ -106,6 +120,31 @@ def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(t
     agent = agents.load(str(run))
     obs, _ = agent.make_env().reset(seed=0)
     assert agent.predict(obs)[0].shape == (3,)
+    from agents.policies import load_sb3
+
+    model, venv = load_sb3(str(run))  # the real SB3 model has the same policy class and actions
+    assert isinstance(model.policy, SignEquivariantPolicy)
+    o = venv.reset()
+    np.testing.assert_allclose(
+        model.predict(o, deterministic=True)[0], policy.predict(o, deterministic=True)[0]
+    )
+    venv.close()
+
+
+def test_the_pinned_mean_survives_copies_and_combined_statistics():
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    from agents.equivariant import ZeroMeanAt
+
+    rms = ZeroMeanAt(RunningMeanStd(shape=(4,)), [1, 3])
+    rms.update(np.arange(8.0).reshape(2, 4) + 5.0)
+    other = RunningMeanStd(shape=(4,))
+    other.update(np.ones((3, 4)))
+    rms.combine(other)
+    copy = rms.copy()
+    copy.update(np.full((2, 4), 9.0))
+    for r in (rms, copy):
+        assert r.mean[1] == r.mean[3] == 0.0 and r.mean[0] > 0 and r.var[1] > 0
 
 
 def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched(tmp_path):
