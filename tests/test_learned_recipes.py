@@ -37,8 +37,8 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     lin, ppo = _yaml("ppo_lin.yml"), _yaml("ppo.yml")
     rate = lin.pop("learning_rate")
     assert rate.startswith("lin_") and float(rate[4:]) == ppo.pop("learning_rate") and lin == ppo
-    lin, eq = _yaml("ppo_lin.yml"), _yaml("ppo_equivariant.yml")
-    assert eq.pop("policy") == "SignEquivariantPolicy" and lin.pop("policy") == "MlpPolicy" and lin == eq
+    ppo, eq = _yaml("ppo_300s.yml"), _yaml("ppo_equivariant.yml")
+    assert eq.pop("policy") == "SignEquivariantPolicy" and ppo.pop("policy") == "MlpPolicy" and ppo == eq
     lin, long = _yaml("ppo_lin.yml"), _yaml("ppo_lin_1e7.yml")
     assert long.pop("n_timesteps") == 1e7 and lin.pop("n_timesteps") == 4e6 and lin == long
     lin, lstm = _yaml("ppo_lstm_lin.yml"), _yaml("ppo_lstm.yml")

@@ -1,9 +1,10 @@
-# agents/configs/ppo_lin.yml with the policy of agents/equivariant.py: averaged over the sign flips of
-# the three control directions, so equivariant to them by construction (tests/test_learned_recipes.py
-# checks the rest is ppo_lin.yml's).
+# agents/configs/ppo_300s.yml (PPO at the common wall-clock budget) with the policy of
+# agents/equivariant.py: averaged over the sign flips of the three control directions, so
+# equivariant to them by construction (tests/test_learned_recipes.py checks the rest is ppo_300s.yml's).
 RiserVessel-v0:
   n_envs: 16
-  n_timesteps: !!float 4e6
+  n_timesteps: !!float 1e9
+  wall_budget_s: 300
   policy: 'SignEquivariantPolicy'
   normalize: "{'norm_obs': True, 'norm_reward': True, 'gamma': 0.99}"
   frame_stack: 8
@@ -12,7 +13,7 @@ RiserVessel-v0:
   n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: lin_3e-4
+  learning_rate: !!float 3e-4
   clip_range: 0.2
   target_kl: 0.03
   ent_coef: 0.0
