@@ -4,18 +4,21 @@ The plant's symmetry (:mod:`agents.sign_adaptive`): the gain omega_d and the com
 the vessel as their product (saturation and the quantizer are odd; only the bias fault breaks
 it), so the plant with omega_d and commands a_d behaves as the plant with -omega_d and commands
 -a_d, and its observation differs only in the sign of the past actions a_d it holds
-(``include_action``). With omega_d drawn +1 or -1 alike, the best policy of the observation
-history is therefore equivariant under the group G = {+1, -1}^3 that multiplies the action
-entries of direction d in every stacked frame by s_d and the action by s_d.
+(``include_action``). With omega_d drawn +1 or -1 alike, some best policy of the observation
+history (a stochastic one, see below) is therefore equivariant under the group G = {+1, -1}^3
+that multiplies the action entries of direction d in every stacked frame by s_d and the action
+by s_d.
 
 :class:`SignEquivariantPolicy` averages SB3's actor-critic MLP over G (the 8 sign patterns):
 mean(o) = 1/8 sum_s s * mu(s.o) and value(o) = 1/8 sum_s V(s.o). So pi(s.o) = s * pi(o) and
 V(s.o) = V(o) hold for every parameter value, from the first update on, up to rounding (the 8
 terms are summed in another order; the Gaussian's standard deviation does not depend on the
-observation); nothing about omega is given to it. The observation normalisation must commute
-with the flips: training keeps the running mean of the action entries at 0
-(:class:`ZeroMeanAt`), so they are only scaled. The policy learns from reward and observations
-alone, as the other end-to-end recipes.
+observation); nothing about omega is given to it. A consequence: where the observation holds
+no nonzero past action (an episode's start) every flip leaves it unchanged, so the mean action
+is 0 there; the deterministic policy never leaves that state (it is the zero controller), only
+the sampled one does. The observation normalisation must commute with the flips: training
+keeps the running mean of the action entries at 0 (:class:`ZeroMeanAt`), so they are only
+scaled. The policy learns from reward and observations alone, as the other end-to-end recipes.
 """
 
 from __future__ import annotations

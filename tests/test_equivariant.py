@@ -63,6 +63,17 @@ def test_the_policy_is_equivariant_and_its_value_invariant_for_every_sign_patter
     assert not np.allclose(m1.numpy(), (m0 * torch.as_tensor(SIGNS[1])).numpy(), atol=1e-3)
 
 
+def test_with_no_past_action_to_read_the_deterministic_action_is_zero():
+    # s.o = o for every s when the action entries are 0, so pi(o) = s pi(o): the symmetry itself
+    # forces the mean to 0 there (only the Gaussian's noise leaves that state)
+    p = _policy(SignEquivariantPolicy, flip_index=flip_index(FRAME, STACK))
+    obs = torch.randn(64, FRAME * STACK)
+    for ix in flip_index(FRAME, STACK):
+        obs[:, ix] = 0.0
+    mean, _ = _mean_value(p, obs)
+    assert mean.abs().max() < 1e-6 and _mean_value(_policy(ActorCriticPolicy), obs)[0].abs().mean() > 1e-2
+
+
 def test_bad_flip_indices_and_gsde_are_refused():
     with pytest.raises(
         ValueError,
