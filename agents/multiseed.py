@@ -345,13 +345,13 @@ def plot_curves(groups: dict, references: dict, path: str | Path) -> Path:
 
 
 def _budget(cfg: dict) -> str:
-    """A run's budget: wall seconds (a student's as teacher's + its own), else env steps."""
+    """A run's budget: wall seconds, else env steps (a student's: its teacher's + its own seconds)."""
     if cfg.get("recipe") == "teacher_student":
         try:
-            t = ser.read_config(cfg["teacher"]).get("wall_budget_s")
+            teacher = _budget(ser.read_config(cfg["teacher"]))
         except FileNotFoundError:  # the teacher run is not here (a shipped student): its training time
-            t = cfg["teacher_train_time_s"]
-        return f"{t:g} s + {cfg['student']['budget_s']:g} s"
+            teacher = f"{cfg['teacher_train_time_s']:g} s"
+        return f"{teacher} + {cfg['student']['budget_s']:g} s"
     if cfg.get("wall_budget_s"):
         return f"{cfg['wall_budget_s']:g} s"
     return f"{float(cfg.get('target_timesteps', cfg['timesteps'])):.3g} steps"

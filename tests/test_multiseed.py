@@ -101,3 +101,22 @@ def test_a_worker_count_below_one_is_refused_before_anything_runs(tmp_path, caps
         main(["--group", f"x={tmp_path / 'run'}", "--out", str(tmp_path / "out"), "--workers", "0"])
     assert e.value.code == 2 and "--workers 0; allowed: an integer >= 1" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_students_budget_is_its_teachers_wall_or_step_budget_plus_its_own(tmp_path):
+    from agents.multiseed import _budget
+
+    wall, steps = tmp_path / "wall", tmp_path / "steps"
+    for path, cfg in (
+        (wall, {"wall_budget_s": 300, "timesteps": 4e6}),
+        (steps, {"wall_budget_s": None, "target_timesteps": 3e6, "timesteps": 3006464}),
+    ):
+        path.mkdir()
+        (path / "config.json").write_text(json.dumps(cfg))
+    student = {"recipe": "teacher_student", "student": {"budget_s": 120}}
+    assert _budget({**student, "teacher": str(wall)}) == "300 s + 120 s"
+    assert _budget({**student, "teacher": str(steps)}) == "3e+06 steps + 120 s"
+    assert (
+        _budget({**student, "teacher": str(tmp_path / "gone"), "teacher_train_time_s": 290.5})
+        == "290.5 s + 120 s"
+    )
