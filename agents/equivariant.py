@@ -133,11 +133,8 @@ class ZeroMeanAt(RunningMeanStd):
 
     def __init__(self, rms: RunningMeanStd, index):
         super().__init__(shape=np.shape(rms.mean))
-        self.mean, self.var, self.count = (
-            np.array(rms.mean, np.float64),
-            np.array(rms.var, np.float64),
-            rms.count,
-        )
+        self.mean, self.var = np.array(rms.mean, np.float64), np.array(rms.var, np.float64)
+        self.count = float(rms.count)
         self.index = np.asarray(index, int).ravel()
         self.mean[self.index] = 0.0
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -208,21 +207,15 @@ def flattened(runs) -> dict:
 
 def run_episodes(jobs, workers: int = 1, progress=None) -> list[dict]:
     """:func:`agents.jobs.run_job`'s metrics of each job, in the jobs' order, on ``workers``
-    processes (:func:`riser_gym.pool.imap_unordered`); ``progress(metrics)`` as each one ends."""
-    from agents.jobs import run_job
+    processes (the benchmark's runner); ``progress(metrics)`` as each one ends."""
+    from agents.benchmark import _run_jobs
 
+    where = {id(j): i for i, j in enumerate(jobs)}  # the runner yields the jobs given
     out = [None] * len(jobs)
-    if workers == 1:
-        done = ((i, run_job(j)) for i, j in enumerate(jobs))
-    else:
-        from riser_gym.pool import imap_unordered
-
-        done = imap_unordered(run_job, jobs, workers)
-    with closing(done) as results:
-        for i, (m, _) in results:
-            out[i] = m
-            if progress:
-                progress(m)
+    for job, m, _ in _run_jobs(jobs, workers):
+        out[where[id(job)]] = m
+        if progress:
+            progress(m)
     return out
 
 

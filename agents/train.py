@@ -594,9 +594,8 @@ def train(
 
         flips = flip_index(venv.observation_space.shape[0] // frame_stack, frame_stack)
         hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "flip_index": flips}
-        for v in (venv, eval_env):  # the normalisation commutes with the flips
-            if ser.find_vecnormalize(v) is not None:
-                pin_action_means(ser.find_vecnormalize(v), flips)
+        if ser.find_vecnormalize(venv) is not None:  # the normalisation commutes with the flips
+            pin_action_means(ser.find_vecnormalize(venv), flips)  # (evaluations sync from it)
     model = cls(
         policy,
         venv,
