@@ -20,6 +20,11 @@ sign estimator: one evaluation at the end, no curve).
   (:mod:`agents.statistics`) over runs = (training seed, evaluation seed) pairs, so the
   intervals hold both spreads.
 
+Every finished selection and suite episode is appended at once to ``--out/episodes.csv``; Ctrl-C
+exits with code 130, and the same command with ``--resume`` runs only the episodes not there
+(its options are checked against ``--out/run.json``). A folder that holds files is refused
+unless ``--resume``, ``--update`` or ``--force`` (which deletes the report's files first).
+
     python -m agents.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
         --group ppo_lstm=... --out docs/learned --suite-seeds 3
 """
@@ -28,13 +33,16 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from agents import serialization as ser
-from riser_gym.files import atomic_write, save_figure, subplots
+from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure, subplots
+from riser_gym.pool import sigint_ignored
 
 SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
 SELECT_EPISODES = 5
@@ -205,39 +213,62 @@ def flattened(runs) -> dict:
     return out
 
 
-def run_episodes(jobs, workers: int = 1, progress=None) -> list[dict]:
-    """:func:`agents.jobs.run_job`'s metrics of each job, in the jobs' order, on ``workers``
-    processes (the benchmark's runner); ``progress(metrics)`` as each one ends."""
-    from agents.benchmark import _run_jobs
+SUITE_KEYS = ("controller", "scenario", "seed", "rms_f", "rms_g", "rms_h", "return", "terminated")
+JOURNAL = "episodes.csv"  # every finished selection and suite episode, appended as it ends
 
-    where = {id(j): i for i, j in enumerate(jobs)}  # the runner yields the jobs given
-    out = [None] * len(jobs)
-    for job, m, _ in _run_jobs(jobs, workers):
-        out[where[id(job)]] = m
-        if progress:
-            progress(m)
-    return out
+
+def episode_rows(jobs, workers: int = 1, progress=None, journal: str | Path | None = None) -> list[dict]:
+    """The :data:`SUITE_KEYS` of :func:`agents.jobs.run_job`'s metrics of each job, in the jobs'
+    order, on ``workers`` processes (the benchmark's runner); ``progress(row)`` as each one ends.
+    With ``journal`` (a CSV file), the jobs found there are read back instead of run, and each
+    finished one is appended to it at once, so an interrupted call loses no finished episode."""
+    from agents.benchmark import _csv_line, _key, _parse_line, _run_jobs, read_episodes
+
+    header, lines = read_episodes(Path(journal)) if journal else (None, {})
+    if header is not None and next(csv.reader([header])) != list(SUITE_KEYS):
+        raise ValueError(f"{journal} has the columns {header.strip()}; allowed: {','.join(SUITE_KEYS)}")
+    rows = {k: _parse_line(list(SUITE_KEYS), ln) for k, ln in lines.items()}
+    if journal:  # drop a partial last line before appending to the file
+        atomic_write(journal, (header or _csv_line(SUITE_KEYS)) + "".join(lines.values()))
+    todo = list({_key(j): j for j in jobs if _key(j) not in rows}.values())
+    runs = _run_jobs(todo, workers)
+    try:
+        for job, m, _ in runs:
+            line = _csv_line(m[k] for k in SUITE_KEYS)
+            row = _parse_line(list(SUITE_KEYS), line)  # the types of a row read back
+            if journal:
+                append_line(journal, line)
+            rows[_key(job)] = row
+            if progress:
+                progress(row)
+    finally:
+        with sigint_ignored():
+            runs.close()
+    return [rows[_key(j)] for j in jobs]
 
 
 def selection_scores(
-    runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0, workers: int = 1
+    runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0, workers: int = 1, journal=None
 ) -> list[float]:
     """Mean return of each run's final policy on ``paper``, reset seeds 20000.. (the rule)."""
     from agents.jobs import Job
 
     jobs = [Job(str(r), "paper", SELECT_SEED0 + i, seconds) for r in runs for i in range(episodes)]
-    ret = np.array([m["return"] for m in run_episodes(jobs, workers)], float)
+    ret = np.array([m["return"] for m in episode_rows(jobs, workers, journal=journal)], float)
     return [float(np.mean(x)) for x in ret.reshape(len(runs), episodes)]
 
 
-SUITE_KEYS = ("controller", "scenario", "seed", "rms_f", "rms_g", "rms_h", "return", "terminated")
-
-
 def suite_rows(
-    controllers, scenarios, n_seeds: int, seconds: float = 200.0, progress=None, workers: int = 1
+    controllers,
+    scenarios,
+    n_seeds: int,
+    seconds: float = 200.0,
+    progress=None,
+    workers: int = 1,
+    journal=None,
 ) -> list[dict]:
     """Benchmark episodes (:func:`agents.jobs.run_job`) of every controller, on ``workers``
-    processes; rows in the order scenario, controller, seed."""
+    processes; rows in the order scenario, controller, seed; ``journal`` as in :func:`episode_rows`."""
     from agents.jobs import Job
     from riser_gym.scenarios import suite_seeds
 
@@ -247,9 +278,7 @@ def suite_rows(
         for c in controllers
         for seed in suite_seeds(sc, n_seeds)
     ]
-    row = lambda m: {k: m[k] for k in SUITE_KEYS}  # noqa: E731
-    report = (lambda m: progress(row(m))) if progress else None
-    return [row(m) for m in run_episodes(jobs, workers, report)]
+    return episode_rows(jobs, workers, progress, journal)
 
 
 def scored_scenarios(rows: list[dict]) -> list[str]:
@@ -420,26 +449,88 @@ def main(argv=None) -> None:
         help="keep the groups of --out/seeds.json that no --group names (seeds.md and curves.png "
         "are written from them all)",
     )
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help=f"finish the interrupted run in --out with the same options: the episodes in --out/{JOURNAL} "
+        "are kept, only the others are run",
+    )
+    ap.add_argument(
+        "--force", action="store_true", help="replace the report in --out (its files are deleted first)"
+    )
     a = ap.parse_args(argv)
     try:
         if a.suite_seeds < 0:
             raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
         if a.workers < 1:
             raise ValueError(f"--workers {a.workers}; allowed: an integer >= 1")
+        if a.force and (a.resume or a.update):
+            raise ValueError("--force with --resume or --update; allowed: --force alone")
         groups = dict(_parse_group(g) for g in a.group)
-        report = kept_groups(Path(a.out) / "seeds.json", groups) if a.update else {}
+        out = Path(a.out)
+        settings = {
+            "groups": groups,
+            "suite_seeds": a.suite_seeds,
+            "scenarios": a.scenarios,
+            "compare": a.compare,
+            "update": a.update,
+        }
+        if a.resume:
+            _check_resume(out / RUN_FILE, settings)
+        prepare_out_dir(out, resume=a.resume or a.update, force=a.force, outputs=OUTPUTS)
+        report = kept_groups(out / "seeds.json", groups) if a.update else {}
     except ValueError as e:
         ap.error(str(e))
+    if not a.resume:  # a new run: a new journal
+        (out / JOURNAL).unlink(missing_ok=True)
+        atomic_write(out / RUN_FILE, json.dumps(settings, indent=1) + "\n")
+    try:
+        _report(a, out, groups, report)
+    except KeyboardInterrupt:
+        from agents.benchmark import read_episodes
+
+        _interrupted(len(read_episodes(out / JOURNAL)[1]), out)
+
+
+RUN_FILE = "run.json"  # the options of the run in --out, checked by --resume
+OUTPUTS = ("seeds.json", "seeds.md", "curves.png", "suite.csv", "suite.md", JOURNAL, RUN_FILE)
+
+
+def _interrupted(kept: int, out: Path) -> None:
+    print(
+        f"interrupted: kept {kept} finished episodes in {out / JOURNAL}; "
+        "finish with the same command and --resume",
+        file=sys.stderr,
+    )
+    sys.exit(130)
+
+
+def _check_resume(path: Path, given: dict) -> None:
+    if not path.is_file():
+        raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier run")
+    old = json.loads(path.read_text())
+    diff = [k for k in given if old.get(k) != given[k]]
+    if diff:
+        raise ValueError(
+            "--resume: options differ from those of the run in "
+            f"{path.parent}: " + "; ".join(f"{k}: {old.get(k)!r} there, {given[k]!r} given" for k in diff)
+        )
+
+
+def _report(a, out: Path, groups: dict, report: dict) -> None:
     from agents.policies import limit_torch_threads
 
     limit_torch_threads()
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
+    journal = out / JOURNAL
     refs = {row["run"]: row["reference"] for g in report.values() for row in g["runs"]}
     privileged = {n for n, runs in groups.items() if ser.read_config(runs[0]).get("privileged")}
     for name, runs in groups.items():
         # a teacher needs its privileged observation: no selection, no suite episodes
-        sel = [None] * len(runs) if name in privileged else selection_scores(runs, workers=a.workers)
+        sel = (
+            [None] * len(runs)
+            if name in privileged
+            else selection_scores(runs, workers=a.workers, journal=journal)
+        )
         rows = []
         for r, s in zip(runs, sel):
             rows.append({**run_row(r), "selection_return": s})
@@ -462,13 +553,13 @@ def main(argv=None) -> None:
         singles = [c for c in a.compare.split(",") if c]
         groups = {n: runs for n, runs in groups.items() if n not in privileged}
         ctrls = singles + [r for runs in groups.values() for r in runs]
-        rows = suite_rows(
-            ctrls, scen, a.suite_seeds, progress=lambda r: print(json.dumps(r), flush=True), workers=a.workers
-        )
-        with open(out / "suite.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
+        progress = lambda r: print(json.dumps(r), flush=True)  # noqa: E731
+        rows = suite_rows(ctrls, scen, a.suite_seeds, progress=progress, workers=a.workers, journal=journal)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+        atomic_write(out / "suite.csv", buf.getvalue())
         write_suite_markdown(rows, groups, singles, out / "suite.md")
 
 

@@ -120,3 +120,72 @@ def test_a_students_budget_is_its_teachers_wall_or_step_budget_plus_its_own(tmp_
         _budget({**student, "teacher": str(tmp_path / "gone"), "teacher_train_time_s": 290.5})
         == "290.5 s + 120 s"
     )
+
+
+def test_an_interrupted_episode_run_keeps_its_finished_episodes_and_resumes_to_the_same_rows(tmp_path):
+    from agents.jobs import Job
+    from agents.multiseed import episode_rows
+
+    jobs = [Job("zero", "paper", s, 3.0) for s in range(3)] + [Job("ftc", "paper", 0, 3.0)]
+    fresh = episode_rows(jobs)
+    journal = tmp_path / "episodes.csv"
+    seen = []
+
+    def stop_after_two(row):
+        seen.append(row)
+        if len(seen) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        episode_rows(jobs, progress=stop_after_two, journal=journal)
+    assert len(journal.read_text().splitlines()) == 1 + 2  # header + the finished episodes
+    with open(journal, "a") as f:
+        f.write("ftc,pap")  # a write cut short by a kill
+    ran = []
+    resumed = episode_rows(jobs, progress=ran.append, journal=journal)
+    assert [(r["controller"], r["seed"]) for r in ran] == [("zero", 2), ("ftc", 0)]
+    assert list(map(repr, resumed)) == list(map(repr, fresh))  # the read-back rows bitwise equal
+    assert len(journal.read_text().splitlines()) == 1 + 4
+
+
+def _main_error(argv, capsys):
+    from agents.multiseed import main
+
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2
+    return capsys.readouterr().err
+
+
+def test_a_report_folder_is_kept_unless_resumed_with_its_options_or_forced(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "seeds.json").write_text("{}")
+    base = ["--group", "k=agents/models/ppo_known_seed0", "--out", str(out), "--suite-seeds", "1"]
+    assert "already holds files; pass --resume" in _main_error(base, capsys)
+    assert "run.json does not exist" in _main_error(base + ["--resume"], capsys)
+    (out / "run.json").write_text(
+        json.dumps({"groups": {"k": ["agents/models/ppo_known_seed0"]}, "suite_seeds": 2,
+                    "scenarios": None, "compare": "zero,ftc,ppo_sign", "update": False})
+    )  # fmt: skip
+    err = _main_error(base + ["--resume"], capsys)
+    assert "options differ" in err and "suite_seeds: 2 there, 1 given" in err
+    assert "allowed: --force alone" in _main_error(base + ["--force", "--resume"], capsys)
+    assert sorted(p.name for p in out.iterdir()) == ["run.json", "seeds.json"]
+    assert (out / "seeds.json").read_text() == "{}"
+
+
+def test_ctrl_c_exits_with_130_and_says_how_to_finish(tmp_path, capsys, monkeypatch):
+    from agents import multiseed
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(multiseed, "_report", interrupted)
+    with pytest.raises(SystemExit) as e:
+        multiseed.main(["--group", "k=agents/models/ppo_known_seed0", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert e.value.code == 130 and "kept 0 finished episodes" in err and "--resume" in err
+    assert json.loads((tmp_path / "out" / "run.json").read_text())["groups"] == {
+        "k": ["agents/models/ppo_known_seed0"]
+    }
