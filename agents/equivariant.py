@@ -56,19 +56,20 @@ class SignEquivariantPolicy(ActorCriticPolicy):
     actions, :func:`flip_index`). Gaussian actions without gSDE only.
     """
 
-    def __init__(self, observation_space, action_space, lr_schedule, flip_index: list[list[int]], **kwargs):
+    def __init__(self, observation_space, action_space, lr_schedule, flip_index=None, **kwargs):
         n_obs, n_act = int(np.prod(observation_space.shape)), int(np.prod(action_space.shape))
         flat = [i for ix in flip_index for i in ix] if _lists(flip_index) else None
         if (
             flat is None
+            or n_act != N_ACTION
             or len(flip_index) != n_act
             or not all(flip_index)
             or not all(type(i) is int and 0 <= i < n_obs for i in flat)
             or len(set(flat)) != len(flat)
         ):
             raise ValueError(
-                f"flip_index={flip_index!r}; allowed: {n_act} non-empty lists of distinct integer "
-                f"observation indices in [0, {n_obs})"
+                f"flip_index={flip_index!r} for {n_act} actions; allowed: {N_ACTION} actions and "
+                f"{N_ACTION} non-empty lists of distinct integer observation indices in [0, {n_obs})"
             )
         index = [list(ix) for ix in flip_index]
         if kwargs.get("use_sde"):

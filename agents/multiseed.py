@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import io
 import json
 import sys
@@ -46,6 +47,7 @@ from riser_gym.pool import sigint_ignored
 
 SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
 SELECT_EPISODES = 5
+EPISODE_SECONDS = 200.0  # of every selection and suite episode
 
 
 def evaluation_episodes(run: str | Path) -> tuple[dict, int, int]:
@@ -215,6 +217,7 @@ def flattened(runs) -> dict:
 
 SUITE_KEYS = ("controller", "scenario", "seed", "rms_f", "rms_g", "rms_h", "return", "terminated")
 JOURNAL = "episodes.csv"  # every finished selection and suite episode, appended as it ends
+JOURNAL_KEYS = (*SUITE_KEYS, "episode_seconds")
 
 
 def episode_rows(jobs, workers: int = 1, progress=None, journal: str | Path | None = None) -> list[dict]:
@@ -222,33 +225,50 @@ def episode_rows(jobs, workers: int = 1, progress=None, journal: str | Path | No
     order, on ``workers`` processes (the benchmark's runner); ``progress(row)`` as each one ends.
     With ``journal`` (a CSV file), the jobs found there are read back instead of run, and each
     finished one is appended to it at once, so an interrupted call loses no finished episode."""
-    from agents.benchmark import _csv_line, _key, _parse_line, _run_jobs, read_episodes
+    from agents.benchmark import _csv_line, _key, _parse_line, _run_jobs
 
-    header, lines = read_episodes(Path(journal)) if journal else (None, {})
-    if header is not None and next(csv.reader([header])) != list(SUITE_KEYS):
-        raise ValueError(f"{journal} has the columns {header.strip()}; allowed: {','.join(SUITE_KEYS)}")
-    rows = {k: _parse_line(list(SUITE_KEYS), ln) for k, ln in lines.items()}
+    header, lines = _check_journal(journal) if journal else (None, {})
+    rows = {k: _parse_line(list(JOURNAL_KEYS), ln) for k, ln in lines.items()}
+    for j in jobs:
+        if _key(j) in rows and rows[_key(j)]["episode_seconds"] != j.episode_seconds:
+            raise ValueError(
+                f"{journal} holds {_key(j)} of {rows[_key(j)]['episode_seconds']} s, not "
+                f"{j.episode_seconds} s; allowed: a journal of episodes of that length"
+            )
     if journal:  # drop a partial last line before appending to the file
-        atomic_write(journal, (header or _csv_line(SUITE_KEYS)) + "".join(lines.values()))
+        atomic_write(journal, (header or _csv_line(JOURNAL_KEYS)) + "".join(lines.values()))
     todo = list({_key(j): j for j in jobs if _key(j) not in rows}.values())
     runs = _run_jobs(todo, workers)
     try:
         for job, m, _ in runs:
-            line = _csv_line(m[k] for k in SUITE_KEYS)
-            row = _parse_line(list(SUITE_KEYS), line)  # the types of a row read back
+            line = _csv_line([*(m[k] for k in SUITE_KEYS), float(job.episode_seconds)])
+            rows[_key(job)] = _parse_line(list(JOURNAL_KEYS), line)  # the types of a row read back
             if journal:
                 append_line(journal, line)
-            rows[_key(job)] = row
             if progress:
-                progress(row)
+                progress(_suite_row(rows[_key(job)]))
     finally:
         with sigint_ignored():
             runs.close()
-    return [rows[_key(j)] for j in jobs]
+    return [_suite_row(rows[_key(j)]) for j in jobs]
+
+
+def _suite_row(row: dict) -> dict:
+    return {k: row[k] for k in SUITE_KEYS}
+
+
+def _check_journal(path: str | Path) -> tuple[str | None, dict]:
+    """:func:`agents.benchmark.read_episodes` of a journal; other columns are a ValueError."""
+    from agents.benchmark import read_episodes
+
+    header, lines = read_episodes(Path(path))
+    if header is not None and next(csv.reader([header])) != list(JOURNAL_KEYS):
+        raise ValueError(f"{path} has the columns {header.strip()}; allowed: {','.join(JOURNAL_KEYS)}")
+    return header, lines
 
 
 def selection_scores(
-    runs, episodes: int = SELECT_EPISODES, seconds: float = 200.0, workers: int = 1, journal=None
+    runs, episodes: int = SELECT_EPISODES, seconds: float = EPISODE_SECONDS, workers: int = 1, journal=None
 ) -> list[float]:
     """Mean return of each run's final policy on ``paper``, reset seeds 20000.. (the rule)."""
     from agents.jobs import Job
@@ -262,7 +282,7 @@ def suite_rows(
     controllers,
     scenarios,
     n_seeds: int,
-    seconds: float = 200.0,
+    seconds: float = EPISODE_SECONDS,
     progress=None,
     workers: int = 1,
     journal=None,
@@ -447,7 +467,7 @@ def main(argv=None) -> None:
         "--update",
         action="store_true",
         help="keep the groups of --out/seeds.json that no --group names (seeds.md and curves.png "
-        "are written from them all)",
+        "are written from them all; suite.csv and suite.md hold the groups named here)",
     )
     ap.add_argument(
         "--resume",
@@ -459,65 +479,118 @@ def main(argv=None) -> None:
         "--force", action="store_true", help="replace the report in --out (its files are deleted first)"
     )
     a = ap.parse_args(argv)
+    out = Path(a.out)
     try:
-        if a.suite_seeds < 0:
-            raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
-        if a.workers < 1:
-            raise ValueError(f"--workers {a.workers}; allowed: an integer >= 1")
-        if a.force and (a.resume or a.update):
-            raise ValueError("--force with --resume or --update; allowed: --force alone")
-        groups = dict(_parse_group(g) for g in a.group)
-        out = Path(a.out)
-        settings = {
-            "groups": groups,
-            "suite_seeds": a.suite_seeds,
-            "scenarios": a.scenarios,
-            "compare": a.compare,
-            "update": a.update,
-        }
-        if a.resume:
-            _check_resume(out / RUN_FILE, settings)
+        settings = _settings(a)
+        _check_out(out, settings, a)
         prepare_out_dir(out, resume=a.resume or a.update, force=a.force, outputs=OUTPUTS)
+        groups = dict(settings["groups"])
         report = kept_groups(out / "seeds.json", groups) if a.update else {}
     except ValueError as e:
         ap.error(str(e))
     if not a.resume:  # a new run: a new journal
         (out / JOURNAL).unlink(missing_ok=True)
-        atomic_write(out / RUN_FILE, json.dumps(settings, indent=1) + "\n")
+        _write_run_file(out, settings, finished=False)
     try:
-        _report(a, out, groups, report)
+        _report(a, out, groups, report, settings)
     except KeyboardInterrupt:
         from agents.benchmark import read_episodes
 
-        _interrupted(len(read_episodes(out / JOURNAL)[1]), out)
+        print(
+            f"interrupted: kept {len(read_episodes(out / JOURNAL)[1])} finished episodes in "
+            f"{out / JOURNAL}; finish with the same command and --resume (without --force)",
+            file=sys.stderr,
+        )
+        sys.exit(130)
+    _write_run_file(out, settings, finished=True)
 
 
 RUN_FILE = "run.json"  # the options of the run in --out, checked by --resume
-OUTPUTS = ("seeds.json", "seeds.md", "curves.png", "suite.csv", "suite.md", JOURNAL, RUN_FILE)
+OUTPUTS = ("seeds.json", "seeds.md", "curves.png", "suite.csv", "suite.md", JOURNAL, RUN_FILE, ".*.tmp")
+FINGERPRINTED = (ser.CONFIG_FILE, ser.POLICY_FILE, ser.NORM_FILE, "estimator.pt")
 
 
-def _interrupted(kept: int, out: Path) -> None:
-    print(
-        f"interrupted: kept {kept} finished episodes in {out / JOURNAL}; "
-        "finish with the same command and --resume",
-        file=sys.stderr,
-    )
-    sys.exit(130)
+def fingerprint(run: str | Path) -> str:
+    """A digest of the files a run's policy is loaded from (a sign agent's: and its base's and
+    estimator's), so that a run changed in place is not taken for the one in a journal."""
+    h = hashlib.sha256()
+    folders = [Path(run)]
+    cfg = ser.read_config(run)
+    folders += [Path(run) / cfg[k] for k in ("base", "estimator") if isinstance(cfg.get(k), str)]
+    for folder in folders:
+        for name in FINGERPRINTED:
+            if (folder / name).is_file():
+                h.update(f"{folder.name}/{name}\0".encode())
+                h.update((folder / name).read_bytes())
+    return h.hexdigest()[:16]
 
 
-def _check_resume(path: Path, given: dict) -> None:
-    if not path.is_file():
-        raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier run")
-    old = json.loads(path.read_text())
-    diff = [k for k in given if old.get(k) != given[k]]
-    if diff:
+def _settings(a) -> dict:
+    """The options of a run, checked (a ValueError names the bad one); what --resume compares."""
+    from agents.benchmark import SCENARIO_SUITE, check_controllers
+    from riser_gym.scenarios import BENCHMARK_SUITE
+
+    if a.suite_seeds < 0:
+        raise ValueError(f"--suite-seeds {a.suite_seeds}; allowed: an integer >= 0")
+    if a.workers < 1:
+        raise ValueError(f"--workers {a.workers}; allowed: an integer >= 1")
+    if a.force and (a.resume or a.update):
+        raise ValueError("--force with --resume or --update; allowed: --force alone")
+    groups = [_parse_group(g) for g in a.group]
+    names = [n for n, _ in groups]
+    if len(set(names)) < len(names):
+        raise ValueError(f"--group names {names} repeat one; allowed: each name once")
+    for name, runs in groups:
+        kinds = {bool(ser.read_config(r).get("privileged")) for r in runs}
+        if len(kinds) > 1:
+            raise ValueError(f"--group {name}: privileged and plain runs mixed; allowed: one kind per group")
+    scen = a.scenarios.split(",") if a.scenarios else list(BENCHMARK_SUITE)
+    bad = [x for x in scen if x not in SCENARIO_SUITE]
+    if bad or len(set(scen)) < len(scen):
         raise ValueError(
-            "--resume: options differ from those of the run in "
-            f"{path.parent}: " + "; ".join(f"{k}: {old.get(k)!r} there, {given[k]!r} given" for k in diff)
+            f"--scenarios {a.scenarios!r}; allowed: names from {sorted(SCENARIO_SUITE)}, each once"
+        )
+    compare = [c for c in a.compare.split(",") if c]
+    runs = [r for _, rs in groups for r in rs]
+    check_controllers(compare + runs)  # each once: a run in two groups or in --compare is refused
+    return {
+        "groups": [[n, rs] for n, rs in groups],
+        "suite_seeds": a.suite_seeds,
+        "scenarios": scen,
+        "compare": compare,
+        "update": a.update,
+        "episode_seconds": EPISODE_SECONDS,
+        "fingerprints": {r: fingerprint(r) for r in runs},
+    }
+
+
+def _check_out(out: Path, given: dict, a) -> None:
+    """--resume: the run in ``out`` had the options ``given``; otherwise it is not an unfinished one."""
+    path = out / RUN_FILE
+    old = json.loads(path.read_text()) if path.is_file() else None
+    if a.resume:
+        if old is None:
+            raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier run")
+        diff = [k for k in given if old.get(k) != given[k]]
+        if diff:
+            raise ValueError(
+                f"--resume: options differ from those of the run in {out}: "
+                + "; ".join(f"{k}: {old.get(k)!r} there, {given[k]!r} given" for k in diff)
+                + "; allowed: the options of that run (a changed run folder needs a new report)"
+            )
+        _check_journal(out / JOURNAL)
+    elif old is not None and not old.get("finished") and not a.force:
+        raise ValueError(
+            f"--out {out} holds an unfinished run; allowed: --resume with its options to finish it, "
+            "or --force to replace it"
         )
 
 
-def _report(a, out: Path, groups: dict, report: dict) -> None:
+def _write_run_file(out: Path, settings: dict, finished: bool) -> None:
+    atomic_write(out / RUN_FILE, json.dumps({**settings, "finished": finished}, indent=1) + "\n")
+
+
+def _report(a, out: Path, groups: dict, report: dict, settings: dict) -> None:
     from agents.policies import limit_torch_threads
 
     limit_torch_threads()
@@ -529,7 +602,9 @@ def _report(a, out: Path, groups: dict, report: dict) -> None:
         sel = (
             [None] * len(runs)
             if name in privileged
-            else selection_scores(runs, workers=a.workers, journal=journal)
+            else selection_scores(
+                runs, seconds=settings["episode_seconds"], workers=a.workers, journal=journal
+            )
         )
         rows = []
         for r, s in zip(runs, sel):
@@ -547,14 +622,13 @@ def _report(a, out: Path, groups: dict, report: dict) -> None:
     if any(has_curve(r) for runs in every.values() for r in runs):
         plot_curves(every, refs, out / "curves.png")
     if a.suite_seeds:
-        from riser_gym.scenarios import BENCHMARK_SUITE
-
-        scen = a.scenarios.split(",") if a.scenarios else list(BENCHMARK_SUITE)
-        singles = [c for c in a.compare.split(",") if c]
+        scen, singles = settings["scenarios"], settings["compare"]
         groups = {n: runs for n, runs in groups.items() if n not in privileged}
         ctrls = singles + [r for runs in groups.values() for r in runs]
         progress = lambda r: print(json.dumps(r), flush=True)  # noqa: E731
-        rows = suite_rows(ctrls, scen, a.suite_seeds, progress=progress, workers=a.workers, journal=journal)
+        rows = suite_rows(
+            ctrls, scen, a.suite_seeds, settings["episode_seconds"], progress, a.workers, journal
+        )
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=list(rows[0]))
         w.writeheader()

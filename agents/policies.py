@@ -87,10 +87,10 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])
-    if "flip_index" in config["policy"]["kwargs"]:  # agents.equivariant's policy
+    if policy.__name__ == "SignEquivariantPolicy":  # agents.equivariant's: built with its flip_index
         hp["policy_kwargs"] = {
             **hp.get("policy_kwargs", {}),
-            "flip_index": config["policy"]["kwargs"]["flip_index"],
+            "flip_index": config["policy"]["kwargs"].get("flip_index"),
         }
     model = cls(policy, venv, seed=seed, device="cpu", **hp)
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)

@@ -95,7 +95,8 @@ def algo_of(algo: str | None, hp: dict) -> str:
 
 
 def _check_equivariant(hp_raw: dict, env_kwargs: dict) -> None:
-    """Refuse the equivariant policy where the observation holds no past actions to flip."""
+    """Refuse the equivariant policy where its symmetry does not hold (no past actions in the
+    observation to flip, a fixed direction) or its actions are not Gaussian."""
     if hp_raw.get("policy") != EQUIVARIANT:
         return
     privileged, acts = bool(hp_raw.get("privileged", False)), env_kwargs.get("include_action")
@@ -105,6 +106,13 @@ def _check_equivariant(hp_raw: dict, env_kwargs: dict) -> None:
             "allowed: include_action=True, privileged=False (it flips the past actions in the "
             "observation)"
         )
+    if env_kwargs.get("omega") is not None:
+        raise ValueError(
+            f"policy {EQUIVARIANT!r} with omega={env_kwargs['omega']!r}; allowed: omega unset (the "
+            "symmetry is that of a direction drawn at random)"
+        )
+    if hp_raw.get("use_sde"):
+        raise ValueError(f"policy {EQUIVARIANT!r} with use_sde=True; allowed: False (Gaussian actions)")
 
 
 def _checked_budget(budget_s) -> float | None:

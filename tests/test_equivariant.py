@@ -77,12 +77,12 @@ def test_with_no_past_action_to_read_the_deterministic_action_is_zero():
 def test_bad_flip_indices_and_gsde_are_refused():
     with pytest.raises(
         ValueError,
-        match=r"flip_index=\[\[0\]\]; allowed: 3 non-empty lists of distinct integer observation indices",
+        match=r"flip_index=\[\[0\]\] for 3 actions; allowed: 3 actions and 3 non-empty lists of distinct integer",
     ):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0]])
     with pytest.raises(
         ValueError,
-        match="flip_index=.*allowed: 3 non-empty lists of distinct integer observation indices in \\[0, 60\\)",
+        match="flip_index=.*allowed: 3 actions and 3 non-empty lists of distinct integer observation indices in \\[0, 60\\)",
     ):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=[[0], [1], [60]])
     for bad in (
@@ -92,11 +92,15 @@ def test_bad_flip_indices_and_gsde_are_refused():
         [["13"], [1], [2]],
         [[1.0], [1], [2]],
         "abc",
+        None,
     ):
-        with pytest.raises(ValueError, match="allowed: 3 non-empty lists of distinct integer"):
+        with pytest.raises(ValueError, match="allowed: 3 actions and 3 non-empty lists of distinct integer"):
             SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=bad)
     with pytest.raises(ValueError, match="use_sde=True; allowed: False"):
         SignEquivariantPolicy(OBS, ACT, lambda _: 1e-3, flip_index=flip_index(FRAME, STACK), use_sde=True)
+    two = spaces.Box(-1.0, 1.0, (2,), np.float32)
+    with pytest.raises(ValueError, match="for 2 actions; allowed: 3 actions"):
+        SignEquivariantPolicy(OBS, two, lambda _: 1e-3, flip_index=[[117], [118]])
 
 
 SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
@@ -162,11 +166,18 @@ def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched
     run = tmp_path / "eq"
     run.mkdir()
     (run / "keep.txt").write_text("x")
-    with pytest.raises(
-        ValueError, match="include_action=False, privileged=False; allowed: include_action=True"
-    ):
-        train(
-            out=run, config=str(CONFIG_DIR / "ppo_equivariant.yml"), timesteps=64,
-            env_kwargs={**SHORT, "include_action": False}, force=True, progress=False,
-        )  # fmt: skip
-    assert (run / "keep.txt").exists()
+    yml = CONFIG_DIR / "ppo_equivariant.yml"
+    sde = tmp_path / "sde.yml"
+    sde.write_text(yml.read_text() + "  use_sde: True\n")
+    for env_kwargs, config, message in (
+        ({**SHORT, "include_action": False}, yml,
+         "include_action=False, privileged=False; allowed: include_action=True"),
+        ({**SHORT, "omega": (1.0, 1.0, 1.0)}, yml, r"omega=\(1.0, 1.0, 1.0\); allowed: omega unset"),
+        (SHORT, sde, "use_sde=True; allowed: False"),
+    ):  # fmt: skip
+        with pytest.raises(ValueError, match=message):
+            train(
+                out=run, config=str(config), timesteps=64, env_kwargs=env_kwargs, force=True,
+                progress=False,
+            )  # fmt: skip
+        assert (run / "keep.txt").exists()

@@ -175,17 +175,49 @@ def test_a_report_folder_is_kept_unless_resumed_with_its_options_or_forced(tmp_p
     assert (out / "seeds.json").read_text() == "{}"
 
 
-def test_ctrl_c_exits_with_130_and_says_how_to_finish(tmp_path, capsys, monkeypatch):
+def test_ctrl_c_exits_with_130_and_a_changed_run_or_a_new_run_does_not_take_its_journal(
+    tmp_path, capsys, monkeypatch
+):
+    import shutil
+
     from agents import multiseed
+
+    run, out = tmp_path / "run", tmp_path / "out"
+    shutil.copytree("agents/models/ppo_known_seed0", run)
+    argv = ["--group", f"k={run}", "--out", str(out)]
 
     def interrupted(*args):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(multiseed, "_report", interrupted)
     with pytest.raises(SystemExit) as e:
-        multiseed.main(["--group", "k=agents/models/ppo_known_seed0", "--out", str(tmp_path / "out")])
+        multiseed.main(argv)
     err = capsys.readouterr().err
-    assert e.value.code == 130 and "kept 0 finished episodes" in err and "--resume" in err
-    assert json.loads((tmp_path / "out" / "run.json").read_text())["groups"] == {
-        "k": ["agents/models/ppo_known_seed0"]
-    }
+    assert e.value.code == 130 and "kept 0 finished episodes" in err and "--resume (without --force)" in err
+    saved = json.loads((out / "run.json").read_text())
+    assert saved["groups"] == [["k", [str(run)]]] and saved["finished"] is False
+    assert "holds an unfinished run" in _main_error(argv, capsys)  # a new run would drop the journal
+    assert "holds an unfinished run" in _main_error(argv + ["--update"], capsys)
+    (run / "normalization.json").write_text((run / "normalization.json").read_text() + " ")
+    assert "fingerprints" in _main_error(argv + ["--resume"], capsys)  # the run changed in place
+    assert json.loads((out / "run.json").read_text()) == saved
+
+
+def test_bad_groups_scenarios_and_journals_are_refused_before_anything_runs(tmp_path, capsys):
+    from agents.jobs import Job
+    from agents.multiseed import episode_rows
+
+    k, out = "agents/models/ppo_known_seed0", str(tmp_path / "out")
+    assert "repeat one" in _main_error(["--group", f"a={k}", "--group", f"a={k}", "--out", out], capsys)
+    err = _main_error(["--group", f"a={k}", "--group", f"b={k},{k}", "--out", out], capsys)
+    assert "repeats a name" in err
+    err = _main_error(["--group", f"a={k}", "--scenarios", "paper,papr", "--out", out], capsys)
+    assert "--scenarios 'paper,papr'; allowed: names from" in err
+    assert not (tmp_path / "out").exists()
+    journal = tmp_path / "episodes.csv"
+    episode_rows([Job("zero", "paper", 0, 3.0)], journal=journal)
+    with pytest.raises(ValueError, match="of 3.0 s, not 4.0 s"):
+        episode_rows([Job("zero", "paper", 0, 4.0)], journal=journal)
+    journal.write_text("controller,return\n")
+    with pytest.raises(ValueError, match="has the columns controller,return; allowed"):
+        episode_rows([Job("zero", "paper", 0, 3.0)], journal=journal)
