@@ -41,6 +41,8 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert eq.pop("policy") == "SignEquivariantPolicy" and ppo.pop("policy") == "MlpPolicy" and ppo == eq
     lin, long = _yaml("ppo_lin.yml"), _yaml("ppo_lin_1e7.yml")
     assert long.pop("n_timesteps") == 1e7 and lin.pop("n_timesteps") == 4e6 and lin == long
+    lin, teacher = _yaml("ppo_lin.yml"), _yaml("ppo_teacher_lin.yml")
+    assert teacher.pop("privileged") is True and lin == teacher
     lin, known = _yaml("ppo_lin.yml"), _yaml("ppo_known_lin.yml")
     assert known.pop("n_timesteps") == 8e6 and lin.pop("n_timesteps") == 4e6 and lin == known
     lin, lstm = _yaml("ppo_lstm_lin.yml"), _yaml("ppo_lstm.yml")
