@@ -551,6 +551,11 @@ def _settings(a) -> dict:
             f"--scenarios {a.scenarios!r}; allowed: names from {sorted(SCENARIO_SUITE)}, each once"
         )
     compare = [c for c in a.compare.split(",") if c]
+    if set(names) & set(compare):
+        raise ValueError(
+            f"--group names {sorted(set(names) & set(compare))} are also --compare controllers; "
+            "allowed: group names that differ from them (their rows would be merged)"
+        )
     runs = [r for _, rs in groups for r in rs]
     check_controllers(compare + runs)  # each once: a run in two groups or in --compare is refused
     return {

@@ -211,6 +211,7 @@ def test_bad_groups_scenarios_and_journals_are_refused_before_anything_runs(tmp_
     assert "repeat one" in _main_error(["--group", f"a={k}", "--group", f"a={k}", "--out", out], capsys)
     err = _main_error(["--group", f"a={k}", "--group", f"b={k},{k}", "--out", out], capsys)
     assert "repeats a name" in err
+    assert "are also --compare controllers" in _main_error(["--group", f"ftc={k}", "--out", out], capsys)
     err = _main_error(["--group", f"a={k}", "--scenarios", "paper,papr", "--out", out], capsys)
     assert "--scenarios 'paper,papr'; allowed: names from" in err
     assert not (tmp_path / "out").exists()
