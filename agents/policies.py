@@ -87,7 +87,9 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])
-    if policy.__name__ == "SignEquivariantPolicy":  # agents.equivariant's: built with its flip_index
+    from agents.equivariant import SignEquivariantPolicy
+
+    if issubclass(policy, SignEquivariantPolicy):  # built with its flip_index
         hp["policy_kwargs"] = {
             **hp.get("policy_kwargs", {}),
             "flip_index": config["policy"]["kwargs"].get("flip_index"),
