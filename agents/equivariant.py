@@ -45,6 +45,31 @@ def flip_index(frame_size: int, frame_stack: int) -> list[list[int]]:
     return [[f * frame_size + frame_size - N_ACTION + d for f in range(frame_stack)] for d in range(N_ACTION)]
 
 
+def check_saved_flip_index(config: dict) -> None:
+    """Refuse a saved run whose ``SignEquivariantPolicy`` flips other observation entries than the
+    past actions of its env's observation layout (``config.json``: policy, frame_stack,
+    env_kwargs); a mismatch would give a policy that is not equivariant, silently."""
+    spec = config.get("policy", {})
+    if spec.get("policy_class") != "SignEquivariantPolicy":
+        return
+    acts = config.get("env_kwargs", {}).get("include_action")
+    if not acts:
+        raise ValueError(
+            f"a SignEquivariantPolicy run with include_action={acts!r} in its env_kwargs; allowed: "
+            "include_action=True (the policy flips the past actions in the observation)"
+        )
+    stack = int(config.get("frame_stack", 1))
+    n_obs = int(np.prod(spec["observation_space"]["shape"]))
+    expected = flip_index(n_obs // stack, stack) if n_obs % stack == 0 else None
+    saved = spec.get("kwargs", {}).get("flip_index")
+    if saved != expected:
+        raise ValueError(
+            f"flip_index={saved!r} of the saved SignEquivariantPolicy does not match its "
+            f"observation ({n_obs} values, frame_stack={stack}); allowed: {expected!r}, the past "
+            "actions of each frame"
+        )
+
+
 def _lists(x) -> bool:
     return isinstance(x, (list, tuple)) and all(isinstance(ix, (list, tuple)) for ix in x)
 

@@ -87,9 +87,10 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])
-    from agents.equivariant import SignEquivariantPolicy
+    from agents.equivariant import SignEquivariantPolicy, check_saved_flip_index
 
     if issubclass(policy, SignEquivariantPolicy):  # built with its flip_index
+        check_saved_flip_index(config)
         hp["policy_kwargs"] = {
             **hp.get("policy_kwargs", {}),
             "flip_index": config["policy"]["kwargs"].get("flip_index"),

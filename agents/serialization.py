@@ -394,6 +394,9 @@ def load_policy(folder: str | Path, config: dict | None = None):
     config = read_config(folder) if config is None else config
     if "policy" not in config or not (folder / POLICY_FILE).exists():
         raise FileNotFoundError(f"{folder} has no {POLICY_FILE} with a 'policy' entry in {CONFIG_FILE}")
+    from agents.equivariant import check_saved_flip_index
+
+    check_saved_flip_index(config)
     policy = build_policy(config["policy"])
     policy.load_state_dict(load((folder / POLICY_FILE).read_bytes()), strict=True)
     policy.set_training_mode(False)

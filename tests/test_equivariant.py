@@ -181,3 +181,35 @@ def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched
                 progress=False,
             )  # fmt: skip
         assert (run / "keep.txt").exists()
+
+
+def test_a_saved_flip_index_that_does_not_match_the_observation_is_refused_on_load(tmp_path):
+    from agents import serialization as ser
+    from agents.policies import load_sb3
+
+    run = tmp_path / "eq"
+    train(
+        out=run, config=str(CONFIG_DIR / "ppo_equivariant.yml"), timesteps=256, env_kwargs=SHORT,
+        n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    path = run / "config.json"
+    good = json.loads(path.read_text())
+    shifted = json.loads(path.read_text())
+    flips = good["policy"]["kwargs"]["flip_index"]
+    shifted["policy"]["kwargs"]["flip_index"] = [[i - 1 for i in ix] for ix in flips]
+    path.write_text(json.dumps(shifted))
+    for load in (ser.load_policy, load_sb3):
+        with pytest.raises(
+            ValueError,
+            match=r"flip_index=\[\[11, .* does not match its observation \(120 values, "
+            r"frame_stack=8\); allowed: \[\[12, 27, ",
+        ):
+            load(run)
+    no_actions = json.loads(json.dumps(good))
+    no_actions["env_kwargs"]["include_action"] = False
+    path.write_text(json.dumps(no_actions))
+    with pytest.raises(ValueError, match="include_action=False in its env_kwargs; allowed: include_ac"):
+        ser.load_policy(run)
+    path.write_text(json.dumps(good))
+    policy, _ = ser.load_policy(run)
+    assert policy.flip_index == good["policy"]["kwargs"]["flip_index"]
