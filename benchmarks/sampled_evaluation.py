@@ -1,0 +1,65 @@
+"""Deterministic against sampled actions of saved PPO runs, on each run's evaluation episodes.
+
+For each run: the mean return of its deterministic policy (the action of its periodic
+evaluations) and of its sampled policy (the Gaussian of training; torch seeded 0 .. samples-1,
+one mean return per seed), with ZeroControl and AdaptiveFTC on the same episodes (the fixed
+evaluation episodes of ``riser-gym train``, ``agents.multiseed.evaluation_episodes``). One torch
+thread.
+
+    python benchmarks/sampled_evaluation.py RUN [RUN ...] [--samples 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+
+class Sampled:
+    """A saved agent acting with sampled actions, its torch generator seeded at each reset."""
+
+    def __init__(self, agent, seed: int):
+        self.agent, self.seed = agent, int(seed)
+
+    def reset(self):
+        import torch
+
+        torch.manual_seed(self.seed)
+        self.agent.reset()
+
+    def predict(self, obs, episode_start=None):
+        return self.agent.predict(obs, episode_start=episode_start, deterministic=False)
+
+
+def main(argv=None) -> None:
+    import agents
+    from agents.multiseed import episodes_return, evaluation_episodes
+    from agents.trained import limit_torch_threads
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="+", help="run folders of riser-gym train (PPO, fixed evaluation episodes)")
+    ap.add_argument("--samples", type=int, default=3, help="torch seeds of the sampled policy (default 3)")
+    args = ap.parse_args(argv)
+    if args.samples < 1:
+        ap.error(f"--samples {args.samples}; allowed: an integer >= 1")
+    limit_torch_threads(1)
+    print(
+        "| run | episodes | ZeroControl | AdaptiveFTC | deterministic | sampled, mean [min, max] over seeds |"
+    )
+    print("|---|---|---|---|---|---|")
+    for run in args.runs:
+        episodes = evaluation_episodes(run)
+        agent = agents.load(run)
+        zero, ftc = (episodes_return(c, *episodes) for c in ("zero", "ftc"))
+        det = episodes_return(agent, *episodes)
+        sampled = np.array([episodes_return(Sampled(agent, s), *episodes) for s in range(args.samples)])
+        print(
+            f"| {run} | {episodes[2]} (seed {episodes[1]}) | {zero:.0f} | {ftc:.0f} | {det:.0f} | "
+            f"{sampled.mean():.0f} [{sampled.min():.0f}, {sampled.max():.0f}] |",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
