@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -106,15 +107,22 @@ def test_bad_flip_indices_and_gsde_are_refused():
 SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
 
 
-def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(tmp_path):
-    import agents
-    from agents import serialization as ser
-
-    run = tmp_path / "eq"
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    """A run of the recipe, 1024 steps of 33-step episodes (read only: copy it to change it)."""
+    run = tmp_path_factory.mktemp("equivariant") / "eq"
     train(
         out=run, config=str(CONFIG_DIR / "ppo_equivariant.yml"), timesteps=1024, env_kwargs=SHORT,
         n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
     )  # fmt: skip
+    return run
+
+
+def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(trained_run):
+    import agents
+    from agents import serialization as ser
+
+    run = trained_run
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["policy"]["policy_class"] == "SignEquivariantPolicy"
     flips = np.array(cfg["policy"]["kwargs"]["flip_index"])
@@ -183,15 +191,13 @@ def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched
         assert (run / "keep.txt").exists()
 
 
-def test_a_saved_flip_index_that_does_not_match_the_observation_is_refused_on_load(tmp_path):
+def test_a_saved_flip_index_that_does_not_match_the_observation_is_refused_on_load(trained_run, tmp_path):
+    import shutil
+
     from agents import serialization as ser
     from agents.policies import load_sb3
 
-    run = tmp_path / "eq"
-    train(
-        out=run, config=str(CONFIG_DIR / "ppo_equivariant.yml"), timesteps=256, env_kwargs=SHORT,
-        n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
-    )  # fmt: skip
+    run = Path(shutil.copytree(trained_run, tmp_path / "eq"))
     path = run / "config.json"
     good = json.loads(path.read_text())
     shifted = json.loads(path.read_text())
