@@ -34,6 +34,7 @@ class Sampled:
 
 def main(argv=None) -> None:
     import agents
+    from agents import serialization as ser
     from agents.multiseed import episodes_return, evaluation_episodes
     from agents.trained import limit_torch_threads
 
@@ -43,13 +44,22 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     if args.samples < 1:
         ap.error(f"--samples {args.samples}; allowed: an integer >= 1")
+    checked = {}
+    for run in args.runs:  # every run checked before any episode
+        try:
+            if ser.read_config(run).get("privileged"):
+                ap.error(
+                    f"run {run!r} is a privileged teacher; allowed: runs that act on the plain observation"
+                )
+            checked[run] = evaluation_episodes(run)
+        except (FileNotFoundError, ValueError) as e:
+            ap.error(f"run {run!r}: {e}")
     limit_torch_threads(1)
     print(
         "| run | episodes | ZeroControl | AdaptiveFTC | deterministic | sampled, mean [min, max] over seeds |"
     )
     print("|---|---|---|---|---|---|")
-    for run in args.runs:
-        episodes = evaluation_episodes(run)
+    for run, episodes in checked.items():
         agent = agents.load(run)
         zero, ftc = (episodes_return(c, *episodes) for c in ("zero", "ftc"))
         det = episodes_return(agent, *episodes)
