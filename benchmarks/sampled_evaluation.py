@@ -12,6 +12,7 @@ thread.
 from __future__ import annotations
 
 import argparse
+import json
 
 import numpy as np
 
@@ -38,7 +39,9 @@ def main(argv=None) -> None:
     from agents.multiseed import episodes_return, evaluation_episodes
     from agents.trained import limit_torch_threads
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+    )
     ap.add_argument("runs", nargs="+", help="run folders of riser-gym train (PPO, fixed evaluation episodes)")
     ap.add_argument("--samples", type=int, default=3, help="torch seeds of the sampled policy (default 3)")
     args = ap.parse_args(argv)
@@ -59,9 +62,13 @@ def main(argv=None) -> None:
         "| run | episodes | ZeroControl | AdaptiveFTC | deterministic | sampled, mean [min, max] over seeds |"
     )
     print("|---|---|---|---|---|---|")
+    references = {}  # (env kwargs, seed, episodes) -> ZeroControl's and AdaptiveFTC's returns
     for run, episodes in checked.items():
         agent = agents.load(run)
-        zero, ftc = (episodes_return(c, *episodes) for c in ("zero", "ftc"))
+        key = (json.dumps(episodes[0], sort_keys=True), *episodes[1:])
+        if key not in references:  # runs of one training seed share their episodes
+            references[key] = [episodes_return(c, *episodes) for c in ("zero", "ftc")]
+        zero, ftc = references[key]
         det = episodes_return(agent, *episodes)
         sampled = np.array([episodes_return(Sampled(agent, s), *episodes) for s in range(args.samples)])
         print(
