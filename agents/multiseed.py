@@ -148,15 +148,19 @@ def sign_agent_row(run: str | Path) -> dict:
 
 def curve(run: str | Path) -> dict:
     """``{"steps", "train_time_s", "score"}`` of a run's periodic evaluations (mean return); a
-    student's steps and time include its teacher's; ``train_time_s`` is NaN for a run saved
-    before that column existed."""
-    offset = float(ser.read_config(run).get("teacher_timesteps", 0))
+    student's steps and time include its teacher's, those of a run started from another's weights
+    (``init_from``) that run's; ``train_time_s`` is NaN for a run saved before that column existed."""
+    cfg = ser.read_config(run)
+    offset = float(cfg.get("teacher_timesteps", 0))
+    t_offset = 0.0  # a student's evaluation times already hold its teacher's
+    if cfg.get("init_from"):
+        offset, t_offset = float(cfg["init_from"]["timesteps"]), float(cfg["init_from"]["train_time_s"])
     with np.load(Path(run) / "evaluations.npz", allow_pickle=False) as d:
         steps = d["timesteps"].astype(float) + offset
         return {
             "steps": steps,
             # runs trained before the training-time column: NaN (plotted against steps only)
-            "train_time_s": d["train_time_s"].astype(float)
+            "train_time_s": d["train_time_s"].astype(float) + t_offset
             if "train_time_s" in d
             else np.full(len(steps), np.nan),
             "score": d["results"].mean(axis=1),
@@ -395,8 +399,12 @@ def _budget(cfg: dict) -> str:
             teacher = f"{cfg['teacher_train_time_s']:g} s"
         return f"{teacher} + {cfg['student']['budget_s']:g} s"
     if cfg.get("wall_budget_s"):
-        return f"{cfg['wall_budget_s']:g} s"
-    return f"{float(cfg.get('target_timesteps', cfg['timesteps'])):.3g} steps"
+        own = f"{cfg['wall_budget_s']:g} s"
+    else:
+        own = f"{float(cfg.get('target_timesteps', cfg['timesteps'])):.3g} steps"
+    if cfg.get("init_from"):  # started from another run's weights: that run's steps first
+        return f"{cfg['init_from']['timesteps']:.3g} steps + {own}"
+    return own
 
 
 def has_curve(run: str | Path) -> bool:
@@ -428,11 +436,13 @@ def run_row(run: str) -> dict:
             **sign_agent_row(run),
         }
     ref = ftc_reference(run) if cfg.get("eval_reseed") else None  # else: episodes changed between evaluations
+    init = cfg.get("init_from") or {"timesteps": 0, "train_time_s": 0.0}  # its weights' run counts too
+    own_t = cfg.get("train_time_s")
     return {
         "run": run,
         "seed": cfg["seed"],
-        "timesteps": cfg["timesteps"],
-        "train_time_s": cfg.get("train_time_s"),
+        "timesteps": cfg["timesteps"] + init["timesteps"],
+        "train_time_s": own_t + init["train_time_s"] if own_t is not None else None,
         "wall_time_s": cfg.get("wall_time_s"),
         "wall_budget_s": _budget(cfg),
         "reference": ref,

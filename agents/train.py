@@ -361,6 +361,66 @@ def _monitor_t_start(path: Path) -> float | None:
         return None
 
 
+def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
+    """What a new run started from the saved agent ``folder`` records (``config.json["init_from"]``),
+    after checking that the agent's weights fit the run: the same algorithm, policy, network
+    (``policy_kwargs``), frame stack, observation settings and normalisation."""
+    folder = Path(folder)
+    if not (folder / ser.CONFIG_FILE).is_file() or not (folder / ser.POLICY_FILE).is_file():
+        raise ValueError(
+            f"init_from={str(folder)!r} holds no {ser.POLICY_FILE} and {ser.CONFIG_FILE}; allowed: a run "
+            "folder of riser-gym train (its final agent) or its best/"
+        )
+    src = ser.read_config(folder)
+    if src.get("recipe") or "hyperparams" not in src:
+        raise ValueError(
+            f"init_from={str(folder)!r} is not a riser-gym train run (a student or sign agent); "
+            "allowed: a run folder of riser-gym train or its best/"
+        )
+    theirs = src["hyperparams"]
+    given = {
+        "algo": (algo, src["algo"]),
+        "policy": (hp_raw.get("policy", "MlpPolicy"), theirs.get("policy", "MlpPolicy")),
+        "policy_kwargs": (hp_raw.get("policy_kwargs"), theirs.get("policy_kwargs")),
+        "frame_stack": (hp_raw.get("frame_stack", 1), theirs.get("frame_stack", 1)),
+        "normalize": (hp_raw.get("normalize"), theirs.get("normalize")),
+        "privileged": (bool(hp_raw.get("privileged", False)), bool(src.get("privileged", False))),
+        "include_action": (
+            bool(env_kwargs.get("include_action")),
+            bool(src["env_kwargs"].get("include_action")),
+        ),
+    }
+    for name, (mine, its) in given.items():
+        if mine != its:
+            raise ValueError(
+                f"init_from={str(folder)!r}: its {name} is {its!r}, this run's {mine!r}; allowed: an "
+                "agent whose weights fit this run (the same algorithm, policy, network, frame stack, "
+                "observation and normalisation)"
+            )
+    return {
+        "run": str(folder),
+        "timesteps": int(src["timesteps"]),
+        "train_time_s": float(src.get("train_time_s", src["wall_time_s"])),
+        "env_kwargs": src["env_kwargs"],
+    }
+
+
+def load_init_weights(model, folder) -> None:
+    """Set ``model``'s policy parameters from the saved agent ``folder`` (its observation and action
+    spaces must be the model's)."""
+    from safetensors.torch import load
+
+    folder = Path(folder)
+    src = ser.read_config(folder)["policy"]
+    mine = ser.policy_spec(model)
+    for key in ("observation_space", "action_space", "policy_class"):
+        if mine[key] != src[key]:
+            raise ValueError(
+                f"init_from={str(folder)!r}: its {key} {src[key]!r} differs from this run's {mine[key]!r}"
+            )
+    model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
+
+
 def make_vec_env(
     n_envs: int,
     env_kwargs: dict,
@@ -468,6 +528,7 @@ def train(
     device: str = "cpu",
     energy_shaping: float | None = None,
     budget_s: float | None = None,
+    init_from: str | Path | None = None,
 ) -> Path:
     """Train and save a model; returns the run folder.
 
@@ -479,7 +540,11 @@ def train(
     ``resume`` continues the latest state of the run in ``out`` (top level or checkpoints/,
     whichever has the most steps) up to ``timesteps`` (default: the run's budget), with the run's
     own settings (algo, hyperparameters, env, n_envs, seed, evaluation); the episode log and
-    the evaluations are continued. Ctrl-C saves the run and raises :class:`TrainingInterrupted`.
+    the evaluations are continued. ``init_from`` (a new run only) starts the policy and the
+    normalisation statistics from a saved agent of the same algorithm, policy and observation
+    (:func:`check_init_from`; a fresh optimizer); ``config.json["init_from"]`` records it, and that
+    agent's steps and training time are added to this run's in the reports
+    (:func:`agents.multiseed.curve`). Ctrl-C saves the run and raises :class:`TrainingInterrupted`.
     Writes ``policy.safetensors``, ``normalization.json``, ``config.json`` and the resume state
     (:mod:`agents.serialization`), ``best/``, ``checkpoints/step_<N>/``, ``monitor.csv``,
     ``evaluations.npz`` and ``curve.png``.
@@ -531,6 +596,12 @@ def train(
         for k, v in (("eval_freq", eval_freq), ("checkpoint_freq", checkpoint_freq)):
             settings[k] = v if v is not None else settings[k]
         _same("eval_episodes", eval_episodes, settings["eval_episodes"], out)
+        if init_from is not None:
+            raise ValueError(
+                f"init_from={str(init_from)!r}: a resumed run continues its own parameters; leave "
+                "init_from out"
+            )
+        init = prev.get("init_from")
         prepare_out_dir(out, resume=True)
     else:
         if algo is not None and algo not in ALGOS:
@@ -543,6 +614,7 @@ def train(
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
+        init = check_init_from(init_from, algo, hp_raw, ekw) if init_from is not None else None
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)
         if energy_shaping is None:
@@ -572,6 +644,8 @@ def train(
     norm_state = None
     if state_dir is not None and (state_dir / ser.NORM_FILE).exists():
         norm_state = json.loads((state_dir / ser.NORM_FILE).read_text())
+    elif init_from is not None and norm is not None:
+        norm_state = json.loads((Path(init_from) / ser.NORM_FILE).read_text())
     venv = make_vec_env(
         n_envs,
         ekw,
@@ -615,6 +689,8 @@ def train(
     )
     if state_dir is not None:
         ser.load_run_state(model, state_dir, prev)
+    elif init_from is not None:
+        load_init_weights(model, init_from)
     vn = ser.find_vecnormalize(venv)
     t_prev = float(prev.get("wall_time_s", 0.0))
     t0 = time.time()
@@ -640,6 +716,7 @@ def train(
             "interrupted": interrupted,
             "wall_budget_s": budget_s,
             "privileged": privileged,
+            **({"init_from": init} if init else {}),
             "stopped_by": clock["stopped_by"],
             "wall_time_s": round(t_prev + time.time() - t0, 1),
             "train_time_s": round(train_time(), 1),

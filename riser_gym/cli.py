@@ -250,6 +250,7 @@ def cmd_train(a):
             resume=resume,
             force=a.force,
             progress=not a.no_progress,
+            init_from=a.init_from,
         )
     except TrainingInterrupted as e:
         print(
@@ -530,6 +531,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="continue the run in RUN (or --out): its latest state, with its own settings",
     )
     t.add_argument("--force", action="store_true", help="delete the results of a run already in --out first")
+    t.add_argument(
+        "--init-from",
+        default=None,
+        metavar="RUN",
+        help="start the policy and normalisation from this run's final agent (or its best/): the same "
+        "algorithm, network and observation; a new run only",
+    )
     t.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None, help="env keyword overrides")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
     t.set_defaults(fn=cmd_train)

@@ -293,3 +293,65 @@ def test_the_resume_hint_after_ctrl_c_is_a_command_that_runs():
     assert shlex.split(mid) == ["riser-gym", "train", "--resume", "runs/my run"]
     end = TrainingInterrupted(Path("runs/ppo"), 8192, 8192).resume_command()
     assert shlex.split(end) == ["riser-gym", "train", "--resume", "runs/ppo", "--timesteps", "16384"]
+
+
+def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does_not_fit(tmp_path):
+    """``init_from``: the new run's policy and normalisation start as the saved agent's (before
+    any update, its actions are the saved agent's), it is recorded, and the reports count its
+    steps and time; an agent of another network or frame stack, a resume and a folder without
+    an agent are refused before anything is written."""
+    import torch
+    import yaml
+
+    from agents import multiseed
+    from agents import serialization as ser
+    from agents.train import train
+
+    hp = {"n_envs": 2, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "frame_stack": 2}
+    hp["normalize"] = "{'norm_obs': True, 'norm_reward': True}"
+    conf = tmp_path / "a.yml"
+    conf.write_text(yaml.safe_dump({"RiserVessel-v0": hp}))
+    kw = dict(eval_freq=64, checkpoint_freq=0, progress=False, env_kwargs=EK, config=str(conf))
+    src = train(out=tmp_path / "src", timesteps=128, **kw)
+    src_cfg = ser.read_config(src)
+
+    # one update at a learning rate of 1e-12 moves no weight by more than ~1e-10 (Adam's step is
+    # about the learning rate): the new run's policy is the source's; a run from scratch's is not
+    frozen = tmp_path / "frozen.yml"
+    frozen.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, "learning_rate": 1e-12}}))
+    fkw = {**kw, "config": str(frozen)}
+    run = train(out=tmp_path / "ft", timesteps=64, init_from=src, **fkw)
+    scratch = train(out=tmp_path / "scratch", timesteps=64, seed=5, **fkw)
+    a, b, c0 = (ser.load_policy(f)[0].state_dict() for f in (src, run, scratch))
+    assert a.keys() == b.keys() and all(torch.allclose(a[k], b[k], rtol=0, atol=1e-8) for k in a)
+    assert not all(torch.allclose(a[k], c0[k], rtol=0, atol=1e-8) for k in a)
+    cfg = ser.read_config(run)
+    assert cfg["init_from"]["run"] == str(src) and cfg["init_from"]["timesteps"] == src_cfg["timesteps"]
+    assert cfg["init_from"]["train_time_s"] == src_cfg["train_time_s"]
+    src_norm = json.loads((src / ser.NORM_FILE).read_text())["obs_rms"]["count"]
+    assert json.loads((run / ser.NORM_FILE).read_text())["obs_rms"]["count"] > src_norm  # continued
+    c = multiseed.curve(run)
+    with np.load(run / "evaluations.npz") as d:
+        assert np.array_equal(c["steps"], d["timesteps"] + src_cfg["timesteps"])
+        assert np.allclose(c["train_time_s"], d["train_time_s"] + src_cfg["train_time_s"])
+    assert multiseed._budget(cfg) == f"{src_cfg['timesteps']:.3g} steps + 64 steps"
+
+    # a resume keeps the record and refuses a second init_from
+    with pytest.raises(ValueError, match=r"init_from=.*a resumed run continues its own parameters"):
+        train(out=run, resume=True, timesteps=128, init_from=src, progress=False)
+    train(out=run, resume=True, timesteps=128, progress=False)
+    assert ser.read_config(run)["init_from"] == cfg["init_from"]
+
+    # agents whose weights do not fit, and a folder without one: refused, nothing written
+    for name, change, what in (
+        ("wide", {"policy_kwargs": "dict(net_arch=[8])"}, "policy_kwargs"),
+        ("stack", {"frame_stack": 3}, "frame_stack"),
+    ):
+        other = tmp_path / f"{name}.yml"
+        other.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, **change}}))
+        with pytest.raises(ValueError, match=rf"init_from='.*src': its {what} is .*this run's"):
+            train(out=tmp_path / name, timesteps=64, init_from=src, **{**kw, "config": str(other)})
+        assert not (tmp_path / name).exists()
+    with pytest.raises(ValueError, match=r"init_from='.*nothing' holds no policy.safetensors"):
+        train(out=tmp_path / "x", timesteps=64, init_from=tmp_path / "nothing", **kw)
+    assert not (tmp_path / "x").exists()
