@@ -22,6 +22,15 @@ with the true omega, aggregated over iterations. Only the paper scenario is used
 are not in the training data. This is the adaptation-module idea of RMA (Kumar et al. 2021)
 applied to the sign of the control gain.
 
+With a privileged teacher as the base (a run of ``privileged: true``,
+:class:`agents.vec_adapter.PrivilegedObs`) there is no lift: the estimate takes omega's place in
+the teacher's input (omega, the fault features, omega_d * obs), so the teacher's own learned use
+of omega acts on the estimate. That is RMA's second phase, the adaptation module regressing the
+privileged variable the teacher was trained with. The fault features are fed as their values at
+reset of the teacher's training env; this is allowed only for teachers trained on ``paper``,
+where they are the same at every step of every episode, so omega is the one privileged variable
+the teacher ever saw vary.
+
     riser-gym train-sign --out runs/sign_adaptive      # about 2 min on 2 cores (--force to redo)
 """
 
@@ -118,7 +127,9 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.env_kwargs.pop("omega", None)
         self.name = f"{self.base.name}_sign"
         self.sign_override = None
-        self.mirror = bool(self.config.get("mirror_fg", False))
+        self.privileged = bool(self.base.config.get("privileged", False))
+        self.mirror = bool(self.config.get("mirror_fg", False)) and not self.privileged
+        self._features = teacher_features(self.base.config) if self.privileged else None
         self.reset()
 
     obs_dtype = np.float32
@@ -162,6 +173,15 @@ class SignAdaptiveAgent(BatchedPolicy):
         est = self.estimate()
         s = est if self.sign_override is None else np.asarray(self.sign_override(est), np.float32)
         self.last_estimate, self.last_sign = est, s
+        if self.privileged:  # the estimate in omega's place in the teacher's input; no lift
+            from agents.vec_adapter import privileged_observation
+
+            features, bound = self._features
+            features = np.repeat(features[None], n, axis=0)
+            features[:, :3] = s
+            aug = privileged_observation(batch, features, bound)
+            a, _ = self.base.predict(aug, episode_start=start, deterministic=deterministic)
+            return np.asarray(a, np.float32).reshape(n, 3)
         lifted = batch.copy()
         lifted[:, N_OBS : N_OBS + 3] *= s  # the action the plant "saw", in the omega = +1 frame
         if self.mirror:  # g from the f channel of the f/g-swapped observation (second stack)
@@ -174,6 +194,28 @@ class SignAdaptiveAgent(BatchedPolicy):
         else:
             a, _ = self.base.predict(lifted, episode_start=start, deterministic=deterministic)
         return np.asarray(a, np.float32).reshape(n, 3) * s
+
+
+def teacher_features(config: dict) -> tuple[np.ndarray, float]:
+    """The privileged features (:func:`agents.vec_adapter.privileged_features`) at reset of a
+    privileged teacher's training env, and its observation bound; refused unless that env is plain
+    ``paper``, where the fault features never change."""
+    from agents.vec_adapter import RiserSB3VecEnv, privileged_features
+
+    ekw = dict(config["env_kwargs"])
+    if ekw.get("scenario") != "paper" or not set(ekw) <= {"scenario", "include_action", "episode_seconds"}:
+        raise ValueError(
+            f"base: a privileged teacher trained with env_kwargs={ekw!r}; allowed: one trained on "
+            "scenario 'paper' with no other setting but include_action and episode_seconds (its "
+            "fault features never change, so omega is the one to estimate)"
+        )
+    venv = RiserSB3VecEnv(1, **ekw)
+    venv.seed(0)
+    venv.reset()
+    features = privileged_features(venv.venv.sim)[0].copy()
+    bound = float(np.max(venv.observation_space.high))
+    venv.close()
+    return features, bound
 
 
 # ---- training (DAgger) ------------------------------------------------------------------------
@@ -292,8 +334,9 @@ def train(
     mirror_fg: bool = True,
     force: bool = False,
 ) -> Path:
-    """DAgger training of the sign estimator; writes estimator.pt, config.json and curve.png to
-    ``out``. A folder that holds files is refused unless ``force`` (deletes those three first)."""
+    """DAgger training of the sign estimator of ``base`` (a known-direction agent to lift, or a
+    privileged teacher to feed the estimate; then ``mirror_fg`` does not apply); writes
+    estimator.pt, config.json and curve.png to ``out``. A folder that holds files is refused unless ``force`` (deletes those three first)."""
     from riser_gym.files import prepare_out_dir
 
     torch = _torch()
@@ -317,6 +360,9 @@ def train(
     }
     _save(out, model, cfg)
     agent = SignAdaptiveAgent(out.resolve())  # a path: never a shipped name
+    if agent.privileged and mirror_fg:  # a teacher gets the estimate as an input: nothing to mirror
+        cfg["mirror_fg"] = False
+        _save(out, model, cfg)
     data = []
     t0 = time.time()
     for it in range(iterations):

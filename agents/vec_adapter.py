@@ -132,6 +132,13 @@ def privileged_features(sim) -> np.ndarray:
     ).astype(np.float32)
 
 
+def privileged_observation(obs: np.ndarray, features: np.ndarray, bound: float) -> np.ndarray:
+    """(n, n_obs + N_PRIV + 3 n_obs): the observation, the privileged ``features`` (omega first) and
+    omega_d * obs, clipped to +-``bound``."""
+    outer = (features[:, :3, None] * obs[:, None, :]).reshape(len(obs), -1)
+    return np.clip(np.concatenate([obs, features, outer], axis=1), -bound, bound).astype(np.float32)
+
+
 class PrivilegedObs(VecEnvWrapper):
     """The observation plus what a teacher sees in training only: the control direction and the
     fault state (:func:`privileged_features`), and the products omega_d * obs (so that a change
@@ -148,11 +155,9 @@ class PrivilegedObs(VecEnvWrapper):
         self._last = None
 
     def _features(self, obs: np.ndarray) -> np.ndarray:
-        sim = self.venv.venv.sim
-        p = privileged_features(sim)
-        outer = (sim.omega[:, :, None] * obs[:, None, :]).reshape(len(obs), -1)
-        b = self.observation_space.high[0]
-        return np.clip(np.concatenate([obs, p, outer], axis=1), -b, b).astype(np.float32)
+        return privileged_observation(
+            obs, privileged_features(self.venv.venv.sim), self.observation_space.high[0]
+        )
 
     def reset(self):
         obs = self._features(self.venv.reset())

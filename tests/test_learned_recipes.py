@@ -157,6 +157,52 @@ def test_teacher_student_recipe(tmp_path):
         distill(teacher, tmp_path / "s3", history=0)
 
 
+def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_given_omega(tmp_path):
+    """RMA's second phase (``riser-gym train-sign --base TEACHER``): the estimate takes omega's
+    place in the teacher's input. Given the true omega instead of the estimate, the agent on the
+    plain env acts exactly as the teacher on the privileged observation of the same episode."""
+    from agents.sign_adaptive import SignAdaptiveAgent
+    from agents.sign_adaptive import train as train_sign
+    from agents.trained import TrainedAgent
+    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv
+
+    teacher = tmp_path / "teacher"
+    train(
+        out=teacher, config=str(CONFIG_DIR / "ppo_teacher.yml"), timesteps=128, env_kwargs=SHORT,
+        n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    run = train_sign(tmp_path / "rma", base=str(teacher), iterations=1, n_envs=2, steps=40, epochs=1)
+    agent = SignAdaptiveAgent(run)
+    assert agent.privileged and not agent.mirror and json.loads((run / "config.json").read_text())["mirror_fg"] is False
+    plain, priv = RiserSB3VecEnv(2, **SHORT), PrivilegedObs(RiserSB3VecEnv(2, **SHORT))
+    plain.seed(3)
+    priv.seed(3)
+    obs, aug = plain.reset(), priv.reset()
+    sim = plain.venv.sim
+    t_agent = TrainedAgent(teacher)
+    wrong = SignAdaptiveAgent(run)  # given the opposite direction: other actions
+    wrong.sign_override = lambda est: -sim.omega.astype(np.float32)
+    assert not np.array_equal(wrong.predict(obs)[0], t_agent.predict(aug)[0])
+    t_agent.reset()
+    start = np.ones(2, bool)
+    for _ in range(20):
+        agent.sign_override = lambda est, w=sim.omega.astype(np.float32): w
+        a = agent.predict(obs, episode_start=start)[0]
+        b = t_agent.predict(aug, episode_start=start)[0]
+        assert np.array_equal(a, b)
+        assert np.array_equal(aug[:, :15], obs)
+        obs, _, start, _ = plain.step(a)
+        aug, _, _, _ = priv.step(b)
+    plain.close()
+    priv.close()
+    from agents.sign_adaptive import teacher_features
+
+    bad = json.loads((teacher / "config.json").read_text())
+    bad["env_kwargs"]["scenario"] = "sign_flip"
+    with pytest.raises(ValueError, match=r"base: a privileged teacher trained with env_kwargs=.*'sign_flip'"):
+        teacher_features(bad)
+
+
 def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):
     from agents.train import algo_of, check_hyperparams, load_hyperparams
 
