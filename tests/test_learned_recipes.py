@@ -173,7 +173,11 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
     )  # fmt: skip
     run = train_sign(tmp_path / "rma", base=str(teacher), iterations=1, n_envs=2, steps=40, epochs=1)
     agent = SignAdaptiveAgent(run)
-    assert agent.privileged and not agent.mirror and json.loads((run / "config.json").read_text())["mirror_fg"] is False
+    assert (
+        agent.privileged
+        and not agent.mirror
+        and json.loads((run / "config.json").read_text())["mirror_fg"] is False
+    )
     plain, priv = RiserSB3VecEnv(2, **SHORT), PrivilegedObs(RiserSB3VecEnv(2, **SHORT))
     plain.seed(3)
     priv.seed(3)
@@ -185,8 +189,8 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
     assert not np.array_equal(wrong.predict(obs)[0], t_agent.predict(aug)[0])
     t_agent.reset()
     start = np.ones(2, bool)
+    agent.sign_override = lambda est: sim.omega.astype(np.float32)  # read at each step
     for _ in range(20):
-        agent.sign_override = lambda est, w=sim.omega.astype(np.float32): w
         a = agent.predict(obs, episode_start=start)[0]
         b = t_agent.predict(aug, episode_start=start)[0]
         assert np.array_equal(a, b)
