@@ -60,6 +60,8 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert slow.pop("n_timesteps") == 4e6 and lin.pop("n_timesteps") == 2e6 and lin == slow
     slow, long = _yaml("ppo_lstm_slow.yml"), _yaml("ppo_lstm_long.yml")
     assert long.pop("n_timesteps") == 8e6 and slow.pop("n_timesteps") == 4e6 and slow == long
+    t, tl = _yaml("ppo_teacher_lin.yml"), _yaml("ppo_teacher_long.yml")
+    assert tl.pop("n_timesteps") == 8e6 and t.pop("n_timesteps") == 4e6 and t == tl
     lin, ft = _yaml("ppo_lin.yml"), _yaml("ppo_finetune_slow.yml")
     assert ft.pop("learning_rate") == "lin_1e-4" and lin.pop("learning_rate") == "lin_3e-4" and lin == ft
     t, slow = _yaml("ppo_teacher.yml"), _yaml("ppo_teacher_slow.yml")
