@@ -94,7 +94,7 @@ def distill(
 
     from agents.train import machine_info, make_vec_env, plot_curve
     from agents.trained import TrainedAgent
-    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv
+    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv, privileged_layout
 
     s = _check({**load_settings(config), **overrides})
     run = Path(teacher)
@@ -119,7 +119,7 @@ def distill(
     ekw = dict(tcfg["env_kwargs"])
     H, n = s["history"], s["n_envs"]
 
-    venv = PrivilegedObs(RiserSB3VecEnv(n, **ekw))
+    venv = PrivilegedObs(RiserSB3VecEnv(n, **ekw), layout=privileged_layout(tcfg))
     venv.seed(seed)
     d = venv.venv.observation_space.shape[0]  # the plain observation: the student's input per frame
     # the student's SB3 stack, for its spaces, the normalisation it is saved with and evaluation

@@ -200,7 +200,7 @@ def teacher_features(config: dict) -> tuple[np.ndarray, float]:
     """The privileged features (:func:`agents.vec_adapter.privileged_features`) at reset of a
     privileged teacher's training env, and its observation bound; refused unless that env is plain
     ``paper``, where the fault features never change."""
-    from agents.vec_adapter import RiserSB3VecEnv, privileged_features
+    from agents.vec_adapter import RiserSB3VecEnv, privileged_features, privileged_layout
 
     ekw = dict(config["env_kwargs"])
     if ekw.get("scenario") != "paper" or not set(ekw) <= {"scenario", "include_action", "episode_seconds"}:
@@ -212,7 +212,7 @@ def teacher_features(config: dict) -> tuple[np.ndarray, float]:
     venv = RiserSB3VecEnv(1, **ekw)
     venv.seed(0)
     venv.reset()
-    features = privileged_features(venv.venv.sim)[0].copy()
+    features = privileged_features(venv.venv.sim, privileged_layout(config))[0].copy()
     bound = float(np.max(venv.observation_space.high))
     venv.close()
     return features, bound

@@ -17,8 +17,9 @@ Algorithms (:data:`ALGOS`): ``ppo`` and ``sac`` (SB3), ``ppo_lstm`` (sb3-contrib
 selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, a YAML may set
 ``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
 the run is saved and resumable with a larger budget) and ``privileged: true`` (the observation
-gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`: a teacher for
-:mod:`agents.distill`, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
+gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`, in the layout recorded
+as ``config.json["privileged_features"]``: a teacher for :mod:`agents.distill` or
+``riser-gym train-sign``, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
 be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
 ``policy: 'SignEquivariantPolicy'`` (PPO, ``include_action``, not privileged) trains
 :class:`agents.equivariant.SignEquivariantPolicy`, equivariant to the sign of each control
@@ -365,6 +366,8 @@ def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
     """What a new run started from the saved agent ``folder`` records (``config.json["init_from"]``),
     after checking that the agent's weights fit the run: the same algorithm, policy, network
     (``policy_kwargs``), frame stack, observation settings and normalisation."""
+    from agents.vec_adapter import PRIVILEGED_LAYOUT, privileged_layout
+
     folder = Path(folder)
     if not (folder / ser.CONFIG_FILE).is_file() or not (folder / ser.POLICY_FILE).is_file():
         raise ValueError(
@@ -385,6 +388,10 @@ def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
         "frame_stack": (hp_raw.get("frame_stack", 1), theirs.get("frame_stack", 1)),
         "normalize": (hp_raw.get("normalize"), theirs.get("normalize")),
         "privileged": (bool(hp_raw.get("privileged", False)), bool(src.get("privileged", False))),
+        "privileged_features": (
+            PRIVILEGED_LAYOUT if hp_raw.get("privileged") else None,
+            privileged_layout(src) if src.get("privileged") else None,
+        ),
         "include_action": (
             bool(env_kwargs.get("include_action")),
             bool(src["env_kwargs"].get("include_action")),
@@ -433,6 +440,7 @@ def make_vec_env(
     energy_shaping: float = 0.0,
     gamma: float = 0.99,
     privileged: bool = False,
+    privileged_layout: int | None = None,
 ):
     """The SB3 training stack: batched env -> [PrivilegedObs] -> VecMonitor -> VecFrameStack ->
     VecNormalize.
@@ -448,7 +456,7 @@ def make_vec_env(
     venv = RiserSB3VecEnv(n_envs, **env_kwargs)
     venv.seed(seed)
     if privileged:
-        venv = PrivilegedObs(venv)
+        venv = PrivilegedObs(venv, **({"layout": privileged_layout} if privileged_layout else {}))
     venv = VecMonitor(venv)  # the env's own reward
     if monitor_file is not None:
         venv.t_start = _monitor_t_start(Path(monitor_file)) or venv.t_start
@@ -633,6 +641,9 @@ def train(
             "larger budget to train on"
         )
     privileged = bool(hp_raw.get("privileged", False))
+    from agents.vec_adapter import PRIVILEGED_LAYOUT, privileged_layout
+
+    layout = (privileged_layout(prev) if resume else PRIVILEGED_LAYOUT) if privileged else None
     hp, cfg_envs, cfg_steps, norm, frame_stack = split_hyperparams(hp_raw)
     n_envs = n_envs or cfg_envs
     if not resume:
@@ -657,6 +668,7 @@ def train(
         energy_shaping=energy_shaping,
         gamma=float(hp.get("gamma", 0.99)),
         privileged=privileged,
+        privileged_layout=layout,
     )
     eval_env = make_vec_env(
         1,
@@ -667,6 +679,7 @@ def train(
         training=False,
         energy_shaping=energy_shaping,
         privileged=privileged,
+        privileged_layout=layout,
     )
     cls = algo_class(algo)
     policy = hp_raw.get("policy", "MlpPolicy")
@@ -716,6 +729,7 @@ def train(
             "interrupted": interrupted,
             "wall_budget_s": budget_s,
             "privileged": privileged,
+            **({"privileged_features": layout} if privileged else {}),
             **({"init_from": init} if init else {}),
             "stopped_by": clock["stopped_by"],
             "wall_time_s": round(t_prev + time.time() - t0, 1),

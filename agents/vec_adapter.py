@@ -121,13 +121,29 @@ class EnergyShaping(VecEnvWrapper):
 
 
 N_PRIV = 15  # omega (3), u_h (3), u_f (3), fault flags (6)
+#: layout of the privileged features. 2: u_h itself (a fraction in [0, 1]); 1: u_h / u_M (3.5e-7
+#: for the paper's 0.7, a loss of effectiveness a teacher cannot tell from 0). A privileged run
+#: records its layout in ``config.json["privileged_features"]``; a run without the record has 1.
+PRIVILEGED_LAYOUT = 2
 
 
-def privileged_features(sim) -> np.ndarray:
-    """(n_envs, N_PRIV): omega, u_h / u_M, u_f / u_M and the u_h, u_f fault flags of a Simulator."""
+def privileged_layout(config: dict) -> int:
+    """The privileged-feature layout a run was trained with (1 where it is not recorded)."""
+    layout = config.get("privileged_features", 1)
+    if layout not in (1, 2):
+        raise ValueError(f"privileged_features={layout!r} in a run's config.json; allowed: 1, 2")
+    return int(layout)
+
+
+def privileged_features(sim, layout: int = PRIVILEGED_LAYOUT) -> np.ndarray:
+    """(n_envs, N_PRIV): omega, u_h (layout 1: u_h / u_M), u_f / u_M and the u_h, u_f fault flags
+    of a Simulator."""
+    if layout not in (1, 2):
+        raise ValueError(f"layout={layout!r}; allowed: 1, 2")
     scale = np.where(np.isfinite(sim.u_M) & (sim.u_M > 0), sim.u_M, 1.0)
+    u_h = sim.fault_u_h if layout == 2 else sim.fault_u_h / scale
     return np.concatenate(
-        [sim.omega, sim.fault_u_h / scale, sim.fault_u_f / scale, sim.fault_active.reshape(sim.n_envs, 6)],
+        [sim.omega, u_h, sim.fault_u_f / scale, sim.fault_active.reshape(sim.n_envs, 6)],
         axis=1,
     ).astype(np.float32)
 
@@ -144,9 +160,10 @@ class PrivilegedObs(VecEnvWrapper):
     fault state (:func:`privileged_features`), and the products omega_d * obs (so that a change
     of direction is a linear change of the input). Sits directly on :class:`RiserSB3VecEnv`."""
 
-    def __init__(self, venv: RiserSB3VecEnv):
+    def __init__(self, venv: RiserSB3VecEnv, layout: int = PRIVILEGED_LAYOUT):
         from gymnasium import spaces
 
+        self.layout = layout
         n = venv.observation_space.shape[0]
         self.n_priv = N_PRIV + 3 * n
         b = float(np.max(venv.observation_space.high))
@@ -156,7 +173,7 @@ class PrivilegedObs(VecEnvWrapper):
 
     def _features(self, obs: np.ndarray) -> np.ndarray:
         return privileged_observation(
-            obs, privileged_features(self.venv.venv.sim), self.observation_space.high[0]
+            obs, privileged_features(self.venv.venv.sim, self.layout), self.observation_space.high[0]
         )
 
     def reset(self):

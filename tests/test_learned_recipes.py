@@ -134,6 +134,14 @@ def test_teacher_student_recipe(tmp_path):
     assert obs.shape == (2, 15 + 15 + 45)
     sim = venv.venv.venv.venv.sim  # VecMonitor -> PrivilegedObs -> RiserSB3VecEnv -> vector env
     assert np.array_equal(obs[:, 15:18], sim.omega.astype(np.float32))
+    assert np.array_equal(obs[:, 18:21], np.full((2, 3), 0.7, np.float32))  # u_h itself (layout 2)
+    from agents.vec_adapter import privileged_features, privileged_layout
+
+    old = privileged_features(sim, layout=1)  # the layout of runs without the record
+    assert np.allclose(old[:, 3:6], 0.7 / 2e6) and np.array_equal(old[:, 6:], obs[:, 21:30])
+    assert privileged_layout({}) == 1 and privileged_layout({"privileged_features": 2}) == 2
+    with pytest.raises(ValueError, match=r"privileged_features=3 in a run's config.json; allowed: 1, 2"):
+        privileged_layout({"privileged_features": 3})
     done = np.zeros(2, bool)
     while not done.all():
         o, _, done, infos = venv.step(np.zeros((2, 3), np.float32))
@@ -144,6 +152,7 @@ def test_teacher_student_recipe(tmp_path):
         out=teacher, config=str(CONFIG_DIR / "ppo_teacher.yml"), timesteps=128, env_kwargs=SHORT,
         n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
     )  # fmt: skip
+    assert json.loads((teacher / "config.json").read_text())["privileged_features"] == 2
     with pytest.raises(ValueError, match="has no best/ .* allowed: .* teacher_checkpoint='final'"):
         distill(teacher, tmp_path / "s0", budget_s=0.01)
     student = distill(
