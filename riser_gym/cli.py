@@ -544,11 +544,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = command(
         "train-sign",
-        "train the sign estimator that lifts a known-direction policy to any direction "
-        "(DAgger; agents/sign_adaptive.py)",
+        "train the sign estimator that lifts a known-direction policy to any direction, or stands in "
+        "for omega in a privileged teacher's input (DAgger; agents/sign_adaptive.py)",
     )
     e.add_argument(
-        "--base", default="ppo_known", help="known-direction agent: shipped name or run folder path"
+        "--base",
+        default="ppo_known",
+        help="known-direction agent to lift (shipped name or run folder path), or a privileged teacher "
+        "run (its best/) to run on the estimate (RMA)",
     )
     e.add_argument("--out", default="runs/sign_adaptive", help="output folder")
     e.add_argument("--iterations", type=int, default=4, help="DAgger rounds")
