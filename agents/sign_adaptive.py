@@ -129,7 +129,11 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.sign_override = None
         self.privileged = bool(self.base.config.get("privileged", False))
         self.mirror = bool(self.config.get("mirror_fg", False)) and not self.privileged
-        self._features = teacher_features(self.base.config) if self.privileged else None
+        if self.privileged:
+            from agents.vec_adapter import privileged_observation
+
+            self._features, self._bound = teacher_features(self.base.config)
+            self._observe = privileged_observation
         self.reset()
 
     obs_dtype = np.float32
@@ -174,12 +178,9 @@ class SignAdaptiveAgent(BatchedPolicy):
         s = est if self.sign_override is None else np.asarray(self.sign_override(est), np.float32)
         self.last_estimate, self.last_sign = est, s
         if self.privileged:  # the estimate in omega's place in the teacher's input; no lift
-            from agents.vec_adapter import privileged_observation
-
-            features, bound = self._features
-            features = np.repeat(features[None], n, axis=0)
+            features = np.repeat(self._features[None], n, axis=0)
             features[:, :3] = s
-            aug = privileged_observation(batch, features, bound)
+            aug = self._observe(batch, features, self._bound)
             a, _ = self.base.predict(aug, episode_start=start, deterministic=deterministic)
             return np.asarray(a, np.float32).reshape(n, 3)
         lifted = batch.copy()

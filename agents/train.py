@@ -451,12 +451,12 @@ def make_vec_env(
     """
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-    from agents.vec_adapter import EnergyShaping, PrivilegedObs, RiserSB3VecEnv
+    from agents.vec_adapter import PRIVILEGED_LAYOUT, EnergyShaping, PrivilegedObs, RiserSB3VecEnv
 
     venv = RiserSB3VecEnv(n_envs, **env_kwargs)
     venv.seed(seed)
     if privileged:
-        venv = PrivilegedObs(venv, **({"layout": privileged_layout} if privileged_layout else {}))
+        venv = PrivilegedObs(venv, layout=privileged_layout or PRIVILEGED_LAYOUT)
     venv = VecMonitor(venv)  # the env's own reward
     if monitor_file is not None:
         venv.t_start = _monitor_t_start(Path(monitor_file)) or venv.t_start

@@ -125,21 +125,20 @@ N_PRIV = 15  # omega (3), u_h (3), u_f (3), fault flags (6)
 #: for the paper's 0.7, a loss of effectiveness a teacher cannot tell from 0). A privileged run
 #: records its layout in ``config.json["privileged_features"]``; a run without the record has 1.
 PRIVILEGED_LAYOUT = 2
+LAYOUTS = (1, 2)
 
 
 def privileged_layout(config: dict) -> int:
     """The privileged-feature layout a run was trained with (1 where it is not recorded)."""
     layout = config.get("privileged_features", 1)
-    if layout not in (1, 2):
-        raise ValueError(f"privileged_features={layout!r} in a run's config.json; allowed: 1, 2")
+    if layout not in LAYOUTS:
+        raise ValueError(f"privileged_features={layout!r} in a run's config.json; allowed: {LAYOUTS}")
     return int(layout)
 
 
 def privileged_features(sim, layout: int = PRIVILEGED_LAYOUT) -> np.ndarray:
     """(n_envs, N_PRIV): omega, u_h (layout 1: u_h / u_M), u_f / u_M and the u_h, u_f fault flags
     of a Simulator."""
-    if layout not in (1, 2):
-        raise ValueError(f"layout={layout!r}; allowed: 1, 2")
     scale = np.where(np.isfinite(sim.u_M) & (sim.u_M > 0), sim.u_M, 1.0)
     u_h = sim.fault_u_h if layout == 2 else sim.fault_u_h / scale
     return np.concatenate(
@@ -163,6 +162,8 @@ class PrivilegedObs(VecEnvWrapper):
     def __init__(self, venv: RiserSB3VecEnv, layout: int = PRIVILEGED_LAYOUT):
         from gymnasium import spaces
 
+        if layout not in LAYOUTS:
+            raise ValueError(f"layout={layout!r}; allowed: {LAYOUTS}")
         self.layout = layout
         n = venv.observation_space.shape[0]
         self.n_priv = N_PRIV + 3 * n

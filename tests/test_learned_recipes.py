@@ -140,8 +140,12 @@ def test_teacher_student_recipe(tmp_path):
     old = privileged_features(sim, layout=1)  # the layout of runs without the record
     assert np.allclose(old[:, 3:6], 0.7 / 2e6) and np.array_equal(old[:, 6:], obs[:, 21:30])
     assert privileged_layout({}) == 1 and privileged_layout({"privileged_features": 2}) == 2
-    with pytest.raises(ValueError, match=r"privileged_features=3 in a run's config.json; allowed: 1, 2"):
+    with pytest.raises(ValueError, match=r"privileged_features=3 in a run's config.json; allowed: \(1, 2\)"):
         privileged_layout({"privileged_features": 3})
+    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv
+
+    with pytest.raises(ValueError, match=r"layout=3; allowed: \(1, 2\)"):
+        PrivilegedObs(RiserSB3VecEnv(1, **SHORT), layout=3)
     done = np.zeros(2, bool)
     while not done.all():
         o, _, done, infos = venv.step(np.zeros((2, 3), np.float32))
