@@ -58,7 +58,7 @@ ALGOS = {
     "ppo_lstm": ("sb3_contrib", "RecurrentPPO"),
 }
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
-RUN_KEYS = ("wall_budget_s", "privileged")
+RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std")
 EQUIVARIANT = "SignEquivariantPolicy"  # agents.equivariant's policy, by its YAML name
 
 
@@ -412,9 +412,25 @@ def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
     }
 
 
-def load_init_weights(model, folder) -> None:
+def _check_init_log_std(hp_raw: dict, init_from) -> None:
+    """Refuse ``init_log_std`` without ``init_from`` or outside [-5, 1]."""
+    if "init_log_std" not in hp_raw:
+        return
+    v = hp_raw["init_log_std"]
+    if init_from is None:
+        raise ValueError(
+            f"init_log_std={v!r} without init_from; allowed: init_log_std only in a run started "
+            "with --init-from (it resets the loaded agent's action noise)"
+        )
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not -5.0 <= float(v) <= 1.0:
+        raise ValueError(f"init_log_std={v!r}; allowed: a number in [-5, 1] (log of the action std)")
+
+
+def load_init_weights(model, folder, log_std: float | None = None) -> None:
     """Set ``model``'s policy parameters from the saved agent ``folder`` (its observation and action
-    spaces must be the model's)."""
+    spaces must be the model's); ``log_std`` (the config's ``init_log_std``), if given, then sets
+    every entry of the policy's state-independent log std."""
+    import torch
     from safetensors.torch import load
 
     folder = Path(folder)
@@ -426,6 +442,16 @@ def load_init_weights(model, folder) -> None:
                 f"init_from={str(folder)!r}: its {key} {src[key]!r} differs from this run's {mine[key]!r}"
             )
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
+    if log_std is not None:
+        if getattr(model, "use_sde", False) or not isinstance(
+            getattr(model.policy, "log_std", None), torch.nn.Parameter
+        ):
+            raise ValueError(
+                f"init_log_std={log_std!r}: the policy of {str(folder)!r} has no state-independent "
+                "log std; allowed: a Gaussian policy without gSDE"
+            )
+        with torch.no_grad():
+            model.policy.log_std.fill_(float(log_std))
 
 
 def make_vec_env(
@@ -622,6 +648,7 @@ def train(
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
+        _check_init_log_std(hp_raw, init_from)
         init = check_init_from(init_from, algo, hp_raw, ekw) if init_from is not None else None
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)
@@ -703,7 +730,7 @@ def train(
     if state_dir is not None:
         ser.load_run_state(model, state_dir, prev)
     elif init_from is not None:
-        load_init_weights(model, init_from)
+        load_init_weights(model, init_from, hp_raw.get("init_log_std"))
     vn = ser.find_vecnormalize(venv)
     t_prev = float(prev.get("wall_time_s", 0.0))
     t0 = time.time()

@@ -64,6 +64,9 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert tl.pop("n_timesteps") == 8e6 and t.pop("n_timesteps") == 4e6 and t == tl
     lin, ft = _yaml("ppo_lin.yml"), _yaml("ppo_finetune_slow.yml")
     assert ft.pop("learning_rate") == "lin_1e-4" and lin.pop("learning_rate") == "lin_3e-4" and lin == ft
+    ex = _yaml("ppo_finetune_explore.yml")
+    assert ex.pop("target_kl") is None and ft.pop("target_kl") == 0.03 and ex.pop("init_log_std") == -1.0
+    assert ex.pop("learning_rate") == "lin_1e-4" and ex == ft
     t, slow = _yaml("ppo_teacher.yml"), _yaml("ppo_teacher_slow.yml")
     assert slow.pop("learning_rate") == "lin_1e-4" and t.pop("learning_rate") == 3e-4
     assert slow.pop("target_kl") == 0.01 and t.pop("target_kl") == 0.03

@@ -325,6 +325,26 @@ def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does
     a, b, c0 = (ser.load_policy(f)[0].state_dict() for f in (src, run, scratch))
     assert a.keys() == b.keys() and all(torch.allclose(a[k], b[k], rtol=0, atol=1e-8) for k in a)
     assert not all(torch.allclose(a[k], c0[k], rtol=0, atol=1e-8) for k in a)
+    # init_log_std resets the loaded action noise and nothing else; refused without init_from
+    reset = tmp_path / "reset.yml"
+    reset.write_text(
+        yaml.safe_dump({"RiserVessel-v0": {**hp, "learning_rate": 1e-12, "init_log_std": -0.25}})
+    )
+    r = ser.load_policy(
+        train(out=tmp_path / "reset", timesteps=64, init_from=src, **{**kw, "config": str(reset)})
+    )
+    r = r[0].state_dict()
+    assert torch.allclose(r["log_std"], torch.full_like(r["log_std"], -0.25), rtol=0, atol=1e-8)
+    assert not torch.allclose(a["log_std"], r["log_std"], rtol=0, atol=1e-3)
+    assert all(torch.allclose(a[k], r[k], rtol=0, atol=1e-8) for k in a if k != "log_std")
+    with pytest.raises(ValueError, match=r"init_log_std=-0.25 without init_from"):
+        train(out=tmp_path / "noinit", timesteps=64, **{**kw, "config": str(reset)})
+    bad = tmp_path / "bad.yml"
+    bad.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, "init_log_std": 3.0}}))
+    with pytest.raises(ValueError, match=r"init_log_std=3.0; allowed: a number in \[-5, 1\]"):
+        train(out=tmp_path / "bad", timesteps=64, init_from=src, **{**kw, "config": str(bad)})
+    assert not (tmp_path / "noinit").exists() and not (tmp_path / "bad").exists()
+
     cfg = ser.read_config(run)
     assert cfg["init_from"]["run"] == str(src) and cfg["init_from"]["timesteps"] == src_cfg["timesteps"]
     assert cfg["init_from"]["train_time_s"] == src_cfg["train_time_s"]
