@@ -16,6 +16,7 @@ CONTROLLERS = (
     "sac_known",
     "ppo_lstm",
     "ppo_student",
+    "ppo_rma",
 )
 LABELS = {
     "zero": "ZeroControl",
@@ -29,6 +30,7 @@ LABELS = {
     "sac_known": "SAC, omega=+1 known (ablation)",
     "ppo_lstm": "RecurrentPPO (LSTM)",
     "ppo_student": "PPO student of a privileged teacher",
+    "ppo_rma": "Privileged PPO teacher on a learned sign estimate (RMA)",
 }
 
 

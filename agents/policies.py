@@ -46,7 +46,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     """``(model, venv)``: the agent's weights in a real Stable-Baselines3 ``PPO``/``SAC`` model, and
     the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
-    training-only energy shaping), with the training env kwargs updated by ``overrides``.
+    training-only energy shaping; a privileged teacher's with its ``PrivilegedObs``), with the training env kwargs updated by ``overrides``.
 
     The model is ``cls(policy, venv, **hyperparams)`` (the run's policy class and hyperparameters, CPU) with
     ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
@@ -59,6 +59,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     from safetensors.torch import load
 
     from agents.train import make_vec_env, split_hyperparams
+    from agents.vec_adapter import privileged_layout
 
     folder = model_dir(name_or_path)
     config = ser.read_config(folder)
@@ -84,6 +85,8 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
         seed,
         training=False,
         norm_state=norm_state,
+        privileged=bool(config.get("privileged", False)),
+        privileged_layout=privileged_layout(config) if config.get("privileged") else None,
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])

@@ -102,7 +102,7 @@ def test_rl_zoo_format_hyperparams_parse():
         assert "policy_kwargs" in hp and "net_arch" in hp["policy_kwargs"]
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign"])
+@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign", "ppo_rma"])
 def test_shipped_models_load_and_run_in_the_env(name):
     import gymnasium as gym
 

@@ -14,7 +14,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign")
+SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign", "ppo_rma")
 
 
 def test_readme_snippet_use_shipped_agent_runs():
@@ -58,25 +58,30 @@ def test_load_gives_predict_reset_and_the_training_env(name):
         assert omega[0] == -1.0
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known", "sac_known"])
+@pytest.mark.parametrize(
+    "name", ["ppo", "sac", "ppo_known", "sac_known", "agents/models/ppo_teacher_long_seed2"]
+)
 def test_load_sb3_is_a_real_sb3_model_with_the_same_actions(name):
-    """The SB3 route on its VecEnv (VecFrameStack + frozen VecNormalize) gives exactly the actions of
-    agents.load(name).predict on the raw observations, over two episode boundaries, 2 envs."""
+    """The SB3 route on its VecEnv (VecFrameStack + frozen VecNormalize; a privileged teacher's
+    with its PrivilegedObs) gives exactly the actions of agents.load(name).predict on the raw
+    observations, over two episode boundaries, 2 envs."""
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     import agents
+    from agents.vec_adapter import N_PRIV
 
     model, venv = agents.load_sb3(name, n_envs=2, episode_seconds=3.0)  # 50 steps per episode
-    assert isinstance(model, PPO if name.startswith("ppo") else SAC)
+    assert isinstance(model, SAC if name.startswith("sac") else PPO)
     assert isinstance(venv, VecNormalize) and not venv.training and not venv.norm_reward
-    assert isinstance(venv.venv, VecFrameStack) and venv.observation_space.shape == (8 * 15,)
+    frame = 15 + N_PRIV + 3 * 15 if "teacher" in name else 15  # + faults, omega_d * obs
+    assert isinstance(venv.venv, VecFrameStack) and venv.observation_space.shape == (8 * frame,)
     assert model.get_env() is venv
     policy = agents.load(name)
     obs, start = venv.reset(), np.ones(2, bool)
     for _ in range(130):
         a_sb3, _ = model.predict(obs, deterministic=True)
-        raw = venv.get_original_obs()[:, -15:]  # the newest frame of the unnormalised stack
+        raw = venv.get_original_obs()[:, -frame:]  # the newest frame of the unnormalised stack
         a_load, _ = policy.predict(raw, episode_start=start)
         assert np.array_equal(a_sb3, a_load)
         obs, _, start, _ = venv.step(a_sb3)
