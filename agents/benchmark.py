@@ -1,10 +1,8 @@
 """Benchmark every controller over a scenario suite and several seeds.
 
-Controllers: ZeroControl, BoundaryPD, AdaptiveFTC ("tuned"), the shipped PPO and SAC agents
-(trained on the paper scenario, control direction drawn per episode), the known-direction PPO and
-SAC lifted to any direction by a learned sign estimator (``ppo_sign``, ``sac_sign``,
-agents/sign_adaptive.py) and, as an ablation, that PPO agent alone (trained with omega = +1).
-Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +-20 % on the
+Controllers (default): :data:`agents.labels.CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
+AdaptiveFTC "tuned") and every shipped agent (:data:`agents.trained.SHIPPED`, their model cards
+in ``agents/models/<name>/``). Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +-20 % on the
 paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
 ``episodes.csv``, ``results.json``, ``summary.md`` (mean and 95 % t-interval), ``bars.png``

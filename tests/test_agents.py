@@ -171,3 +171,11 @@ def test_fast_action_path_equals_sb3_predict(name):
         ref = a.policy.predict(x, deterministic=True)[0]
         got = a._policy_actions(x, True)
         assert got.dtype == ref.dtype and np.array_equal(got, ref)
+
+
+def test_the_benchmark_runs_the_baselines_and_every_shipped_agent_each_with_a_label():
+    from agents.labels import CONTROLLERS, LABELS
+    from agents.trained import SHIPPED
+
+    assert sorted(c for c in CONTROLLERS if c not in ("zero", "pd", "ftc")) == sorted(SHIPPED)
+    assert set(LABELS) == set(CONTROLLERS) and len(set(LABELS.values())) == len(LABELS)
