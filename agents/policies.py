@@ -46,13 +46,14 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     """``(model, venv)``: the agent's weights in a real Stable-Baselines3 ``PPO``/``SAC`` model, and
     the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
-    training-only energy shaping; a privileged teacher's with its ``PrivilegedObs``), with the training env kwargs updated by ``overrides``.
+    training-only energy shaping; a privileged teacher's with its ``PrivilegedObs``), with the
+    training env kwargs updated by ``overrides``.
 
     The model is ``cls(policy, venv, **hyperparams)`` (the run's policy class and hyperparameters, CPU) with
     ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
     ``venv``'s observations gives the actions of :func:`load_agent` on the raw ones (tested
-    equal). Only plain PPO/SAC agents: a sign-adaptive agent (``ppo_sign``, ``sac_sign``) is not
-    one SB3 model (its base, ``ppo_known``/``sac_known``, is). Its optimizer states and a SAC
+    equal). Only plain PPO/SAC agents: a sign-adaptive agent (``ppo_sign``, ``sac_sign``,
+    ``ppo_rma``) is not one SB3 model (its base, ``ppo_known``/``sac_known`` or the teacher, is). Its optimizer states and a SAC
     replay buffer are not shipped: ``model.learn`` continues from the weights, not the run
     (``riser-gym train --resume`` continues a run).
     """
@@ -66,9 +67,9 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     if "base" in config:
         base = resolve_ref(folder, config["base"])
         raise ValueError(
-            f"agent {os.fspath(name_or_path)!r} is a sign-adaptive lift of {base!r} (a policy "
+            f"agent {os.fspath(name_or_path)!r} is a sign-adaptive agent on {base!r} (a policy "
             f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
-            f"load_sb3({base!r}), or load_agent({os.fspath(name_or_path)!r}) for the lift"
+            f"load_sb3({base!r}), or load_agent({os.fspath(name_or_path)!r}) for the agent"
         )
     if ser.is_legacy(folder):
         raise ser.legacy_error(folder)

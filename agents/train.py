@@ -16,7 +16,8 @@ states), ``evaluations.npz``, ``monitor.csv`` and ``curve.png``. Ctrl-C saves a 
 Algorithms (:data:`ALGOS`): ``ppo`` and ``sac`` (SB3), ``ppo_lstm`` (sb3-contrib RecurrentPPO,
 selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, a YAML may set
 ``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
-the run is saved and resumable with a larger budget) and ``privileged: true`` (the observation
+the run is saved and resumable with a larger budget), ``init_log_std`` (with ``--init-from``:
+the loaded agent's log std set to this value, an exploration reset) and ``privileged: true`` (the observation
 gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`, in the layout recorded
 as ``config.json["privileged_features"]``: a teacher for :mod:`agents.distill` or
 ``riser-gym train-sign``, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
@@ -412,11 +413,12 @@ def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
     }
 
 
-def _check_init_log_std(hp_raw: dict, init_from) -> None:
-    """Refuse ``init_log_std`` without ``init_from`` or outside [-5, 1]."""
-    if "init_log_std" not in hp_raw:
+def _check_init_log_std(algo: str, hp_raw: dict, init_from) -> None:
+    """Refuse ``init_log_std`` (None: unset) without ``init_from``, outside [-5, 1], or for a policy
+    without a state-independent log std (SAC, gSDE)."""
+    v = hp_raw.get("init_log_std")
+    if v is None:
         return
-    v = hp_raw["init_log_std"]
     if init_from is None:
         raise ValueError(
             f"init_log_std={v!r} without init_from; allowed: init_log_std only in a run started "
@@ -424,6 +426,11 @@ def _check_init_log_std(hp_raw: dict, init_from) -> None:
         )
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not -5.0 <= float(v) <= 1.0:
         raise ValueError(f"init_log_std={v!r}; allowed: a number in [-5, 1] (log of the action std)")
+    if algo == "sac" or hp_raw.get("use_sde"):
+        raise ValueError(
+            f"init_log_std={v!r} with algo={algo!r}, use_sde={bool(hp_raw.get('use_sde'))!r}; "
+            "allowed: a PPO policy without gSDE (a state-independent log std)"
+        )
 
 
 def load_init_weights(model, folder, log_std: float | None = None) -> None:
@@ -576,7 +583,8 @@ def train(
     own settings (algo, hyperparameters, env, n_envs, seed, evaluation); the episode log and
     the evaluations are continued. ``init_from`` (a new run only) starts the policy and the
     normalisation statistics from a saved agent of the same algorithm, policy and observation
-    (:func:`check_init_from`; a fresh optimizer); ``config.json["init_from"]`` records it, and that
+    (:func:`check_init_from`; a fresh optimizer; the config's ``init_log_std``, if set, then resets
+    the action noise); ``config.json["init_from"]`` records it, and that
     agent's steps and training time are added to this run's in the reports
     (:func:`agents.multiseed.curve`). Ctrl-C saves the run and raises :class:`TrainingInterrupted`.
     Writes ``policy.safetensors``, ``normalization.json``, ``config.json`` and the resume state
@@ -648,7 +656,7 @@ def train(
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
-        _check_init_log_std(hp_raw, init_from)
+        _check_init_log_std(algo, hp_raw, init_from)
         init = check_init_from(init_from, algo, hp_raw, ekw) if init_from is not None else None
         prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
         seed = 0 if seed is None else int(seed)

@@ -46,10 +46,10 @@ CONTROLLER_COLORS = {
     "sac_sign": "#44AA99",
     "ppo_known": OKABE_ITO["black"],
     "sac_known": "#999933",
-    "ppo_rma": "#AA4499",
+    "ppo_rma": "#661100",
 }
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)
-EXTRA_COLORS = ("#332288", "#117733", "#DDCC77", "#88CCEE", "#661100")
+EXTRA_COLORS = ("#332288", "#117733", "#DDCC77", "#AA4499", "#88CCEE")
 #: directions f, g, h inside one controller's figure
 DIR_COLORS = (OKABE_ITO["blue"], OKABE_ITO["orange"], OKABE_ITO["green"])
 

@@ -536,7 +536,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="RUN",
         help="start the policy and normalisation from this run's final agent (or its best/): the same "
-        "algorithm, network and observation; a new run only",
+        "algorithm, network and observation; a new run only (a config's init_log_std resets its "
+        "action noise)",
     )
     t.add_argument("--set", nargs="*", metavar="KEY=VALUE", default=None, help="env keyword overrides")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")

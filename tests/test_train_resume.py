@@ -295,7 +295,9 @@ def test_the_resume_hint_after_ctrl_c_is_a_command_that_runs():
     assert shlex.split(end) == ["riser-gym", "train", "--resume", "runs/ppo", "--timesteps", "16384"]
 
 
-def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does_not_fit(tmp_path):
+def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does_not_fit(
+    tmp_path, monkeypatch
+):
     """``init_from``: the new run's policy and normalisation start as the saved agent's (before
     any update, its actions are the saved agent's), it is recorded, and the reports count its
     steps and time; an agent of another network or frame stack, a resume and a folder without
@@ -330,20 +332,37 @@ def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does
     reset.write_text(
         yaml.safe_dump({"RiserVessel-v0": {**hp, "learning_rate": 1e-12, "init_log_std": -0.25}})
     )
-    r = ser.load_policy(
-        train(out=tmp_path / "reset", timesteps=64, init_from=src, **{**kw, "config": str(reset)})
-    )
-    r = r[0].state_dict()
+    reset_run = train(out=tmp_path / "reset", timesteps=64, init_from=src, **{**kw, "config": str(reset)})
+    assert ser.read_config(reset_run)["hyperparams"]["init_log_std"] == -0.25
+    r = ser.load_policy(reset_run)[0].state_dict()
     assert torch.allclose(r["log_std"], torch.full_like(r["log_std"], -0.25), rtol=0, atol=1e-8)
     assert not torch.allclose(a["log_std"], r["log_std"], rtol=0, atol=1e-3)
     assert all(torch.allclose(a[k], r[k], rtol=0, atol=1e-8) for k in a if k != "log_std")
+    # a resume continues the run's own parameters: no second load of the source, no second reset
+    import agents.train as train_module
+
+    def no_reload(*args, **kwargs):
+        raise AssertionError("a resume loaded the init_from agent again")
+
+    monkeypatch.setattr(train_module, "load_init_weights", no_reload)
+    train(out=reset_run, resume=True, timesteps=128, progress=False)
+    assert ser.read_config(reset_run)["hyperparams"]["init_log_std"] == -0.25
+    monkeypatch.undo()
     with pytest.raises(ValueError, match=r"init_log_std=-0.25 without init_from"):
         train(out=tmp_path / "noinit", timesteps=64, **{**kw, "config": str(reset)})
     bad = tmp_path / "bad.yml"
     bad.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, "init_log_std": 3.0}}))
     with pytest.raises(ValueError, match=r"init_log_std=3.0; allowed: a number in \[-5, 1\]"):
         train(out=tmp_path / "bad", timesteps=64, init_from=src, **{**kw, "config": str(bad)})
-    assert not (tmp_path / "noinit").exists() and not (tmp_path / "bad").exists()
+    sde = tmp_path / "sde.yml"
+    sde.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, "init_log_std": -1.0, "use_sde": True}}))
+    with pytest.raises(ValueError, match=r"init_log_std=-1.0 with algo='ppo', use_sde=True; allowed: a PPO"):
+        train(out=tmp_path / "sde", timesteps=64, init_from=src, **{**kw, "config": str(sde)})
+    for name in ("noinit", "bad", "sde"):
+        assert not (tmp_path / name).exists(), name
+    unset = tmp_path / "unset.yml"  # null: unset, as for target_kl
+    unset.write_text(yaml.safe_dump({"RiserVessel-v0": {**hp, "init_log_std": None}}))
+    train(out=tmp_path / "unset", timesteps=64, **{**kw, "config": str(unset)})
 
     cfg = ser.read_config(run)
     assert cfg["init_from"]["run"] == str(src) and cfg["init_from"]["timesteps"] == src_cfg["timesteps"]
