@@ -209,8 +209,8 @@ def load_trajectory(path: Path):
     the top node only, shape (n, 3, 1))."""
     from riser_gym.metrics import Trajectory
 
-    with np.load(path, allow_pickle=False) as z:
-        kw = {f.name: z[f.name] for f in fields(Trajectory)}
+    with np.load(path, allow_pickle=False) as z:  # a file saved before a field was added: its default
+        kw = {f.name: z[f.name] for f in fields(Trajectory) if f.name in z.files}
     return Trajectory(**{k: v.item() if v.ndim == 0 else v for k, v in kw.items()})
 
 

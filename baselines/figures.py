@@ -152,9 +152,8 @@ def plot_episode(traj, path, title=""):
     for a in ax.flat[:3]:
         a.legend(fontsize=7)
     end = f"terminated at {traj.t[-1]:.1f} s" if traj.terminated else "ran to the end"
-    fig.suptitle(
-        f"{title}: ω = {omega_text(traj.omega)}, {end}" if title else f"ω = {omega_text(traj.omega)}, {end}"
-    )
+    om = omega_text(traj.omega, traj.omega_flip_time)
+    fig.suptitle(f"{title}: ω = {om}, {end}" if title else f"ω = {om}, {end}")
     return _save(fig, path)
 
 

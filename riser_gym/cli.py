@@ -97,12 +97,15 @@ def cmd_simulate(a):
         _writable_parent(Path(a.video), "--video")
         if a.video_every < 1:
             raise ValueError(f"--video-every {a.video_every} is invalid; allowed: an integer >= 1")
+    from baselines.figures import omega_text
+
     policy, env = _simulate_policy(a, overrides)
     traj = rollout(policy, env, seed=a.seed)
     m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
     peak = np.abs(traj.x[:, :, :]).max(axis=(0, 2))
     print(
-        f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, omega {traj.omega.tolist()}, "
+        f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, "
+        f"omega {omega_text(traj.omega, traj.omega_flip_time)}, "
         f"{traj.t[-1]:.1f} s{' (terminated)' if traj.terminated else ''}"
     )
     print(f"  peak deflection   f {peak[0]:.3f} m   g {peak[1]:.3f} m   h {peak[2]:.3f} m")

@@ -6,7 +6,7 @@ gets the observation).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +19,8 @@ class Trajectory:
     """One episode: times (n,), riser shapes (n, 3, N+1), commands and applied forces (n, 3).
 
     ``u_desired`` is the policy's own command before the env clips the action (a baseline's
-    ``last_command``; for other policies the clipped command).
+    ``last_command``; for other policies the clipped command). ``omega`` is the direction at
+    reset; ``omega_flip_time`` (3,) when each direction reverses (inf: never).
     """
 
     t: np.ndarray
@@ -38,6 +39,7 @@ class Trajectory:
     terminated: bool
     diverged: bool
     omega: np.ndarray
+    omega_flip_time: np.ndarray = field(default_factory=lambda: np.full(3, np.inf))
 
 
 def rollout(
@@ -86,6 +88,7 @@ def rollout(
         terminated=bool(terminated),
         diverged=bool(diverged),
         omega=np.asarray(env.unwrapped.episode_params["omega"]),
+        omega_flip_time=np.broadcast_to(np.asarray(cfg.actuators.omega_flip_time, float), (3,)).copy(),
     )
     if own:
         env.close()

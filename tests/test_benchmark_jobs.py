@@ -303,3 +303,9 @@ def test_benchmark_function_returns_the_summary_and_saves_trajectories(tmp_path)
     tr = load_trajectory(tmp_path / "trajectories" / "paper__zero.npz")
     assert isinstance(tr.terminated, bool) and isinstance(tr.control_period, float)
     assert tr.x.ndim == 3 and np.isclose(tr.t[-1], 10.0, atol=2 * tr.control_period)
+    assert np.all(np.isinf(tr.omega_flip_time))  # paper: no reversal
+    # a file saved before omega_flip_time existed loads with its default (never)
+    with np.load(tmp_path / "trajectories" / "paper__zero.npz") as z:
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "omega_flip_time"})
+    old = load_trajectory(tmp_path / "old.npz")
+    assert np.all(np.isinf(old.omega_flip_time)) and np.array_equal(old.t, tr.t)

@@ -12,6 +12,9 @@ def test_simulate_prints_summary_and_writes_figure(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "RMS over riser" in r.stdout and "quantizer events" in r.stdout
     assert fig.stat().st_size > 10_000
+    r = run("simulate", "--scenario", "sign_flip", "--seconds", "1.2", "--out", "")
+    assert r.returncode == 0, r.stderr
+    assert "omega +1 → −1 at 100 s," in r.stdout  # the reversal of the scenario, not omega at reset only
 
 
 def test_bad_scenario_is_a_clear_error():
