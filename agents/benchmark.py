@@ -2,8 +2,8 @@
 
 Controllers (default): :data:`agents.labels.CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
 AdaptiveFTC "tuned") and every shipped agent (:data:`agents.trained.SHIPPED`, their model cards
-in ``agents/models/<name>/``). Scenarios: the named fault scenarios plus held-out physics (T and M shifted by +-20 % on the
-paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
+in ``agents/models/<name>/``). Scenarios: the named fault scenarios plus held-out physics (T
+and M shifted by +-20 % on the paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
 ``episodes.csv``, ``results.json``, ``summary.md`` (mean and 95 % t-interval), ``bars.png``
 (per-scenario bars) and ``timeseries_<scenario>.png`` (one row per controller, seed 0).

@@ -17,8 +17,8 @@ Algorithms (:data:`ALGOS`): ``ppo`` and ``sac`` (SB3), ``ppo_lstm`` (sb3-contrib
 selected by ``policy: 'MlpLstmPolicy'`` in the YAML). Besides the rl-zoo3 keys, a YAML may set
 ``wall_budget_s`` (stop after that many seconds of training, periodic evaluations not counted;
 the run is saved and resumable with a larger budget), ``init_log_std`` (with ``--init-from``:
-the loaded agent's log std set to this value, an exploration reset) and ``privileged: true`` (the observation
-gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`, in the layout recorded
+the loaded agent's log std set to this value, an exploration reset) and ``privileged: true``
+(the observation gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`, in the layout recorded
 as ``config.json["privileged_features"]``: a teacher for :mod:`agents.distill` or
 ``riser-gym train-sign``, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
 be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
@@ -450,9 +450,7 @@ def load_init_weights(model, folder, log_std: float | None = None) -> None:
             )
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
     if log_std is not None:
-        if getattr(model, "use_sde", False) or not isinstance(
-            getattr(model.policy, "log_std", None), torch.nn.Parameter
-        ):
+        if not isinstance(getattr(model.policy, "log_std", None), torch.nn.Parameter):
             raise ValueError(
                 f"init_log_std={log_std!r}: the policy of {str(folder)!r} has no state-independent "
                 "log std; allowed: a Gaussian policy without gSDE"

@@ -88,7 +88,7 @@ def rollout(
         terminated=bool(terminated),
         diverged=bool(diverged),
         omega=np.asarray(env.unwrapped.episode_params["omega"]),
-        omega_flip_time=np.broadcast_to(np.asarray(cfg.actuators.omega_flip_time, float), (3,)).copy(),
+        omega_flip_time=np.asarray(cfg.actuators.omega_flip_time, float),
     )
     if own:
         env.close()
