@@ -114,14 +114,19 @@ def _init_worker() -> None:
 
 
 def _stop_pool(ex: ProcessPoolExecutor) -> None:
-    """Cancel the pending jobs and terminate the workers (after Ctrl-C or an error)."""
+    """Cancel the pending jobs, terminate the workers and wait for the pool's manager thread
+    (after Ctrl-C or an error). The manager thread closes its wake-up pipe as it ends; one still
+    running at interpreter exit races the exit hook that writes to that pipe (EBADF traceback)."""
     with sigint_ignored():
         procs = list((getattr(ex, "_processes", None) or {}).values())
+        manager = getattr(ex, "_executor_manager_thread", None)
         ex.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             p.terminate()
         for p in procs:
             p.join(5)
+        if manager is not None:
+            manager.join(5)
 
 
 def imap_unordered(

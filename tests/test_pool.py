@@ -54,6 +54,19 @@ def test_results_are_indexed_and_a_job_error_reaches_the_caller():
         list(imap_unordered(abs, [1, "x", 2], 2))
 
 
+def test_a_stopped_pool_has_closed_its_wake_up_pipe():
+    # concurrent.futures' exit hook writes to every pool's wake-up pipe that is not yet closed;
+    # a manager thread closing its pipe at that moment gave "OSError: [Errno 9] Bad file
+    # descriptor" on stderr after a Ctrl-C. A pool stopped early must have closed it already.
+    from concurrent.futures import process
+
+    for _ in range(5):
+        it = imap_unordered(time.sleep, [0.01] + [0.3] * 7, 2)
+        next(it)
+        it.close()
+        assert all(w._closed for w in process._threads_wakeups.values())
+
+
 def test_a_recorded_sigint_is_passed_on_at_the_end_of_a_deferred_block():
     seen = []
     with pytest.raises(KeyboardInterrupt):
