@@ -46,7 +46,8 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     """``(model, venv)``: the agent's weights in a real Stable-Baselines3 ``PPO``/``SAC`` model, and
     the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
-    training-only energy shaping; a privileged teacher's with its ``PrivilegedObs``), with the
+    training-only energy shaping; a privileged teacher's or an asymmetric actor-critic's with its
+    ``PrivilegedObs``), with the
     training env kwargs updated by ``overrides``.
 
     The model is ``cls(policy, venv, **hyperparams)`` (the run's policy class and hyperparameters, CPU) with
@@ -59,6 +60,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     """
     from safetensors.torch import load
 
+    from agents.asymmetric import check_saved_actor_index, is_asymmetric
     from agents.train import make_vec_env, split_hyperparams
     from agents.vec_adapter import privileged_layout
 
@@ -86,19 +88,20 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
         seed,
         training=False,
         norm_state=norm_state,
-        privileged=bool(config.get("privileged", False)),
-        privileged_layout=privileged_layout(config),  # used only for a privileged teacher
+        privileged=bool(config.get("privileged", False)) or is_asymmetric(config),
+        privileged_layout=privileged_layout(config),  # used only for a privileged input
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])
     from agents.equivariant import SignEquivariantPolicy, check_saved_flip_index
 
+    saved = config["policy"]["kwargs"]
     if issubclass(policy, SignEquivariantPolicy):  # built with its flip_index
         check_saved_flip_index(config)
-        hp["policy_kwargs"] = {
-            **hp.get("policy_kwargs", {}),
-            "flip_index": config["policy"]["kwargs"].get("flip_index"),
-        }
+        hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "flip_index": saved.get("flip_index")}
+    if is_asymmetric(config):  # built with its actor_index
+        check_saved_actor_index(config)
+        hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "actor_index": saved.get("actor_index")}
     model = cls(policy, venv, seed=seed, device="cpu", **hp)
     model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
     model.policy.set_training_mode(False)

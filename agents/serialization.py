@@ -66,13 +66,14 @@ def _algo_classes():
 # the policy class each algorithm's agents are saved with
 POLICY_CLASSES = {"ppo": "MlpPolicy", "sac": "MlpPolicy", "ppo_lstm": "MlpLstmPolicy"}
 # besides it, these (agents' own classes, by name: nothing else is imported)
-OWN_POLICIES = {"ppo": ("SignEquivariantPolicy",)}
+OWN_POLICIES = {"ppo": ("SignEquivariantPolicy", "AsymmetricActorCriticPolicy")}
 
 
 def _own_policy(name: str):
+    from agents.asymmetric import AsymmetricActorCriticPolicy
     from agents.equivariant import SignEquivariantPolicy
 
-    return {"SignEquivariantPolicy": SignEquivariantPolicy}[name]
+    return {c.__name__: c for c in (SignEquivariantPolicy, AsymmetricActorCriticPolicy)}[name]
 
 
 def activation(name: str):
@@ -394,9 +395,11 @@ def load_policy(folder: str | Path, config: dict | None = None):
     config = read_config(folder) if config is None else config
     if "policy" not in config or not (folder / POLICY_FILE).exists():
         raise FileNotFoundError(f"{folder} has no {POLICY_FILE} with a 'policy' entry in {CONFIG_FILE}")
+    from agents.asymmetric import check_saved_actor_index
     from agents.equivariant import check_saved_flip_index
 
     check_saved_flip_index(config)
+    check_saved_actor_index(config)
     policy = build_policy(config["policy"])
     policy.load_state_dict(load((folder / POLICY_FILE).read_bytes()), strict=True)
     policy.set_training_mode(False)

@@ -24,7 +24,9 @@ as ``config.json["privileged_features"]``: a teacher for :mod:`agents.distill` o
 be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
 ``policy: 'SignEquivariantPolicy'`` (PPO, ``include_action``, not privileged) trains
 :class:`agents.equivariant.SignEquivariantPolicy`, equivariant to the sign of each control
-direction by construction.
+direction by construction; ``policy: 'AsymmetricActorCriticPolicy'`` (PPO, not privileged) trains
+:class:`agents.asymmetric.AsymmetricActorCriticPolicy`, whose critic alone sees the privileged
+observation (an agent for the plain env).
 """
 
 from __future__ import annotations
@@ -61,6 +63,8 @@ ALGOS = {
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
 RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std")
 EQUIVARIANT = "SignEquivariantPolicy"  # agents.equivariant's policy, by its YAML name
+ASYMMETRIC = "AsymmetricActorCriticPolicy"  # agents.asymmetric's policy, by its YAML name
+OWN_PPO_POLICIES = (EQUIVARIANT, ASYMMETRIC)
 
 
 def algo_class(algo: str):
@@ -83,14 +87,13 @@ def algo_of(algo: str | None, hp: dict) -> str:
         if algo not in (None, "ppo", "ppo_lstm"):
             raise ValueError(f"algo={algo!r} with policy 'MlpLstmPolicy'; allowed: 'ppo' or 'ppo_lstm'")
         return "ppo_lstm"
-    if policy == EQUIVARIANT:
+    if policy in OWN_PPO_POLICIES:
         if algo not in (None, "ppo"):
-            raise ValueError(f"algo={algo!r} with policy {EQUIVARIANT!r}; allowed: 'ppo'")
+            raise ValueError(f"algo={algo!r} with policy {policy!r}; allowed: 'ppo'")
         return "ppo"
     if policy != "MlpPolicy":
-        raise ValueError(
-            f"policy={policy!r} is not supported; allowed: 'MlpPolicy', 'MlpLstmPolicy', {EQUIVARIANT!r}"
-        )
+        allowed = ", ".join(repr(p) for p in ("MlpPolicy", "MlpLstmPolicy", *OWN_PPO_POLICIES))
+        raise ValueError(f"policy={policy!r} is not supported; allowed: {allowed}")
     if algo == "ppo_lstm":
         raise ValueError("algo='ppo_lstm' needs policy: 'MlpLstmPolicy' in its YAML")
     return algo or "ppo"
@@ -115,6 +118,25 @@ def _check_equivariant(hp_raw: dict, env_kwargs: dict) -> None:
         )
     if hp_raw.get("use_sde"):
         raise ValueError(f"policy {EQUIVARIANT!r} with use_sde=True; allowed: False (Gaussian actions)")
+
+
+def _check_asymmetric(hp_raw: dict) -> None:
+    """Refuse the asymmetric actor-critic with a privileged actor (``privileged: true``) or gSDE."""
+    if hp_raw.get("policy") != ASYMMETRIC:
+        return
+    if hp_raw.get("privileged"):
+        raise ValueError(
+            f"policy {ASYMMETRIC!r} with privileged=True; allowed: privileged unset (its critic "
+            "gets the privileged observation by itself, its actor never does)"
+        )
+    if hp_raw.get("use_sde"):
+        raise ValueError(f"policy {ASYMMETRIC!r} with use_sde=True; allowed: False (Gaussian actions)")
+
+
+def privileged_input(hp_raw: dict) -> bool:
+    """Whether a run's networks get :class:`agents.vec_adapter.PrivilegedObs`: a teacher's
+    (``privileged: true``) or an asymmetric actor-critic's critic."""
+    return bool(hp_raw.get("privileged", False)) or hp_raw.get("policy") == ASYMMETRIC
 
 
 def _checked_budget(budget_s) -> float | None:
@@ -651,6 +673,7 @@ def train(
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         _check_equivariant(hp_raw, ekw)  # before --force deletes anything
+        _check_asymmetric(hp_raw)
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
@@ -674,9 +697,10 @@ def train(
             "larger budget to train on"
         )
     privileged = bool(hp_raw.get("privileged", False))
+    wrapped = privileged_input(hp_raw)
     from agents.vec_adapter import PRIVILEGED_LAYOUT, privileged_layout
 
-    layout = (privileged_layout(prev) if resume else PRIVILEGED_LAYOUT) if privileged else None
+    layout = (privileged_layout(prev) if resume else PRIVILEGED_LAYOUT) if wrapped else None
     hp, cfg_envs, cfg_steps, norm, frame_stack = split_hyperparams(hp_raw)
     n_envs = n_envs or cfg_envs
     if not resume:
@@ -700,7 +724,7 @@ def train(
         norm_state=norm_state,
         energy_shaping=energy_shaping,
         gamma=float(hp.get("gamma", 0.99)),
-        privileged=privileged,
+        privileged=wrapped,
         privileged_layout=layout,
     )
     eval_env = make_vec_env(
@@ -711,7 +735,7 @@ def train(
         seed + 10_000,
         training=False,
         energy_shaping=energy_shaping,
-        privileged=privileged,
+        privileged=wrapped,
         privileged_layout=layout,
     )
     cls = algo_class(algo)
@@ -724,6 +748,12 @@ def train(
         hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "flip_index": flips}
         if ser.find_vecnormalize(venv) is not None:  # the normalisation commutes with the flips
             pin_action_means(ser.find_vecnormalize(venv), flips)  # (evaluations sync from it)
+    elif policy == ASYMMETRIC:
+        from agents.asymmetric import AsymmetricActorCriticPolicy as policy
+        from agents.asymmetric import actor_index
+
+        index = actor_index(venv.observation_space.shape[0] // frame_stack, frame_stack)
+        hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "actor_index": index}
     model = cls(
         policy,
         venv,
@@ -762,7 +792,7 @@ def train(
             "interrupted": interrupted,
             "wall_budget_s": budget_s,
             "privileged": privileged,
-            **({"privileged_features": layout} if privileged else {}),
+            **({"privileged_features": layout} if wrapped else {}),
             **({"init_from": init} if init else {}),
             "stopped_by": clock["stopped_by"],
             "wall_time_s": round(t_prev + time.time() - t0, 1),

@@ -94,8 +94,13 @@ class TrainedAgent(BatchedPolicy):
             self.policy.set_training_mode(False)
         else:
             self.policy, self.norm = ser.load_policy(self.run, self.config)
+        from agents.asymmetric import is_asymmetric, plain_size
+
         self.n_stack = int(self.config.get("frame_stack", 1))
-        self.obs_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
+        self.frame_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
+        # an asymmetric actor-critic acts on the plain observation: its privileged entries,
+        # which only the critic reads, are zeros here (agents.asymmetric)
+        self.obs_dim = plain_size(self.frame_dim) if is_asymmetric(self.config) else self.frame_dim
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = self.config["algo"]
         self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
@@ -112,14 +117,15 @@ class TrainedAgent(BatchedPolicy):
             )
 
     def _begin(self, n: int):
-        self._stack = np.zeros((n, self.obs_dim * self.n_stack), np.float32)
+        self._stack = np.zeros((n, self.frame_dim * self.n_stack), np.float32)
         self._lstm = None
 
     def _act(self, batch, start, deterministic):
         self._stack[start] = 0.0
-        d = self.obs_dim
+        d, last = self.frame_dim, self._stack.shape[1] - self.frame_dim
         self._stack[:, :-d] = self._stack[:, d:]
-        self._stack[:, -d:] = batch
+        self._stack[:, last:] = 0.0
+        self._stack[:, last : last + self.obs_dim] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
         if self.recurrent:
             actions, self._lstm = self.policy.predict(

@@ -43,6 +43,9 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert long.pop("n_timesteps") == 1e7 and lin.pop("n_timesteps") == 4e6 and lin == long
     lin, teacher = _yaml("ppo_lin.yml"), _yaml("ppo_teacher_lin.yml")
     assert teacher.pop("privileged") is True and lin == teacher
+    lin, asym = _yaml("ppo_lin.yml"), _yaml("ppo_asymmetric_lin.yml")
+    assert asym.pop("policy") == "AsymmetricActorCriticPolicy" and lin.pop("policy") == "MlpPolicy"
+    assert lin == asym
     student = yaml.safe_load((CONFIG_DIR / "student.yml").read_text())["student"]
     long = yaml.safe_load((CONFIG_DIR / "student_long.yml").read_text())["student"]
     assert (long.pop("history"), long.pop("budget_s")) == (32, 480)
@@ -223,6 +226,82 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
     bad["env_kwargs"]["scenario"] = "sign_flip"
     with pytest.raises(ValueError, match=r"base: a privileged teacher trained with env_kwargs=.*'sign_flip'"):
         teacher_features(bad)
+
+
+def test_asymmetric_actor_critic_acts_on_the_plain_observation(tmp_path):
+    """The critic gets the privileged observation, the actor only the plain one of each frame:
+    the actions do not change with the privileged entries, the value does; the saved agent acts
+    on the plain env, as the SB3 model on its training VecEnv."""
+    import torch
+
+    import agents
+    from agents.asymmetric import actor_index
+
+    run = tmp_path / "asym"
+    train(
+        out=run, config=str(CONFIG_DIR / "ppo_asymmetric_lin.yml"), timesteps=256, env_kwargs=SHORT,
+        n_envs=2, eval_freq=0, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    cfg = json.loads((run / "config.json").read_text())
+    assert (cfg["privileged"], cfg["privileged_features"]) == (False, 2)
+    assert cfg["policy"]["policy_class"] == "AsymmetricActorCriticPolicy"
+    assert cfg["policy"]["observation_space"]["shape"] == [8 * 75]
+    assert cfg["policy"]["kwargs"]["actor_index"] == actor_index(75, 8)
+    assert actor_index(75, 2) == list(range(15)) + list(range(75, 90))
+    agent = agents.load(str(run))
+    assert (agent.obs_dim, agent.frame_dim, agent.n_stack) == (15, 75, 8)
+    pol = agent.policy
+    x = torch.randn(4, 8 * 75)
+    y = x.clone()
+    hidden = torch.ones(8 * 75, dtype=torch.bool)
+    hidden[actor_index(75, 8)] = False
+    y[:, hidden] = 10 * torch.randn(4, int(hidden.sum()))
+    with torch.no_grad():
+        assert torch.equal(
+            pol.get_distribution(x).distribution.mean, pol.get_distribution(y).distribution.mean
+        )
+        assert not torch.equal(pol.predict_values(x), pol.predict_values(y))
+    assert agent.make_env().observation_space.shape == (15,)
+    model, venv = agents.load_sb3(str(run), n_envs=2)  # its PrivilegedObs: the critic's input
+    assert venv.observation_space.shape == (8 * 75,)
+    obs, start = venv.reset(), np.ones(2, bool)
+    actions = []
+    for _ in range(70):  # over two episode ends (33 steps each)
+        a_sb3, _ = model.predict(obs, deterministic=True)
+        plain = venv.get_original_obs()[:, -75:-60]  # the plain part of the newest raw frame
+        a_load, _ = agent.predict(plain, episode_start=start)
+        assert np.array_equal(a_sb3, a_load)
+        actions.append(a_load)
+        obs, _, start, _ = venv.step(a_sb3)
+    assert np.ptp(np.concatenate(actions)) > 0
+    venv.close()
+    bad = dict(
+        cfg, policy={**cfg["policy"], "kwargs": {**cfg["policy"]["kwargs"], "actor_index": list(range(120))}}
+    )
+    (run / "config.json").write_text(json.dumps(bad))
+    with pytest.raises(
+        ValueError, match="actor_index of the saved AsymmetricActorCriticPolicy does not match"
+    ):
+        agents.load(str(run))
+
+
+def test_asymmetric_actor_critic_is_refused_with_a_privileged_actor_or_another_algorithm(tmp_path):
+    import shutil
+
+    src = CONFIG_DIR / "ppo_asymmetric_lin.yml"
+    bad = tmp_path / "bad.yml"
+    text = src.read_text().replace("  n_envs: 16\n", "  n_envs: 16\n  privileged: true\n")
+    bad.write_text(text)
+    with pytest.raises(
+        ValueError, match="policy 'AsymmetricActorCriticPolicy' with privileged=True; allowed"
+    ):
+        train(out=tmp_path / "r", config=str(bad), timesteps=64, env_kwargs=SHORT, progress=False)
+    shutil.copy(src, tmp_path / "ok.yml")
+    with pytest.raises(
+        ValueError, match="algo='sac' with policy 'AsymmetricActorCriticPolicy'; allowed: 'ppo'"
+    ):
+        train(out=tmp_path / "r", algo="sac", config=str(tmp_path / "ok.yml"), timesteps=64, env_kwargs=SHORT)
+    assert not (tmp_path / "r").exists()
 
 
 def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):
