@@ -7,6 +7,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from agents.trained import SHIPPED  # noqa: E402
 from agents.vec_adapter import RiserSB3VecEnv  # noqa: E402
 
 
@@ -102,7 +103,7 @@ def test_rl_zoo_format_hyperparams_parse():
         assert "policy_kwargs" in hp and "net_arch" in hp["policy_kwargs"]
 
 
-@pytest.mark.parametrize("name", ["ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign", "ppo_rma"])
+@pytest.mark.parametrize("name", SHIPPED)
 def test_shipped_models_load_and_run_in_the_env(name):
     import gymnasium as gym
 

@@ -13,8 +13,9 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
+from agents.trained import SHIPPED  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ("ppo", "sac", "ppo_known", "sac_known", "ppo_sign", "sac_sign", "ppo_rma")
 
 
 def test_readme_snippet_use_shipped_agent_runs():
