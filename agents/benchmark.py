@@ -309,7 +309,8 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
         "scenarios": scenarios,
         "seeds": seeds,
         "episode_seconds": secs,
-        "wall_s": round(wall_s, 1),
+        "wall_s": round(wall_s, 1),  # this invocation's (a --resume ran only the missing episodes)
+        "episodes_wall_s": round(sum(float(r["wall_s"]) for r in rows), 1),  # every episode's, summed
     }
     from agents.statistics import report_sections
 

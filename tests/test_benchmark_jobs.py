@@ -4,6 +4,7 @@ against symlinks. Baselines only (zero, ftc), short episodes, 2 workers, in subp
 
 import csv
 import io
+import json
 import os
 import shlex
 import signal
@@ -149,6 +150,10 @@ def test_sigint_keeps_finished_episodes_and_resume_completes_them(tmp_path, refe
     assert f"({8 - len(kept)} of 8 episodes to run" in r.stdout
     assert rows(out) == ref
     assert (out / "timeseries_paper.png").stat().st_size > 10_000
+    meta = json.loads((out / "results.json").read_text())["meta"]
+    with open(out / "episodes.csv", newline="") as f:
+        walls = [float(r["wall_s"]) for r in csv.DictReader(f)]
+    assert meta["episodes_wall_s"] == round(sum(walls), 1) > 0  # the kept episodes' time counted
 
 
 def test_sigint_to_the_process_group_leaves_no_traceback(tmp_path, reference):
