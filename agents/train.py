@@ -99,38 +99,32 @@ def algo_of(algo: str | None, hp: dict) -> str:
     return algo or "ppo"
 
 
-def _check_equivariant(hp_raw: dict, env_kwargs: dict) -> None:
+def _check_own_policy(hp_raw: dict, env_kwargs: dict) -> None:
     """Refuse the equivariant policy where its symmetry does not hold (no past actions in the
-    observation to flip, a fixed direction) or its actions are not Gaussian."""
-    if hp_raw.get("policy") != EQUIVARIANT:
+    observation to flip, a fixed direction), the asymmetric one with a privileged actor, and
+    either without Gaussian actions."""
+    policy = hp_raw.get("policy")
+    if policy not in OWN_PPO_POLICIES:
         return
     privileged, acts = bool(hp_raw.get("privileged", False)), env_kwargs.get("include_action")
-    if privileged or not acts:
+    if policy == EQUIVARIANT and (privileged or not acts):
         raise ValueError(
             f"policy {EQUIVARIANT!r} with include_action={acts!r}, privileged={privileged!r}; "
             "allowed: include_action=True, privileged=False (it flips the past actions in the "
             "observation)"
         )
-    if env_kwargs.get("omega") is not None:
+    if policy == EQUIVARIANT and env_kwargs.get("omega") is not None:
         raise ValueError(
             f"policy {EQUIVARIANT!r} with omega={env_kwargs['omega']!r}; allowed: omega unset (the "
             "symmetry is that of a direction drawn at random)"
         )
-    if hp_raw.get("use_sde"):
-        raise ValueError(f"policy {EQUIVARIANT!r} with use_sde=True; allowed: False (Gaussian actions)")
-
-
-def _check_asymmetric(hp_raw: dict) -> None:
-    """Refuse the asymmetric actor-critic with a privileged actor (``privileged: true``) or gSDE."""
-    if hp_raw.get("policy") != ASYMMETRIC:
-        return
-    if hp_raw.get("privileged"):
+    if policy == ASYMMETRIC and privileged:
         raise ValueError(
             f"policy {ASYMMETRIC!r} with privileged=True; allowed: privileged unset (its critic "
             "gets the privileged observation by itself, its actor never does)"
         )
     if hp_raw.get("use_sde"):
-        raise ValueError(f"policy {ASYMMETRIC!r} with use_sde=True; allowed: False (Gaussian actions)")
+        raise ValueError(f"policy {policy!r} with use_sde=True; allowed: False (Gaussian actions)")
 
 
 def privileged_input(hp_raw: dict) -> bool:
@@ -672,8 +666,7 @@ def train(
         algo = algo_of(algo, hp_raw)
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
-        _check_equivariant(hp_raw, ekw)  # before --force deletes anything
-        _check_asymmetric(hp_raw)
+        _check_own_policy(hp_raw, ekw)  # before --force deletes anything
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
