@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import torch as th
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.torch_layers import MlpExtractor
+from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 
 from agents.vec_adapter import N_PRIV
 
@@ -111,6 +111,12 @@ class AsymmetricActorCriticPolicy(ActorCriticPolicy):
             raise ValueError(f"use_sde=True; allowed: False ({NAME} has Gaussian actions)")
         if kwargs.get("share_features_extractor") is False:
             raise ValueError(f"share_features_extractor=False; allowed: True ({NAME} shares the flat input)")
+        extractor = kwargs.get("features_extractor_class", FlattenExtractor)
+        if extractor is not FlattenExtractor:
+            raise ValueError(
+                f"features_extractor_class={getattr(extractor, '__name__', extractor)!r}; allowed: "
+                f"FlattenExtractor ({NAME} selects the actor's entries of the flat observation)"
+            )
         self.actor_index = index
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 

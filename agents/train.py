@@ -406,8 +406,8 @@ def check_init_from(folder, algo: str, hp_raw: dict, env_kwargs: dict) -> dict:
         "normalize": (hp_raw.get("normalize"), theirs.get("normalize")),
         "privileged": (bool(hp_raw.get("privileged", False)), bool(src.get("privileged", False))),
         "privileged_features": (
-            PRIVILEGED_LAYOUT if hp_raw.get("privileged") else None,
-            privileged_layout(src) if src.get("privileged") else None,
+            PRIVILEGED_LAYOUT if privileged_input(hp_raw) else None,
+            privileged_layout(src) if privileged_input(theirs) else None,
         ),
         "include_action": (
             bool(env_kwargs.get("include_action")),

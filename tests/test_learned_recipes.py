@@ -302,6 +302,19 @@ def test_asymmetric_actor_critic_is_refused_with_a_privileged_actor_or_another_a
     ):
         train(out=tmp_path / "r", algo="sac", config=str(tmp_path / "ok.yml"), timesteps=64, env_kwargs=SHORT)
     assert not (tmp_path / "r").exists()
+    from gymnasium import spaces
+    from stable_baselines3.common.torch_layers import NatureCNN
+
+    from agents.asymmetric import AsymmetricActorCriticPolicy, actor_index
+
+    box = spaces.Box(-1, 1, (150,))
+    with pytest.raises(ValueError, match="features_extractor_class='NatureCNN'; allowed: FlattenExtractor"):
+        AsymmetricActorCriticPolicy(
+            box, spaces.Box(-1, 1, (3,)), lambda _: 0.0, actor_index=actor_index(75, 2),
+            features_extractor_class=NatureCNN,
+        )  # fmt: skip
+    with pytest.raises(ValueError, match=r"actor_index=\[150\]; allowed: .* in \[0, 150\)"):
+        AsymmetricActorCriticPolicy(box, spaces.Box(-1, 1, (3,)), lambda _: 0.0, actor_index=[150])
 
 
 def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):

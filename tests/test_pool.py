@@ -61,10 +61,13 @@ def test_a_stopped_pool_has_closed_its_wake_up_pipe():
     from concurrent.futures import process
 
     for _ in range(5):
+        before = set(process._threads_wakeups.values())
         it = imap_unordered(time.sleep, [0.01] + [0.3] * 7, 2)
         next(it)
+        this_pool = [w for w in process._threads_wakeups.values() if w not in before]
+        assert len(this_pool) == 1 and not this_pool[0]._closed
         it.close()
-        assert all(w._closed for w in process._threads_wakeups.values())
+        assert this_pool[0]._closed
 
 
 def test_a_recorded_sigint_is_passed_on_at_the_end_of_a_deferred_block():
