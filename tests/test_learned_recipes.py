@@ -48,10 +48,10 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert lin == asym
     student = yaml.safe_load((CONFIG_DIR / "student.yml").read_text())["student"]
     long = yaml.safe_load((CONFIG_DIR / "student_long.yml").read_text())["student"]
-    assert (long.pop("history"), long.pop("budget_s")) == (32, 480)
     folder = yaml.safe_load((CONFIG_DIR / "student_long_folder.yml").read_text())["student"]
     assert folder.pop("teacher_checkpoint") == "final" and long["teacher_checkpoint"] == "best"
     assert folder == {k: v for k, v in long.items() if k != "teacher_checkpoint"}
+    assert (long.pop("history"), long.pop("budget_s")) == (32, 480)
     assert (student.pop("history"), student.pop("budget_s")) == (16, 120) and student == long
     lin, known = _yaml("ppo_lin.yml"), _yaml("ppo_known_lin.yml")
     assert known.pop("n_timesteps") == 8e6 and lin.pop("n_timesteps") == 4e6 and lin == known
