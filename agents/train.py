@@ -20,7 +20,10 @@ the run is saved and resumable with a larger budget), ``init_log_std`` (with ``-
 the loaded agent's log std set to this value, an exploration reset) and ``privileged: true``
 (the observation gets omega and the fault state, :class:`agents.vec_adapter.PrivilegedObs`, in the layout recorded
 as ``config.json["privileged_features"]``: a teacher for :mod:`agents.distill` or
-``riser-gym train-sign``, not an agent for the plain env). ``learning_rate`` and ``clip_range`` may
+``riser-gym train-sign``, not an agent for the plain env) and ``omega_curriculum: [p_start,
+p_end, fraction]`` (the training episodes draw each sign -1 with a probability going linearly
+from p_start to p_end over the first fraction of the run's steps, the evaluations with the
+env's own; env keyword ``omega_negative_prob``). ``learning_rate`` and ``clip_range`` may
 be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps (``--timesteps``).
 ``policy: 'SignEquivariantPolicy'`` (PPO, ``include_action``, not privileged) trains
 :class:`agents.equivariant.SignEquivariantPolicy`, equivariant to the sign of each control
@@ -61,7 +64,7 @@ ALGOS = {
     "ppo_lstm": ("sb3_contrib", "RecurrentPPO"),
 }
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
-RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std")
+RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std", "omega_curriculum")
 EQUIVARIANT = "SignEquivariantPolicy"  # agents.equivariant's policy, by its YAML name
 ASYMMETRIC = "AsymmetricActorCriticPolicy"  # agents.asymmetric's policy, by its YAML name
 OWN_PPO_POLICIES = (EQUIVARIANT, ASYMMETRIC)
@@ -131,6 +134,46 @@ def privileged_input(hp_raw: dict) -> bool:
     """Whether a run's networks get :class:`agents.vec_adapter.PrivilegedObs`: a teacher's
     (``privileged: true``) or an asymmetric actor-critic's critic."""
     return bool(hp_raw.get("privileged", False)) or hp_raw.get("policy") == ASYMMETRIC
+
+
+def check_omega_curriculum(hp_raw: dict, env_kwargs: dict) -> tuple[float, float, float] | None:
+    """The YAML's ``omega_curriculum: [p_start, p_end, fraction]`` (None: unset), refused unless
+    both probabilities are in [0, 1], the fraction in (0, 1] and the training env draws omega."""
+    from riser_gym.scenarios import build_config
+
+    v = hp_raw.get("omega_curriculum")
+    if v is None:
+        return None
+    ok = isinstance(v, (list, tuple)) and len(v) == 3
+    ok = ok and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+    if not ok or not (0 <= v[0] <= 1 and 0 <= v[1] <= 1 and 0 < v[2] <= 1):
+        raise ValueError(
+            f"omega_curriculum={v!r}; allowed: [p_start, p_end, fraction], the probability that a "
+            "drawn sign is -1 going linearly from p_start to p_end (both in [0, 1]) over the "
+            "first fraction (in (0, 1]) of the run's steps"
+        )
+    if build_config(**env_kwargs).actuators.omega is not None:
+        raise ValueError(
+            f"omega_curriculum={v!r} with a fixed omega in env_kwargs={env_kwargs!r}; allowed: an "
+            "env that draws omega at reset (e.g. scenario 'paper', omega unset)"
+        )
+    return float(v[0]), float(v[1]), float(v[2])
+
+
+def curriculum_prob(curriculum: tuple[float, float, float], t: int, total: int) -> float:
+    """P(omega_d = -1) of ``omega_curriculum`` after ``t`` of ``total`` steps."""
+    p0, p1, frac = curriculum
+    return p0 + (p1 - p0) * min(1.0, t / (frac * total))
+
+
+def set_omega_negative_prob(venv, p: float) -> None:
+    """Make the episodes that the batched env under the SB3 ``venv`` draws from now on have
+    P(omega_d = -1) = ``p`` (the running episodes keep theirs)."""
+    import dataclasses
+
+    vec = venv.unwrapped.venv  # RiserSB3VecEnv -> RiserVesselVectorEnv
+    act = vec.config.actuators.replace(omega_negative_prob=float(p))
+    vec.config = dataclasses.replace(vec.config, actuators=act)
 
 
 def _checked_budget(budget_s) -> float | None:
@@ -667,6 +710,7 @@ def train(
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         _check_own_policy(hp_raw, ekw)  # before --force deletes anything
+        check_omega_curriculum(hp_raw, ekw)
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
@@ -731,6 +775,9 @@ def train(
         privileged=wrapped,
         privileged_layout=layout,
     )
+    curriculum = check_omega_curriculum(hp_raw, ekw)
+    if curriculum is not None:  # the training episodes only; the evaluations keep the env's draw
+        set_omega_negative_prob(venv, curriculum_prob(curriculum, done, total))
     cls = algo_class(algo)
     policy = hp_raw.get("policy", "MlpPolicy")
     if policy == EQUIVARIANT:
@@ -828,6 +875,15 @@ def train(
                 return False
             return True
 
+    class OmegaCurriculum(BaseCallback):
+        """Sets P(omega_d = -1) of the training episodes before each rollout (``omega_curriculum``)."""
+
+        def _on_rollout_start(self) -> None:
+            set_omega_negative_prob(venv, curriculum_prob(curriculum, self.model.num_timesteps, total))
+
+        def _on_step(self) -> bool:
+            return True
+
     class Evaluation(EvalCallback):
         """EvalCallback continuing the run's evaluations; evaluations.npz (with the training time
         of each evaluation, ``train_time_s``) is replaced atomically. With ``eval_reseed`` every
@@ -880,6 +936,8 @@ def train(
     callbacks = [evaluation] if settings["eval_freq"] else []
     if budget_s is not None:
         callbacks.append(WallBudget())
+    if curriculum is not None:
+        callbacks.append(OmegaCurriculum())
     if settings["checkpoint_freq"]:
         callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
     interrupted = False

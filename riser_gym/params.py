@@ -442,6 +442,8 @@ class ActuatorParams(Record):
         u_h_schedule, u_f_schedule: when each fault is active (FaultSchedule or one per direction).
         omega: unknown control gain (nonzero) per direction; ``None`` draws a random sign at reset.
         omega_flip_time: time [s] at which omega changes sign (inf: never).
+        omega_negative_prob: where omega is drawn, the probability in [0, 1] that a direction's
+            sign is -1 (each direction drawn apart).
     """
 
     u_M: Any = 2.0e6
@@ -454,6 +456,7 @@ class ActuatorParams(Record):
     u_f_schedule: Any = field(default_factory=FaultSchedule.always)
     omega: Any = (1.0, 1.0, 1.0)
     omega_flip_time: Any = math.inf
+    omega_negative_prob: float = 0.5
 
     def __post_init__(self):
         _set(
@@ -492,6 +495,7 @@ class ActuatorParams(Record):
                     ),
                 ),
             )
+        _set(self, "omega_negative_prob", bounded("omega_negative_prob", self.omega_negative_prob, 0.0, 1.0))
         _set(
             self,
             "omega_flip_time",

@@ -452,8 +452,10 @@ def sample_episode(cfg: EnvConfig, rng: np.random.Generator):
             kw["u_f_schedule"] = tuple(_delay(s, dt) for s in act.u_f_schedule)
         if kw:
             act = act.replace(**kw)
-    if act.omega is None:
+    if act.omega is None and act.omega_negative_prob == 0.5:
         omega = tuple(float(s) for s in rng.choice([-1.0, 1.0], size=3))
+    elif act.omega is None:
+        omega = tuple(float(s) for s in np.where(rng.random(3) < act.omega_negative_prob, -1.0, 1.0))
     else:
         omega = act.omega
     return riser, loads, act, omega

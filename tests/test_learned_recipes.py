@@ -43,6 +43,8 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
     assert long.pop("n_timesteps") == 1e7 and lin.pop("n_timesteps") == 4e6 and lin == long
     lin, teacher = _yaml("ppo_lin.yml"), _yaml("ppo_teacher_lin.yml")
     assert teacher.pop("privileged") is True and lin == teacher
+    lin, cur = _yaml("ppo_lin.yml"), _yaml("ppo_curriculum_lin.yml")
+    assert cur.pop("omega_curriculum") == [0.0, 0.5, 0.5] and lin == cur
     lin, asym = _yaml("ppo_lin.yml"), _yaml("ppo_asymmetric_lin.yml")
     assert asym.pop("policy") == "AsymmetricActorCriticPolicy" and lin.pop("policy") == "MlpPolicy"
     assert lin == asym
@@ -318,6 +320,68 @@ def test_asymmetric_actor_critic_is_refused_with_a_privileged_actor_or_another_a
         )  # fmt: skip
     with pytest.raises(ValueError, match=r"actor_index=\[150\]; allowed: .* in \[0, 150\)"):
         AsymmetricActorCriticPolicy(box, spaces.Box(-1, 1, (3,)), lambda _: 0.0, actor_index=[150])
+
+
+def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alone(tmp_path, monkeypatch):
+    """P(omega_d = -1) of the training episodes follows omega_curriculum from the first reset
+    on (monitor.csv episodes are the training ones); the env keyword draws as asked."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401
+    from agents.train import curriculum_prob, set_omega_negative_prob
+    from agents.vec_adapter import RiserSB3VecEnv
+
+    assert curriculum_prob((0.0, 0.5, 0.5), 0, 100) == 0.0
+    assert curriculum_prob((0.0, 0.5, 0.5), 25, 100) == 0.25
+    assert curriculum_prob((0.0, 0.5, 0.5), 90, 100) == 0.5
+    signs = []
+    for p in (0.0, 1.0, 0.2):
+        env = gym.make("RiserVessel-v0", omega_negative_prob=p)
+        signs.append([env.reset(seed=k)[1] and env.unwrapped.episode_params["omega"] for k in range(200)])
+    assert np.all(np.array(signs[0]) == 1.0) and np.all(np.array(signs[1]) == -1.0)
+    assert 0.15 < np.mean(np.array(signs[2]) == -1.0) < 0.25
+    venv = RiserSB3VecEnv(4, **SHORT)
+    set_omega_negative_prob(venv, 1.0)
+    venv.seed(0)
+    venv.reset()
+    assert np.all(venv.venv.sim.omega == -1.0)
+    venv.close()
+
+    import agents.train as train_module
+
+    calls = []
+
+    def recording(venv, p):
+        set_omega_negative_prob(venv, p)
+        calls.append((venv, venv.unwrapped.venv.config.actuators.omega_negative_prob))
+
+    monkeypatch.setattr(train_module, "set_omega_negative_prob", recording)
+    run = tmp_path / "cur"
+    train(
+        out=run, config=str(CONFIG_DIR / "ppo_curriculum_lin.yml"), timesteps=4096, env_kwargs=SHORT,
+        n_envs=2, eval_freq=1024, checkpoint_freq=0, progress=False,
+    )  # fmt: skip
+    # before the first reset, then at each rollout of 2 x 512 steps: linear to 0.5 over 2048 steps
+    assert [p for _, p in calls] == [0.0, 0.0, 0.25, 0.5, 0.5]
+    assert len({id(v) for v, _ in calls}) == 1  # one venv, the training one (evaluations: 0.5)
+    assert json.loads((run / "config.json").read_text())["hyperparams"]["omega_curriculum"] == [0.0, 0.5, 0.5]
+    bad = tmp_path / "bad.yml"
+    for value, match in (
+        ("[0.0, 1.5, 0.5]", "omega_curriculum=\\[0.0, 1.5, 0.5\\]; allowed"),
+        ("[0.0, 0.5]", "omega_curriculum=\\[0.0, 0.5\\]; allowed"),
+    ):
+        bad.write_text((CONFIG_DIR / "ppo_curriculum_lin.yml").read_text().replace("[0.0, 0.5, 0.5]", value))
+        with pytest.raises(ValueError, match=match):
+            train(out=tmp_path / "r", config=str(bad), timesteps=64, env_kwargs=SHORT, progress=False)
+    with pytest.raises(ValueError, match="with a fixed omega in env_kwargs"):
+        train(
+            out=tmp_path / "r",
+            config=str(CONFIG_DIR / "ppo_curriculum_lin.yml"),
+            timesteps=64,
+            env_kwargs={**SHORT, "omega": [1.0, 1.0, 1.0]},
+            progress=False,
+        )
+    assert not (tmp_path / "r").exists()
 
 
 def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):
