@@ -847,12 +847,14 @@ def train(
         ser.prune_replay_buffers(out, keep=dest)
 
     class SaveBest(BaseCallback):
-        """On a new best evaluation: the model and its normalisation to out/best (one folder swap)."""
+        """On a new best evaluation: the model and its normalisation to out/best (one folder swap),
+        with the training time at that evaluation's start (as in evaluations.npz)."""
 
         def _on_step(self) -> bool:
-            step = int(self.model.num_timesteps)
+            step, t = int(self.model.num_timesteps), clock["at_eval"]
             ser.write_folder(
-                out / "best", lambda tmp: ser.save_agent(tmp, self.model, vn, meta(best_step=step))
+                out / "best",
+                lambda tmp: ser.save_agent(tmp, self.model, vn, meta(best_step=step, train_time_s=t)),
             )
             return True
 
@@ -894,6 +896,7 @@ def train(
             if settings["eval_reseed"] and self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
                 self.eval_env.seed(seed + 10_000)
             t_train, t_eval = train_time(), time.time()
+            clock["at_eval"] = round(t_train, 2)  # SaveBest's, called in super()._on_step()
             path, self.log_path = (
                 self.log_path,
                 io.BytesIO(),
@@ -903,7 +906,7 @@ def train(
             finally:
                 self.log_path = path
             if len(self.evaluations_timesteps) > n:
-                self.train_times.append(round(t_train, 2))
+                self.train_times.append(clock["at_eval"])
                 buf = io.BytesIO()
                 np.savez(
                     buf,

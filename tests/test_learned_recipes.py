@@ -105,6 +105,8 @@ def test_wall_budget_stops_saves_and_resumes(tmp_path):
     from agents.trained import TrainedAgent
 
     best = TrainedAgent(run / "best")
+    i = list(d["timesteps"]).index(best.config["best_step"])
+    assert best.config["train_time_s"] == d["train_time_s"][i]  # its evaluation's time not counted
     assert ftc_reference(run, best) == pytest.approx(d["results"].mean(axis=1).max(), rel=1e-5)
     with pytest.raises(ValueError, match="budget_s=1: the run .* already trained"):
         train(out=run, resume=True, budget_s=1.0, progress=False)
