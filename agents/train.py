@@ -1068,7 +1068,10 @@ def plot_curve(run: str | Path) -> Path | None:
     ax.grid(axis="y", color="0.9", lw=0.6)
     ax.set_axisbelow(True)
     ax.set_title(f"{run.name}: training curve", fontsize=10)
-    ax.legend(fontsize=7.5, loc="best")
+    if ys:
+        ax.legend(fontsize=7.5, loc="best")
+    else:  # a run shorter than one episode, without evaluations
+        ax.text(0.5, 0.5, "no finished episode or evaluation yet", ha="center", transform=ax.transAxes)
     fig.tight_layout()
     path = run / "curve.png"
     save_figure(fig, path, dpi=100)

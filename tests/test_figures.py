@@ -213,3 +213,14 @@ def test_training_curve_has_several_y_ticks(tmp_path):
     lo, hi = ax.get_ylim()
     ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
     assert len(ticks) >= 4, ticks
+
+
+def test_training_curve_of_a_run_without_episodes_plots_without_warnings(tmp_path):
+    import warnings
+
+    from agents.train import plot_curve
+
+    (tmp_path / "monitor.csv").write_text('#{"t_start": 0, "env_id": "None"}\nr,l,t\n')  # no episode yet
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _png(plot_curve(tmp_path))
