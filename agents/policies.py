@@ -47,8 +47,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     the SB3 ``VecEnv`` of its training (``RiserSB3VecEnv`` -> ``VecMonitor`` -> ``VecFrameStack`` ->
     ``VecNormalize`` with the frozen statistics, ``training=False``, rewards not normalised; no
     training-only energy shaping; a privileged teacher's or an asymmetric actor-critic's with its
-    ``PrivilegedObs``), with the
-    training env kwargs updated by ``overrides``.
+    ``PrivilegedObs``), with the training env kwargs updated by ``overrides``.
 
     The model is ``cls(policy, venv, **hyperparams)`` (the run's policy class and hyperparameters, CPU) with
     ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
