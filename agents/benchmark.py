@@ -90,8 +90,9 @@ class BenchmarkInterrupted(KeyboardInterrupt):
 
     def __init__(self, kept: int, total: int, out: Path):
         self.kept, self.total, self.out = kept, total, Path(out)
+        where = f"in {self.out / 'episodes.csv'}" if kept else "(none had finished)"
         super().__init__(
-            f"interrupted: kept {kept} of {total} episodes in {self.out / 'episodes.csv'}; "
+            f"interrupted: kept {kept} of {total} episodes {where}; "
             f"resume with: riser-gym benchmark --resume --out {shlex.quote(str(out))}"
         )
 

@@ -200,8 +200,9 @@ def check_hyperparams(algo: str, hp_raw: dict, path) -> None:
             if a != algo and all(k in inspect.signature(algo_class(a).__init__).parameters for k in bad)
         ]
         hint = f"; it looks like a {others[0]} YAML: pass --algo {others[0]}" if others else ""
+        public = sorted(k for k in accepted - {"self", "policy", "env"} if not k.startswith("_"))
         raise ValueError(
-            f"{path}: {bad} are not {algo} hyperparameters; allowed: {sorted(accepted - {'self', 'policy', 'env'})} "
+            f"{path}: {bad} are not {algo} hyperparameters; allowed: {public} "
             f"and {sorted(zoo | set(RUN_KEYS))}{hint}"
         )
 

@@ -496,6 +496,12 @@ class ActuatorParams(Record):
                 ),
             )
         _set(self, "omega_negative_prob", bounded("omega_negative_prob", self.omega_negative_prob, 0.0, 1.0))
+        if self.omega is not None and self.omega_negative_prob != 0.5:
+            raise InvalidArgument(
+                f"omega_negative_prob={self.omega_negative_prob!r} with omega={self.omega!r}; allowed: "
+                "omega_negative_prob only where omega is drawn at reset (omega=None, e.g. scenario "
+                "'paper')"
+            )
         _set(
             self,
             "omega_flip_time",

@@ -314,3 +314,11 @@ def test_benchmark_function_returns_the_summary_and_saves_trajectories(tmp_path)
         np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "omega_flip_time"})
     old = load_trajectory(tmp_path / "old.npz")
     assert np.all(np.isinf(old.omega_flip_time)) and np.array_equal(old.t, tr.t)
+
+
+def test_the_interrupt_message_names_no_file_when_no_episode_had_finished(tmp_path):
+    from agents.benchmark import BenchmarkInterrupted
+
+    msg = str(BenchmarkInterrupted(0, 8, tmp_path))
+    assert "kept 0 of 8 episodes (none had finished)" in msg and "episodes.csv" not in msg
+    assert f"kept 3 of 8 episodes in {tmp_path / 'episodes.csv'}" in str(BenchmarkInterrupted(3, 8, tmp_path))

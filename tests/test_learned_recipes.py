@@ -342,6 +342,8 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
         signs.append([env.reset(seed=k)[1] and env.unwrapped.episode_params["omega"] for k in range(200)])
     assert np.all(np.array(signs[0]) == 1.0) and np.all(np.array(signs[1]) == -1.0)
     assert 0.15 < np.mean(np.array(signs[2]) == -1.0) < 0.25
+    with pytest.raises(ValueError, match=r"omega_negative_prob=0.2 with omega=\(1.0, 1.0, 1.0\); allowed"):
+        gym.make("RiserVessel-v0", scenario="nominal", omega_negative_prob=0.2)
     venv = RiserSB3VecEnv(4, **SHORT)
     set_omega_negative_prob(venv, 1.0)
     venv.seed(0)
