@@ -56,10 +56,12 @@ def model_dir(name_or_path: str | Path) -> Path:
         if not p.is_dir():
             raise ValueError(f"agent {s!r}: no such run folder")
         return p
-    raise ValueError(
-        f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); to load a run folder, "
-        f"pass it as a path, e.g. ./{s}"
+    hint = (
+        f"to load the run folder {s!r} here, pass it as a path: ./{s}"
+        if Path(s).is_dir()
+        else "to load a run folder, pass its path (e.g. ./runs/ppo)"
     )
+    raise ValueError(f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); {hint}")
 
 
 def make_env(env_kwargs: dict, **overrides):

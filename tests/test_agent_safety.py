@@ -110,6 +110,9 @@ def test_bare_unknown_name_asks_for_a_path(tmp_path, monkeypatch):
         load_agent("myrun")
     with pytest.raises(ValueError, match="no such run folder"):
         load_agent("./missing")
+    with pytest.raises(ValueError, match=r"not a shipped model .*; to load a run folder, pass its path") as e:
+        load_agent("missing")  # no folder of that name here: no ./missing suggested
+    assert "./missing" not in str(e.value)
 
 
 def test_legacy_folder_by_path_needs_the_opt_in_and_runs_nothing(tmp_path):
