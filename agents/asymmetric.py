@@ -17,22 +17,9 @@ import torch as th
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 
-from agents.vec_adapter import N_PRIV
+from agents.vec_adapter import plain_size
 
 NAME = "AsymmetricActorCriticPolicy"  # its name in a YAML's ``policy`` and in config.json
-
-
-def privileged_frame(n_obs: int) -> int:
-    """The size of one privileged frame of an ``n_obs`` plain observation (PrivilegedObs)."""
-    return n_obs + N_PRIV + 3 * n_obs
-
-
-def plain_size(frame: int) -> int:
-    """The plain observation size of a privileged frame of ``frame`` values."""
-    n, rest = divmod(frame - N_PRIV, 4)
-    if rest or n < 1:
-        raise ValueError(f"frame={frame}; allowed: a privileged frame, 4 n + {N_PRIV} values for n >= 1")
-    return n
 
 
 def actor_index(frame: int, frame_stack: int) -> list[int]:

@@ -702,6 +702,7 @@ def train(
                 "init_from out"
             )
         init = prev.get("init_from")
+        curriculum = check_omega_curriculum(hp_raw, ekw)
         prepare_out_dir(out, resume=True)
     else:
         if algo is not None and algo not in ALGOS:
@@ -711,7 +712,7 @@ def train(
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         _check_own_policy(hp_raw, ekw)  # before --force deletes anything
-        check_omega_curriculum(hp_raw, ekw)
+        curriculum = check_omega_curriculum(hp_raw, ekw)
         if budget_s is None:
             budget_s = hp_raw.get("wall_budget_s")
         budget_s = _checked_budget(budget_s)  # before --force deletes anything
@@ -776,7 +777,6 @@ def train(
         privileged=wrapped,
         privileged_layout=layout,
     )
-    curriculum = check_omega_curriculum(hp_raw, ekw)
     if curriculum is not None:  # the training episodes only; the evaluations keep the env's draw
         set_omega_negative_prob(venv, curriculum_prob(curriculum, done, total))
     cls = algo_class(algo)

@@ -96,7 +96,8 @@ class TrainedAgent(BatchedPolicy):
             self.policy.set_training_mode(False)
         else:
             self.policy, self.norm = ser.load_policy(self.run, self.config)
-        from agents.asymmetric import is_asymmetric, plain_size
+        from agents.asymmetric import is_asymmetric
+        from agents.vec_adapter import plain_size
 
         self.n_stack = int(self.config.get("frame_stack", 1))
         self.frame_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
@@ -125,8 +126,7 @@ class TrainedAgent(BatchedPolicy):
     def _act(self, batch, start, deterministic):
         self._stack[start] = 0.0
         d, last = self.frame_dim, self._stack.shape[1] - self.frame_dim
-        self._stack[:, :-d] = self._stack[:, d:]
-        self._stack[:, last:] = 0.0
+        self._stack[:, :-d] = self._stack[:, d:]  # the newest frame's privileged tail stays 0
         self._stack[:, last : last + self.obs_dim] = batch
         x = self.norm.normalize_obs(self._stack.copy()) if self.norm is not None else self._stack
         if self.recurrent:

@@ -128,6 +128,20 @@ PRIVILEGED_LAYOUT = 2
 LAYOUTS = (1, 2)
 
 
+def privileged_size(n_obs: int) -> int:
+    """The size of a privileged observation (:class:`PrivilegedObs`) of an ``n_obs`` plain one."""
+    return n_obs + N_PRIV + 3 * n_obs
+
+
+def plain_size(frame: int) -> int:
+    """The plain observation size of a privileged observation of ``frame`` values (the inverse
+    of :func:`privileged_size`)."""
+    n, rest = divmod(frame - N_PRIV, 4)
+    if rest or n < 1:
+        raise ValueError(f"frame={frame}; allowed: a privileged frame, 4 n + {N_PRIV} values for n >= 1")
+    return n
+
+
 def privileged_layout(config: dict) -> int:
     """The privileged-feature layout a run was trained with (1 where it is not recorded)."""
     layout = config.get("privileged_features", 1)
@@ -166,9 +180,9 @@ class PrivilegedObs(VecEnvWrapper):
             raise ValueError(f"layout={layout!r}; allowed: {LAYOUTS}")
         self.layout = layout
         n = venv.observation_space.shape[0]
-        self.n_priv = N_PRIV + 3 * n
+        self.n_priv = privileged_size(n) - n
         b = float(np.max(venv.observation_space.high))
-        space = spaces.Box(-b, b, (n + self.n_priv,), np.float32)
+        space = spaces.Box(-b, b, (privileged_size(n),), np.float32)
         super().__init__(venv, observation_space=space)
         self._last = None
 

@@ -369,6 +369,9 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
     assert [p for _, p in calls] == [0.0, 0.0, 0.25, 0.5, 0.5]
     assert len({id(v) for v, _ in calls}) == 1  # one venv, the training one (evaluations: 0.5)
     assert json.loads((run / "config.json").read_text())["hyperparams"]["omega_curriculum"] == [0.0, 0.5, 0.5]
+    calls.clear()
+    train(out=run, resume=True, timesteps=5120, progress=False)  # the schedule read back from the run
+    assert [p for _, p in calls] == [0.5, 0.5]
     bad = tmp_path / "bad.yml"
     for value, match in (
         ("[0.0, 1.5, 0.5]", "omega_curriculum=\\[0.0, 1.5, 0.5\\]; allowed"),
