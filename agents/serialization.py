@@ -10,7 +10,8 @@ An agent folder holds
 A resumable run state adds ``training_state.pt`` (``model.get_parameters()`` and SAC's
 ``log_ent_coef``, tensors and plain containers, read with ``torch.load(weights_only=True)``), the
 counters under ``config.json["training_state"]`` and, for SAC, ``replay_buffer.npz`` (read with
-``allow_pickle=False``).
+``allow_pickle=False``); an SBX SAC's train states are in ``sbx_state.msgpack``
+(:mod:`agents.sbx_sac`).
 
 Legacy run folders (``model.zip``, ``vecnormalize.pkl``) are unpickled only by
 :func:`load_legacy` and :func:`convert_legacy_run`, which need ``trust_pickle=True``.
@@ -123,10 +124,19 @@ def space_from_json(d: dict):
     )
 
 
-def policy_spec(model) -> dict:
-    """JSON description of ``model.policy``: enough to rebuild it with :func:`build_policy`."""
+def torch_policy(model):
+    """``model``'s SB3 torch policy (for an SBX SAC, its weights in SB3's ``SACPolicy``)."""
+    from agents import sbx_sac
+
+    return sbx_sac.torch_policy(model) if sbx_sac.is_sbx(model) else model.policy
+
+
+def policy_spec(model, policy=None) -> dict:
+    """JSON description of ``policy`` (default: :func:`torch_policy`), the policy of ``model``:
+    enough to rebuild it with :func:`build_policy`."""
     algo = {"PPO": "ppo", "SAC": "sac", "RecurrentPPO": "ppo_lstm"}[type(model).__name__]
-    params = model.policy._get_constructor_parameters()
+    policy = torch_policy(model) if policy is None else policy
+    params = policy._get_constructor_parameters()
     kwargs = {}
     for k, v in params.items():
         if k in ("observation_space", "action_space", "lr_schedule"):
@@ -135,7 +145,7 @@ def policy_spec(model) -> dict:
             v = v.__name__
         kwargs[k] = v
     if algo == "ppo_lstm":  # not among sb3-contrib's constructor parameters
-        pol = model.policy
+        pol = policy
         kwargs.update(
             lstm_hidden_size=pol.lstm_actor.hidden_size,
             n_lstm_layers=pol.lstm_actor.num_layers,
@@ -144,7 +154,7 @@ def policy_spec(model) -> dict:
             lstm_kwargs=pol.lstm_kwargs,
         )
     json.dumps(kwargs)  # everything left is plain JSON
-    own = type(model.policy).__name__
+    own = type(policy).__name__
     return {
         "algo": algo,
         "policy_class": own if own in OWN_POLICIES.get(algo, ()) else POLICY_CLASSES[algo],
@@ -296,11 +306,12 @@ def save_agent(dest: str | Path, model, norm, config: dict) -> Path:
     from safetensors.torch import save
 
     dest = Path(dest)
-    sd = {k: v.detach().cpu().clone().contiguous() for k, v in model.policy.state_dict().items()}
+    policy = torch_policy(model)
+    sd = {k: v.detach().cpu().clone().contiguous() for k, v in policy.state_dict().items()}
     atomic_write(dest / POLICY_FILE, save(sd))
     if norm is not None:
         atomic_write(dest / NORM_FILE, _json_bytes(normalization_to_json(norm)))
-    cfg = {**config, "format": FORMAT, "policy": policy_spec(model)}
+    cfg = {**config, "format": FORMAT, "policy": policy_spec(model, policy)}
     atomic_write(dest / CONFIG_FILE, _json_bytes(cfg))
     return dest
 
@@ -326,7 +337,11 @@ def save_run_state(dest: str | Path, model, norm, config: dict, replay_buffer: b
         with tempfile.TemporaryDirectory(dir=dest, prefix=".buffer.") as tmp:
             _write_buffer(Path(tmp) / BUFFER_FILE, model)
             os.replace(Path(tmp) / BUFFER_FILE, dest / BUFFER_FILE)
-    state = {"params": model.get_parameters()}
+    from agents import sbx_sac
+
+    if sbx_sac.is_sbx(model):
+        atomic_write(dest / sbx_sac.STATE_FILE, sbx_sac.state_bytes(model))
+    state = {"params": model.get_parameters()}  # empty for SBX (no torch modules)
     if getattr(model, "log_ent_coef", None) is not None:
         state["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
     buf = io.BytesIO()
@@ -412,9 +427,15 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
     """Set ``model``'s parameters, optimizer states, counters and replay buffer from a run state."""
     import torch
 
+    from agents import sbx_sac
+
     folder = Path(folder)
-    state = torch.load(folder / STATE_FILE, map_location=model.device, weights_only=True)
-    model.set_parameters(state["params"], exact_match=True, device=model.device)
+    if sbx_sac.is_sbx(model):
+        sbx_sac.load_state(model, (folder / sbx_sac.STATE_FILE).read_bytes())
+        state = {}
+    else:
+        state = torch.load(folder / STATE_FILE, map_location=model.device, weights_only=True)
+        model.set_parameters(state["params"], exact_match=True, device=model.device)
     if "log_ent_coef" in state:
         with torch.no_grad():
             model.log_ent_coef.copy_(state["log_ent_coef"])

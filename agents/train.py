@@ -29,7 +29,8 @@ be rl-zoo3's ``lin_<start>``: linear from start to 0 over the run's total steps 
 :class:`agents.equivariant.SignEquivariantPolicy`, equivariant to the sign of each control
 direction by construction; ``policy: 'AsymmetricActorCriticPolicy'`` (PPO, not privileged) trains
 :class:`agents.asymmetric.AsymmetricActorCriticPolicy`, whose critic alone sees the privileged
-observation (an agent for the plain env).
+observation (an agent for the plain env). ``library: 'sbx'`` (SAC, no gSDE; optional extra
+``sbx``) trains with SBX's JAX SAC and saves the SB3 torch policy (:mod:`agents.sbx_sac`).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from agents import sbx_sac
 from agents import serialization as ser
 from agents.serialization import ACTIVATIONS, activation
 from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure
@@ -63,8 +65,10 @@ ALGOS = {
     "sac": ("stable_baselines3", "SAC"),
     "ppo_lstm": ("sb3_contrib", "RecurrentPPO"),
 }
+# rl-zoo3's YAML keys that are not algorithm hyperparameters
+ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "frame_stack")
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
-RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std", "omega_curriculum")
+RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std", "omega_curriculum", "library")
 EQUIVARIANT = "SignEquivariantPolicy"  # agents.equivariant's policy, by its YAML name
 ASYMMETRIC = "AsymmetricActorCriticPolicy"  # agents.asymmetric's policy, by its YAML name
 OWN_PPO_POLICIES = (EQUIVARIANT, ASYMMETRIC)
@@ -191,7 +195,7 @@ def check_hyperparams(algo: str, hp_raw: dict, path) -> None:
     import inspect
 
     accepted = set(inspect.signature(algo_class(algo).__init__).parameters)
-    zoo = {"n_envs", "n_timesteps", "policy", "normalize", "frame_stack"}
+    zoo = set(ZOO_KEYS)
     bad = sorted(k for k in hp_raw if k not in accepted | zoo | set(RUN_KEYS))
     if bad:
         others = [
@@ -362,6 +366,7 @@ RUN_OUTPUTS = (
     ser.CONFIG_FILE,
     ser.STATE_FILE,
     ser.BUFFER_FILE,
+    sbx_sac.STATE_FILE,
     "best",
     "checkpoints",
     "monitor.csv",
@@ -710,6 +715,11 @@ def train(
         hp_raw = load_hyperparams(algo or "ppo", config)
         algo = algo_of(algo, hp_raw)
         check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
+        sbx_sac.check(algo, hp_raw)
+        if init_from is not None and sbx_sac.library_of(hp_raw) == "sbx":
+            raise ValueError(
+                f"init_from={str(init_from)!r} with library='sbx'; allowed: init_from with SB3 runs only"
+            )
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         _check_own_policy(hp_raw, ekw)  # before --force deletes anything
         curriculum = check_omega_curriculum(hp_raw, ekw)
@@ -795,15 +805,18 @@ def train(
 
         index = actor_index(venv.observation_space.shape[0] // frame_stack, frame_stack)
         hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "actor_index": index}
-    model = cls(
-        policy,
-        venv,
-        seed=run_seed,
-        verbose=verbose,
-        device=device,
-        tensorboard_log=tensorboard,
-        **hp,
-    )
+    if sbx_sac.library_of(hp_raw) == "sbx":
+        model = sbx_sac.make_model(venv, run_seed, verbose, tensorboard, **hp)
+    else:
+        model = cls(
+            policy,
+            venv,
+            seed=run_seed,
+            verbose=verbose,
+            device=device,
+            tensorboard_log=tensorboard,
+            **hp,
+        )
     if state_dir is not None:
         ser.load_run_state(model, state_dir, prev)
     elif init_from is not None:

@@ -1,0 +1,158 @@
+"""SAC trained with SBX (the JAX implementation of the SB3 algorithms), saved as an SB3 torch policy.
+
+A YAML with ``library: sbx`` trains SAC with ``sbx.SAC`` (optional extra ``sbx``). The saved agent
+is the SB3 ``SACPolicy`` (torch) with SBX's weights copied in (:func:`torch_policy`: the same
+layers, ReLU, log std clipped to [-20, 2], tanh squash), so loading, evaluating and benchmarking it
+need neither JAX nor SBX. The resume state adds ``sbx_state.msgpack``: SBX's actor, critic and
+entropy train states (parameters, target parameters, optimizer states) and its random keys, in
+flax's msgpack serialization (arrays and plain containers; reading it runs no code).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+STATE_FILE = "sbx_state.msgpack"
+LIBRARIES = ("sb3", "sbx")
+# policy_kwargs keys both SBX's and SB3's SAC policies take, with the same meaning
+POLICY_KWARGS = ("net_arch", "n_critics")
+# SAC hyperparameters SBX has no counterpart for (gSDE)
+REFUSED = ("use_sde", "sde_sample_freq", "use_sde_at_warmup")
+INSTALL = 'pip install -e ".[sbx]"'
+
+
+def library_of(hp_raw: dict) -> str:
+    """The YAML's ``library`` ("sb3" unless given)."""
+    return hp_raw.get("library", "sb3")
+
+
+def check(algo: str, hp_raw: dict) -> None:
+    """Refuse ``library`` values other than :data:`LIBRARIES`, ``sbx`` with an algorithm other than
+    SAC, and SAC settings SBX does not have (gSDE, policy_kwargs beyond :data:`POLICY_KWARGS`)."""
+    lib = library_of(hp_raw)
+    if lib not in LIBRARIES:
+        raise ValueError(f"library={lib!r}; allowed: {', '.join(map(repr, LIBRARIES))}")
+    if lib == "sb3":
+        return
+    if algo != "sac":
+        raise ValueError(f"library='sbx' with algo={algo!r}; allowed: algo 'sac'")
+    bad = [k for k in REFUSED if hp_raw.get(k)]
+    if bad:
+        raise ValueError(f"library='sbx' with {bad}: SBX's SAC has no gSDE; allowed: leave them out")
+    import inspect
+
+    from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
+
+    accepted = set(inspect.signature(_import_sbx().SAC.__init__).parameters)
+    unknown = sorted(k for k in hp_raw if k not in accepted | set(ZOO_KEYS) | set(RUN_KEYS))
+    if unknown:
+        raise ValueError(f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC")
+    pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
+    extra = sorted(set(pk) - set(POLICY_KWARGS))
+    if extra:
+        raise ValueError(
+            f"library='sbx' with policy_kwargs keys {extra}; allowed: {list(POLICY_KWARGS)}"
+        )
+
+
+def _import_sbx():
+    # one XLA thread, like the one torch thread of riser-gym train (read when jax is first imported)
+    os.environ.setdefault(
+        "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    )
+    try:
+        import sbx
+    except ImportError:
+        raise ImportError(f"library='sbx' needs SBX and JAX: {INSTALL}") from None
+    return sbx
+
+
+def make_model(venv, seed: int, verbose: int, tensorboard: str | None, **hp):
+    """An ``sbx.SAC`` on ``venv`` (hyperparameters as in SB3's SAC, minus gSDE)."""
+    sbx = _import_sbx()
+    return sbx.SAC("MlpPolicy", venv, seed=seed, verbose=verbose, tensorboard_log=tensorboard, **hp)
+
+
+def is_sbx(model) -> bool:
+    return type(model).__module__.startswith("sbx.")
+
+
+def _linear(layer, dense: dict, index: int | None = None) -> None:
+    import torch
+
+    k, b = np.asarray(dense["kernel"]), np.asarray(dense["bias"])
+    if index is not None:
+        k, b = k[index], b[index]
+    with torch.no_grad():
+        layer.weight.copy_(torch.as_tensor(k.T.copy()))
+        layer.bias.copy_(torch.as_tensor(b.copy()))
+
+
+def _dense_layers(params: dict) -> list[dict]:
+    return [params[f"Dense_{i}"] for i in range(len(params))]
+
+
+def torch_policy(model):
+    """SB3's torch ``SACPolicy`` holding the weights of the SBX SAC ``model`` (actor, critics and
+    target critics); in eval mode, on the CPU."""
+    from stable_baselines3.sac.policies import SACPolicy
+
+    pol = model.policy
+    net_arch = (
+        pol.net_arch_pi
+        if pol.net_arch_pi == pol.net_arch_qf
+        else {"pi": list(pol.net_arch_pi), "qf": list(pol.net_arch_qf)}
+    )
+    tp = SACPolicy(
+        model.observation_space,
+        model.action_space,
+        lr_schedule=lambda _: 0.0,
+        net_arch=list(net_arch) if isinstance(net_arch, list) else net_arch,
+        n_critics=pol.n_critics,
+    )
+    actor = _dense_layers(pol.actor_state.params["params"])
+    hidden = [m for m in tp.actor.latent_pi if hasattr(m, "weight")]
+    for layer, dense in zip([*hidden, tp.actor.mu, tp.actor.log_std], actor, strict=True):
+        _linear(layer, dense)
+    for critic, params in (
+        (tp.critic, pol.qf_state.params),
+        (tp.critic_target, pol.qf_state.target_params),
+    ):
+        dense = _dense_layers(params["params"]["VmapContinuousCritic_0"])
+        for i, q in enumerate(critic.q_networks):
+            layers = [m for m in q if hasattr(m, "weight")]
+            for layer, d in zip(layers, dense, strict=True):
+                _linear(layer, d, i)
+    tp.set_training_mode(False)
+    return tp
+
+
+def _states(model) -> dict:
+    pol = model.policy
+    return {
+        "actor": pol.actor_state,
+        "qf": pol.qf_state,
+        "ent_coef": model.ent_coef_state,
+        "key": model.key,
+        "policy_key": pol.key,
+        "noise_key": pol.noise_key,
+    }
+
+
+def state_bytes(model) -> bytes:
+    """SBX's train states and random keys of ``model`` (flax msgpack)."""
+    from flax import serialization
+
+    return serialization.to_bytes(_states(model))
+
+
+def load_state(model, data: bytes) -> None:
+    """Set ``model``'s train states and random keys from :func:`state_bytes`' output."""
+    from flax import serialization
+
+    s = serialization.from_bytes(_states(model), data)
+    pol = model.policy
+    pol.actor_state, pol.qf_state, model.ent_coef_state = s["actor"], s["qf"], s["ent_coef"]
+    model.key, pol.key, pol.noise_key = s["key"], s["policy_key"], s["noise_key"]
