@@ -45,16 +45,14 @@ def check(algo: str, hp_raw: dict) -> None:
 
     from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
 
+    pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
+    extra = sorted(set(pk) - set(POLICY_KWARGS))
+    if extra:
+        raise ValueError(f"library='sbx' with policy_kwargs keys {extra}; allowed: {list(POLICY_KWARGS)}")
     accepted = set(inspect.signature(_import_sbx().SAC.__init__).parameters)
     unknown = sorted(k for k in hp_raw if k not in accepted | set(ZOO_KEYS) | set(RUN_KEYS))
     if unknown:
         raise ValueError(f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC")
-    pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
-    extra = sorted(set(pk) - set(POLICY_KWARGS))
-    if extra:
-        raise ValueError(
-            f"library='sbx' with policy_kwargs keys {extra}; allowed: {list(POLICY_KWARGS)}"
-        )
 
 
 def _import_sbx():

@@ -1,0 +1,129 @@
+"""SAC trained with SBX (``library: sbx``): the saved torch policy acts as SBX's, runs resume, and
+the agent loads without JAX."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents import sbx_sac  # noqa: E402
+from agents.train import CONFIG_DIR, ENV_ID, train  # noqa: E402
+
+SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
+
+
+def _yaml(name):
+    return yaml.safe_load((CONFIG_DIR / name).read_text())[ENV_ID]
+
+
+def _small_config(tmp_path, **changes):
+    hp = {**_yaml("sac_sbx.yml"), "learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
+    hp.update(changes)
+    path = tmp_path / "sbx.yml"
+    path.write_text(yaml.safe_dump({ENV_ID: hp}))
+    return str(path)
+
+
+def test_the_sbx_config_is_sac_yml_without_gsde():
+    sac, sbx = _yaml("sac.yml"), _yaml("sac_sbx.yml")
+    assert sbx.pop("library") == "sbx"
+    assert (sac.pop("use_sde"), sac.pop("sde_sample_freq")) == (True, 64)
+    assert sac.pop("policy_kwargs") == "dict(net_arch=[256, 256], log_std_init=-3)"
+    assert sbx.pop("policy_kwargs") == "dict(net_arch=[256, 256])"
+    assert sac == sbx
+
+
+def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tmp_path):
+    out = tmp_path / "run"
+    cases = [
+        ({"library": "jax"}, "sac", r"library='jax'; allowed: 'sb3', 'sbx'"),
+        ({"use_sde": True}, "sac", r"\['use_sde'\]: SBX's SAC has no gSDE"),
+        ({"policy_kwargs": "dict(net_arch=[8], log_std_init=-3)"}, "sac", r"policy_kwargs keys \['log_std_init'\]"),
+        ({"optimize_memory_usage": True}, "sac", r"\['optimize_memory_usage'\]: not hyperparameters of SBX"),
+    ]  # fmt: skip
+    for change, algo, msg in cases:
+        with pytest.raises(ValueError, match=msg):
+            train(algo, out=out, config=_small_config(tmp_path, **change), env_kwargs=SHORT, progress=False)
+        assert not out.exists()
+    ppo = {**_yaml("ppo.yml"), "library": "sbx"}
+    (tmp_path / "ppo.yml").write_text(yaml.safe_dump({ENV_ID: ppo}))
+    with pytest.raises(ValueError, match=r"library='sbx' with algo='ppo'; allowed: algo 'sac'"):
+        train(out=out, config=str(tmp_path / "ppo.yml"), env_kwargs=SHORT, progress=False)
+    with pytest.raises(ValueError, match=r"init_from='x' with library='sbx'"):
+        train("sac", out=out, config=_small_config(tmp_path), env_kwargs=SHORT, init_from="x", progress=False)
+    assert not out.exists()
+
+
+def test_the_torch_policy_acts_and_values_as_sbx(tmp_path):
+    pytest.importorskip("sbx")
+    import torch
+
+    from agents.train import load_hyperparams, make_vec_env, split_hyperparams
+
+    hp, n_envs, _, norm, stack = split_hyperparams(load_hyperparams("sac", _small_config(tmp_path)))
+    venv = make_vec_env(n_envs, SHORT, stack, norm, seed=0)
+    model = sbx_sac.make_model(venv, 0, 0, None, **{**hp, "policy_kwargs": {"net_arch": [32, 16]}})
+    model.learn(200)  # past learning_starts: the weights are trained, not the initial ones
+    tp = sbx_sac.torch_policy(model)
+    rng = np.random.default_rng(0)
+    obs = rng.normal(size=(50, *venv.observation_space.shape)).astype(np.float32)
+    act = rng.uniform(-1, 1, size=(50, 3)).astype(np.float32)
+    with torch.no_grad():
+        a_torch = tp._predict(torch.as_tensor(obs), deterministic=True).numpy()
+        q_torch = torch.stack(tp.critic(torch.as_tensor(obs), torch.as_tensor(act))).numpy()
+        q_target = torch.stack(tp.critic_target(torch.as_tensor(obs), torch.as_tensor(act))).numpy()
+    qf = model.policy.qf_state
+    np.testing.assert_allclose(a_torch, model.policy._predict(obs, deterministic=True), atol=1e-5)
+    np.testing.assert_allclose(q_torch, np.asarray(qf.apply_fn(qf.params, obs, act)), rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(
+        q_target, np.asarray(qf.apply_fn(qf.target_params, obs, act)), rtol=1e-4, atol=1e-4
+    )
+    assert not np.allclose(q_torch, q_target)  # the target critics are copied, not the online ones twice
+    venv.close()
+
+
+def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path):
+    pytest.importorskip("sbx")
+    run = tmp_path / "run"
+    config = _small_config(tmp_path)
+    train("sac", out=run, config=config, timesteps=160, env_kwargs=SHORT, n_envs=2, eval_freq=80,
+          eval_episodes=1, checkpoint_freq=80, progress=False)  # fmt: skip
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["hyperparams"]["library"] == "sbx" and cfg["policy"]["algo"] == "sac"
+    assert (run / sbx_sac.STATE_FILE).exists() and (run / "checkpoints/step_80" / sbx_sac.STATE_FILE).exists()
+    # the resume state restores SBX's train states: a model built afresh and loaded acts as saved
+    from agents import serialization as ser
+    from agents.train import load_hyperparams, make_vec_env, split_hyperparams
+
+    hp, _, _, norm, stack = split_hyperparams(load_hyperparams("sac", config))
+    venv = make_vec_env(2, SHORT, stack, norm, seed=5)
+    fresh = sbx_sac.make_model(venv, 5, 0, None, **hp)
+    ser.load_run_state(fresh, run, cfg)
+    assert fresh.num_timesteps == 160 and fresh.replay_buffer.pos == 80
+    policy, _ = ser.load_policy(run)
+    saved = {k: v.numpy() for k, v in policy.state_dict().items()}
+    rebuilt = {k: v.numpy() for k, v in sbx_sac.torch_policy(fresh).state_dict().items()}
+    assert saved.keys() == rebuilt.keys() and all(np.array_equal(saved[k], rebuilt[k]) for k in saved)
+    venv.close()
+    train(out=run, resume=True, timesteps=240, progress=False)
+    cfg2 = json.loads((run / "config.json").read_text())
+    assert cfg2["timesteps"] == 240 and cfg2["training_state"]["n_updates"] > cfg["training_state"]["n_updates"]
+    assert list(np.load(run / "evaluations.npz")["timesteps"]) == [80, 160, 240]
+    # a torch-only user: agents.load and an episode with sbx, jax and flax unimportable
+    code = (
+        "import sys; sys.modules.update(sbx=None, jax=None, flax=None)\n"
+        "import numpy as np, agents\n"
+        f"a = agents.load({str(run)!r}); env = a.make_env(); obs, _ = env.reset(seed=0); done = False\n"
+        "while not done:\n"
+        "    obs, r, term, trunc, _ = env.step(a.predict(obs)[0]); done = term or trunc\n"
+        "print('ok', np.isfinite(obs).all())\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and res.stdout.split() == ["ok", "True"], res.stderr[-2000:]
