@@ -21,6 +21,8 @@ POLICY_KWARGS = ("net_arch", "n_critics")
 # SAC hyperparameters SBX has no counterpart for (gSDE)
 REFUSED = ("use_sde", "sde_sample_freq", "use_sde_at_warmup")
 INSTALL = 'pip install -e ".[sbx]"'
+# one XLA thread, like the one torch thread of riser-gym train
+XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 
 
 def library_of(hp_raw: dict) -> str:
@@ -56,10 +58,7 @@ def check(algo: str, hp_raw: dict) -> None:
 
 
 def _import_sbx():
-    # one XLA thread, like the one torch thread of riser-gym train (read when jax is first imported)
-    os.environ.setdefault(
-        "XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-    )
+    os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax is first imported
     try:
         import sbx
     except ImportError:

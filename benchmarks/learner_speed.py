@@ -17,7 +17,9 @@ import os
 
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_k] = "1"
-os.environ["XLA_FLAGS"] = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+from agents.sbx_sac import XLA_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
+
+os.environ["XLA_FLAGS"] = XLA_ONE_THREAD
 
 import time  # noqa: E402
 

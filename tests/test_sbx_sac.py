@@ -114,7 +114,9 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path):
     venv.close()
     train(out=run, resume=True, timesteps=240, progress=False)
     cfg2 = json.loads((run / "config.json").read_text())
-    assert cfg2["timesteps"] == 240 and cfg2["training_state"]["n_updates"] > cfg["training_state"]["n_updates"]
+    assert (
+        cfg2["timesteps"] == 240 and cfg2["training_state"]["n_updates"] > cfg["training_state"]["n_updates"]
+    )
     assert list(np.load(run / "evaluations.npz")["timesteps"]) == [80, 160, 240]
     # a torch-only user: agents.load and an episode with sbx, jax and flax unimportable
     code = (
