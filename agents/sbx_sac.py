@@ -11,18 +11,26 @@ flax's msgpack serialization (arrays and plain containers; reading it runs no co
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 
-STATE_FILE = "sbx_state.msgpack"
+from agents.serialization import SBX_STATE_FILE as STATE_FILE
+
 LIBRARIES = ("sb3", "sbx")
 # policy_kwargs keys both SBX's and SB3's SAC policies take, with the same meaning
 POLICY_KWARGS = ("net_arch", "n_critics")
-# SAC hyperparameters SBX has no counterpart for (gSDE)
-REFUSED = ("use_sde", "sde_sample_freq", "use_sde_at_warmup")
+# gSDE's arguments: SBX's SAC has none, so a YAML may give them only off (use_sde false, freq -1)
+GSDE = ("use_sde", "sde_sample_freq", "use_sde_at_warmup")
+# SBX SAC arguments a YAML may not set: given by riser-gym train, objects, gSDE (SBX has none) and
+# param_resets (its reset counter is not in the resume state)
+NOT_YAML = (
+    "self", "policy", "env", "tensorboard_log", "verbose", "seed", "device", "_init_setup_model",
+    "replay_buffer_class", "action_noise", "param_resets", *GSDE,
+)  # fmt: skip
 INSTALL = 'pip install -e ".[sbx]"'
-# one XLA thread, like the one torch thread of riser-gym train
-XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+# XLA's Eigen kernels on one thread (its runtime keeps a small pool; pin the process for one core)
+EIGEN_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false"
 
 
 def library_of(hp_raw: dict) -> str:
@@ -30,9 +38,19 @@ def library_of(hp_raw: dict) -> str:
     return hp_raw.get("library", "sb3")
 
 
+def _allowed() -> list[str]:
+    import inspect
+
+    params = inspect.signature(_import_sbx().SAC.__init__).parameters
+    return sorted(k for k in params if k not in NOT_YAML)
+
+
 def check(algo: str, hp_raw: dict) -> None:
-    """Refuse ``library`` values other than :data:`LIBRARIES`, ``sbx`` with an algorithm other than
-    SAC, and SAC settings SBX does not have (gSDE, policy_kwargs beyond :data:`POLICY_KWARGS`)."""
+    """Refuse ``library`` values other than :data:`LIBRARIES`; with ``sbx``: an algorithm other
+    than SAC (a SAC policy other than ``MlpPolicy`` is refused by ``agents.train.algo_of``), gSDE, keys SBX's SAC does not take from a YAML
+    (:data:`NOT_YAML`), ``policy_kwargs`` beyond :data:`POLICY_KWARGS` and ``n_critics`` < 1."""
+    from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
+
     lib = library_of(hp_raw)
     if lib not in LIBRARIES:
         raise ValueError(f"library={lib!r}; allowed: {', '.join(map(repr, LIBRARIES))}")
@@ -40,25 +58,32 @@ def check(algo: str, hp_raw: dict) -> None:
         return
     if algo != "sac":
         raise ValueError(f"library='sbx' with algo={algo!r}; allowed: algo 'sac'")
-    bad = [k for k in REFUSED if hp_raw.get(k)]
-    if bad:
-        raise ValueError(f"library='sbx' with {bad}: SBX's SAC has no gSDE; allowed: leave them out")
-    import inspect
-
-    from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
-
+    sde = {k: hp_raw[k] for k in ("use_sde", "use_sde_at_warmup") if hp_raw.get(k)}
+    if hp_raw.get("sde_sample_freq", -1) != -1:
+        sde["sde_sample_freq"] = hp_raw["sde_sample_freq"]
+    if sde:
+        raise ValueError(f"library='sbx' with {sde}: SBX's SAC has no gSDE; allowed: leave them out")
+    allowed = _allowed()
+    unknown = sorted(k for k in hp_raw if k not in {*allowed, *ZOO_KEYS, *RUN_KEYS, *GSDE})
+    if unknown:
+        raise ValueError(
+            f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC; allowed: {allowed} "
+            f"and {sorted({*ZOO_KEYS, *RUN_KEYS})}"
+        )
     pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
     extra = sorted(set(pk) - set(POLICY_KWARGS))
     if extra:
         raise ValueError(f"library='sbx' with policy_kwargs keys {extra}; allowed: {list(POLICY_KWARGS)}")
-    accepted = set(inspect.signature(_import_sbx().SAC.__init__).parameters)
-    unknown = sorted(k for k in hp_raw if k not in accepted | set(ZOO_KEYS) | set(RUN_KEYS))
-    if unknown:
-        raise ValueError(f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC")
+    n = pk.get("n_critics", 2)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"library='sbx' with policy_kwargs n_critics={n!r}; allowed: an integer >= 1")
 
 
 def _import_sbx():
-    os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax is first imported
+    if "jax" not in sys.modules:  # XLA reads its flags when jax is first imported
+        flags = os.environ.get("XLA_FLAGS", "")
+        if "xla_cpu_multi_thread_eigen" not in flags:
+            os.environ["XLA_FLAGS"] = f"{flags} {EIGEN_ONE_THREAD}".strip()
     try:
         import sbx
     except ImportError:
@@ -67,8 +92,13 @@ def _import_sbx():
 
 
 def make_model(venv, seed: int, verbose: int, tensorboard: str | None, **hp):
-    """An ``sbx.SAC`` on ``venv`` (hyperparameters as in SB3's SAC, minus gSDE)."""
+    """An ``sbx.SAC`` on ``venv`` (hyperparameters as in SB3's SAC, minus gSDE; an integer
+    ``ent_coef`` as a float, as SBX needs). JAX runs on its default backend."""
     sbx = _import_sbx()
+    for k in GSDE:  # off: check()
+        hp.pop(k, None)
+    if isinstance(hp.get("ent_coef"), int) and not isinstance(hp["ent_coef"], bool):
+        hp["ent_coef"] = float(hp["ent_coef"])
     return sbx.SAC("MlpPolicy", venv, seed=seed, verbose=verbose, tensorboard_log=tensorboard, **hp)
 
 
@@ -149,7 +179,19 @@ def load_state(model, data: bytes) -> None:
     """Set ``model``'s train states and random keys from :func:`state_bytes`' output."""
     from flax import serialization
 
-    s = serialization.from_bytes(_states(model), data)
+    target = _states(model)
+    s = serialization.from_bytes(target, data)
+    import jax
+
+    for (path, want), got in zip(
+        jax.tree_util.tree_leaves_with_path(target), jax.tree_util.tree_leaves(s), strict=True
+    ):
+        g, w = np.asarray(got), np.asarray(want)
+        if g.shape != w.shape or g.dtype.kind != w.dtype.kind or (w.dtype.kind == "f" and g.dtype != w.dtype):
+            raise ValueError(
+                f"{STATE_FILE}: {jax.tree_util.keystr(path)} has shape {g.shape} and dtype {g.dtype}; "
+                f"this run's model needs {w.shape}, {w.dtype}"
+            )
     pol = model.policy
     pol.actor_state, pol.qf_state, model.ent_coef_state = s["actor"], s["qf"], s["ent_coef"]
     model.key, pol.key, pol.noise_key = s["key"], s["policy_key"], s["noise_key"]

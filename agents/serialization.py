@@ -35,6 +35,7 @@ NORM_FILE = "normalization.json"
 CONFIG_FILE = "config.json"
 STATE_FILE = "training_state.pt"
 BUFFER_FILE = "replay_buffer.npz"
+SBX_STATE_FILE = "sbx_state.msgpack"  # an SBX SAC's train states (agents.sbx_sac)
 LEGACY_FILES = ("model.zip", "vecnormalize.pkl")
 FORMAT = "riser-gym-safe-1"
 
@@ -466,7 +467,8 @@ def run_states(run: str | Path) -> list[tuple[int, Path]]:
         if not ((f / STATE_FILE).exists() and (f / POLICY_FILE).exists() and cfg.exists()):
             continue
         c = json.loads(cfg.read_text())
-        if "training_state" in c:
+        sbx_missing = c.get("hyperparams", {}).get("library") == "sbx" and not (f / SBX_STATE_FILE).exists()
+        if "training_state" in c and not sbx_missing:
             out.append((int(c["training_state"]["num_timesteps"]), f))
     return out
 

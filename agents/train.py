@@ -366,7 +366,7 @@ RUN_OUTPUTS = (
     ser.CONFIG_FILE,
     ser.STATE_FILE,
     ser.BUFFER_FILE,
-    sbx_sac.STATE_FILE,
+    ser.SBX_STATE_FILE,
     "best",
     "checkpoints",
     "monitor.csv",
@@ -714,8 +714,9 @@ def train(
             raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")
         hp_raw = load_hyperparams(algo or "ppo", config)
         algo = algo_of(algo, hp_raw)
-        check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
-        sbx_sac.check(algo, hp_raw)
+        sbx_sac.check(algo, hp_raw)  # SBX's keys and values; SB3's:
+        if sbx_sac.library_of(hp_raw) == "sb3":
+            check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         if init_from is not None and sbx_sac.library_of(hp_raw) == "sbx":
             raise ValueError(
                 f"init_from={str(init_from)!r} with library='sbx'; allowed: init_from with SB3 runs only"

@@ -5,7 +5,8 @@ shaping, 8-frame stack, VecNormalize) with the hyperparameters of ``agents/confi
 for ``--warmup`` seconds (JIT compilation, SAC's ``learning_starts``), then for ``--seconds``
 more; it prints the env steps per second of the second part and the SBX / SB3 ratios. SBX's SAC
 has no gSDE, so SAC is also measured without it on SB3 (the like-for-like pair); TQC and CrossQ
-are SBX only. One CPU thread for torch, XLA, BLAS and OpenMP (set before the imports).
+are SBX only. The process is pinned to one CPU core, with one thread for torch, BLAS and OpenMP
+and XLA's Eigen kernels (set before the imports; XLA's runtime keeps a few threads of its own).
 
     python benchmarks/learner_speed.py [--seconds 20] [--warmup 15]
 """
@@ -17,9 +18,10 @@ import os
 
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_k] = "1"
-from agents.sbx_sac import XLA_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
+from agents.sbx_sac import EIGEN_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
 
-os.environ["XLA_FLAGS"] = XLA_ONE_THREAD
+os.environ["XLA_FLAGS"] = EIGEN_ONE_THREAD
+os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, whatever threads a library starts
 
 import time  # noqa: E402
 

@@ -41,16 +41,21 @@ def test_the_sbx_config_is_sac_yml_without_gsde():
 
 
 def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tmp_path):
+    pytest.importorskip("sbx")
     out = tmp_path / "run"
     cases = [
-        ({"library": "jax"}, "sac", r"library='jax'; allowed: 'sb3', 'sbx'"),
-        ({"use_sde": True}, "sac", r"\['use_sde'\]: SBX's SAC has no gSDE"),
-        ({"policy_kwargs": "dict(net_arch=[8], log_std_init=-3)"}, "sac", r"policy_kwargs keys \['log_std_init'\]"),
-        ({"optimize_memory_usage": True}, "sac", r"\['optimize_memory_usage'\]: not hyperparameters of SBX"),
+        ({"library": "jax"}, r"library='jax'; allowed: 'sb3', 'sbx'"),
+        ({"use_sde": True}, r"\{'use_sde': True\}: SBX's SAC has no gSDE"),
+        ({"sde_sample_freq": 64}, r"\{'sde_sample_freq': 64\}: SBX's SAC has no gSDE"),
+        ({"policy": "SimbaPolicy"}, r"policy='SimbaPolicy' is not supported; allowed: 'MlpPolicy'"),
+        ({"policy_kwargs": "dict(net_arch=[8], log_std_init=-3)"}, r"policy_kwargs keys \['log_std_init'\]"),
+        ({"policy_kwargs": "dict(n_critics=0)"}, r"n_critics=0; allowed: an integer >= 1"),
+        ({"optimize_memory_usage": True}, r"\['optimize_memory_usage'\]: not hyperparameters of SBX's SAC; allowed: .*'qf_learning_rate'"),
+        ({"param_resets": [1000]}, r"\['param_resets'\]: not hyperparameters"),
     ]  # fmt: skip
-    for change, algo, msg in cases:
+    for change, msg in cases:
         with pytest.raises(ValueError, match=msg):
-            train(algo, out=out, config=_small_config(tmp_path, **change), env_kwargs=SHORT, progress=False)
+            train("sac", out=out, config=_small_config(tmp_path, **change), env_kwargs=SHORT, progress=False)
         assert not out.exists()
     ppo = {**_yaml("ppo.yml"), "library": "sbx"}
     (tmp_path / "ppo.yml").write_text(yaml.safe_dump({ENV_ID: ppo}))
@@ -59,17 +64,24 @@ def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tm
     with pytest.raises(ValueError, match=r"init_from='x' with library='sbx'"):
         train("sac", out=out, config=_small_config(tmp_path), env_kwargs=SHORT, init_from="x", progress=False)
     assert not out.exists()
+    # gSDE given off, SBX-only keys and an integer ent_coef are taken
+    off = {"use_sde": False, "sde_sample_freq": -1, "qf_learning_rate": 1e-3, "ent_coef": 1}
+    train("sac", out=out, config=_small_config(tmp_path, **off), timesteps=80, env_kwargs=SHORT, n_envs=2,
+          eval_freq=0, checkpoint_freq=0, progress=False)  # fmt: skip
+    assert json.loads((out / "config.json").read_text())["timesteps"] == 80
 
 
-def test_the_torch_policy_acts_and_values_as_sbx(tmp_path):
+@pytest.mark.parametrize("net_arch, n_critics", [([32, 16], 2), ({"pi": [16, 8, 8], "qf": [24]}, 3)])
+def test_the_torch_policy_acts_and_values_as_sbx(tmp_path, net_arch, n_critics):
     pytest.importorskip("sbx")
     import torch
 
     from agents.train import load_hyperparams, make_vec_env, split_hyperparams
 
     hp, n_envs, _, norm, stack = split_hyperparams(load_hyperparams("sac", _small_config(tmp_path)))
+    hp["policy_kwargs"] = {"net_arch": net_arch, "n_critics": n_critics}
     venv = make_vec_env(n_envs, SHORT, stack, norm, seed=0)
-    model = sbx_sac.make_model(venv, 0, 0, None, **{**hp, "policy_kwargs": {"net_arch": [32, 16]}})
+    model = sbx_sac.make_model(venv, 0, 0, None, **hp)
     model.learn(200)  # past learning_starts: the weights are trained, not the initial ones
     tp = sbx_sac.torch_policy(model)
     rng = np.random.default_rng(0)
@@ -77,10 +89,15 @@ def test_the_torch_policy_acts_and_values_as_sbx(tmp_path):
     act = rng.uniform(-1, 1, size=(50, 3)).astype(np.float32)
     with torch.no_grad():
         a_torch = tp._predict(torch.as_tensor(obs), deterministic=True).numpy()
+        mean, log_std, _ = tp.actor.get_action_dist_params(torch.as_tensor(obs))
         q_torch = torch.stack(tp.critic(torch.as_tensor(obs), torch.as_tensor(act))).numpy()
         q_target = torch.stack(tp.critic_target(torch.as_tensor(obs), torch.as_tensor(act))).numpy()
-    qf = model.policy.qf_state
+    actor, qf = model.policy.actor_state, model.policy.qf_state
+    dist = actor.apply_fn(actor.params, obs).distribution
     np.testing.assert_allclose(a_torch, model.policy._predict(obs, deterministic=True), atol=1e-5)
+    np.testing.assert_allclose(mean.numpy(), np.asarray(dist.mean()), atol=1e-5)
+    np.testing.assert_allclose(log_std.numpy(), np.log(np.asarray(dist.stddev())), atol=1e-5)
+    assert q_torch.shape == (n_critics, 50, 1)
     np.testing.assert_allclose(q_torch, np.asarray(qf.apply_fn(qf.params, obs, act)), rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(
         q_target, np.asarray(qf.apply_fn(qf.target_params, obs, act)), rtol=1e-4, atol=1e-4
@@ -107,10 +124,20 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path):
     fresh = sbx_sac.make_model(venv, 5, 0, None, **hp)
     ser.load_run_state(fresh, run, cfg)
     assert fresh.num_timesteps == 160 and fresh.replay_buffer.pos == 80
+    import jax
+    from flax import serialization
+
+    stored = jax.tree_util.tree_leaves(serialization.msgpack_restore((run / sbx_sac.STATE_FILE).read_bytes()))
+    loaded = jax.tree_util.tree_leaves(serialization.to_state_dict(sbx_sac._states(fresh)))
+    assert len(loaded) == len(stored) > 50  # every train state (optimizers included) and key
+    assert all(np.array_equal(a, b) for a, b in zip(loaded, stored, strict=True))
     policy, _ = ser.load_policy(run)
     saved = {k: v.numpy() for k, v in policy.state_dict().items()}
     rebuilt = {k: v.numpy() for k, v in sbx_sac.torch_policy(fresh).state_dict().items()}
     assert saved.keys() == rebuilt.keys() and all(np.array_equal(saved[k], rebuilt[k]) for k in saved)
+    with pytest.raises(ValueError, match=r"sbx_state.msgpack: .* has shape"):  # another network's state
+        small = sbx_sac.make_model(venv, 5, 0, None, **{**hp, "policy_kwargs": {"net_arch": [8]}})
+        sbx_sac.load_state(small, (run / sbx_sac.STATE_FILE).read_bytes())
     venv.close()
     train(out=run, resume=True, timesteps=240, progress=False)
     cfg2 = json.loads((run / "config.json").read_text())
