@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from agents.serialization import SBX_STATE_FILE as STATE_FILE
+from riser_gym.params import MissingExtra
 
 LIBRARIES = ("sb3", "sbx")
 # policy_kwargs keys both SBX's and SB3's SAC policies take, with the same meaning
@@ -62,13 +63,22 @@ def check(algo: str, hp_raw: dict) -> None:
     if hp_raw.get("sde_sample_freq", -1) != -1:
         sde["sde_sample_freq"] = hp_raw["sde_sample_freq"]
     if sde:
-        raise ValueError(f"library='sbx' with {sde}: SBX's SAC has no gSDE; allowed: leave them out")
+        raise ValueError(
+            f"library='sbx' with {sde}: SBX's SAC has no gSDE; allowed: leave them out or off "
+            "(use_sde: false, sde_sample_freq: -1)"
+        )
+    if "param_resets" in hp_raw:
+        raise ValueError(
+            f"library='sbx' with param_resets={hp_raw['param_resets']!r}: its reset counter is not "
+            "in the resume state; allowed: leave it out"
+        )
     allowed = _allowed()
-    unknown = sorted(k for k in hp_raw if k not in {*allowed, *ZOO_KEYS, *RUN_KEYS, *GSDE})
+    run_keys = {*ZOO_KEYS, *RUN_KEYS} - {"init_log_std"}  # init_log_std needs init_from (refused)
+    unknown = sorted(k for k in hp_raw if k not in {*allowed, *run_keys, *GSDE})
     if unknown:
         raise ValueError(
             f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC; allowed: {allowed} "
-            f"and {sorted({*ZOO_KEYS, *RUN_KEYS})}"
+            f"and {sorted(run_keys)}"
         )
     pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
     extra = sorted(set(pk) - set(POLICY_KWARGS))
@@ -87,7 +97,7 @@ def _import_sbx():
     try:
         import sbx
     except ImportError:
-        raise ImportError(f"library='sbx' needs SBX and JAX: {INSTALL}") from None
+        raise MissingExtra(f"library='sbx' needs SBX and JAX: {INSTALL}") from None
     return sbx
 
 

@@ -23,12 +23,14 @@ import io
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from riser_gym.files import atomic_write
+from riser_gym.params import MissingExtra
 
 POLICY_FILE = "policy.safetensors"
 NORM_FILE = "normalization.json"
@@ -192,7 +194,7 @@ def policy_class(spec: dict):
     """The SB3 policy class of :func:`policy_spec`'s description (only the allowed ones)."""
     algos = _algo_classes()
     if spec.get("algo") == "ppo_lstm" and "ppo_lstm" not in algos:
-        raise ImportError("this agent is a RecurrentPPO (algo 'ppo_lstm'): pip install sb3-contrib")
+        raise MissingExtra("this agent is a RecurrentPPO (algo 'ppo_lstm'): pip install sb3-contrib")
     if spec.get("algo") not in algos:
         raise ValueError(f"policy algo={spec.get('algo')!r} is unknown; allowed: {sorted(algos)}")
     wanted = (POLICY_CLASSES[spec["algo"]], *OWN_POLICIES.get(spec["algo"], ()))
@@ -445,6 +447,8 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
     model._n_updates = int(c.get("n_updates", 0))
     model._episode_num = int(c.get("episode_num", 0))
     buf = folder / BUFFER_FILE
+    if getattr(model, "replay_buffer", None) is not None and not buf.exists():
+        print(f"{folder} holds no {BUFFER_FILE}: the replay buffer starts empty", file=sys.stderr)
     if getattr(model, "replay_buffer", None) is not None and buf.exists():
         rb = model.replay_buffer
         with np.load(buf, allow_pickle=False) as d:

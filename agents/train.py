@@ -43,6 +43,7 @@ import os
 import platform
 import shlex
 import signal
+import sys
 import threading
 import time
 from pathlib import Path
@@ -54,6 +55,7 @@ from agents import sbx_sac
 from agents import serialization as ser
 from agents.serialization import ACTIVATIONS, activation
 from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure
+from riser_gym.params import MissingExtra
 
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ENV_ID = "RiserVessel-v0"
@@ -84,11 +86,12 @@ def algo_class(algo: str):
     try:
         return getattr(importlib.import_module(module), name)
     except ImportError:
-        raise ImportError(f"algo={algo!r} needs {module}: pip install sb3-contrib") from None
+        raise MissingExtra(f"algo={algo!r} needs {module}: pip install sb3-contrib") from None
 
 
 def algo_of(algo: str | None, hp: dict) -> str:
-    """The algorithm a YAML trains: ``ppo_lstm`` when its policy is ``MlpLstmPolicy``, else ``algo``."""
+    """The algorithm a YAML trains: ``ppo_lstm`` when its policy is ``MlpLstmPolicy``, ``sac`` for
+    ``library: sbx`` without ``algo``, else ``algo`` (default ``ppo``)."""
     policy = hp.get("policy", "MlpPolicy")
     if policy == "MlpLstmPolicy":
         if algo not in (None, "ppo", "ppo_lstm"):
@@ -103,6 +106,8 @@ def algo_of(algo: str | None, hp: dict) -> str:
         raise ValueError(f"policy={policy!r} is not supported; allowed: {allowed}")
     if algo == "ppo_lstm":
         raise ValueError("algo='ppo_lstm' needs policy: 'MlpLstmPolicy' in its YAML")
+    if algo is None and hp.get("library") == "sbx":  # SBX trains SAC only
+        return "sac"
     return algo or "ppo"
 
 
@@ -671,6 +676,11 @@ def train(
                 "config.json at the top level or in checkpoints/); start it again with --force"
             )
         done, state_dir = found
+        if state_dir != out:
+            print(
+                f"resuming from {state_dir} ({done} steps): {out} itself holds no complete run state",
+                file=sys.stderr,
+            )
         prev = ser.read_config(state_dir)
         _same("algo", algo, prev["algo"], out)
         _same("n_envs", n_envs, prev["n_envs"], out)
@@ -719,7 +729,8 @@ def train(
             check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
         if init_from is not None and sbx_sac.library_of(hp_raw) == "sbx":
             raise ValueError(
-                f"init_from={str(init_from)!r} with library='sbx'; allowed: init_from with SB3 runs only"
+                f"init_from={str(init_from)!r} with library='sbx' in the config; allowed: leave init_from "
+                "out, or train with library 'sb3' (an SBX run may be the agent started from)"
             )
         ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
         _check_own_policy(hp_raw, ekw)  # before --force deletes anything

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from agents.trained import SHIPPED
+from riser_gym.params import MissingExtra
 
 
 def _kv(items):
@@ -485,7 +486,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = command(
         "train",
-        "train PPO, SAC (Stable-Baselines3) or RecurrentPPO (sb3-contrib, ppo_lstm) on the batched env; "
+        "train PPO, SAC (Stable-Baselines3; SAC also on SBX's JAX learner: library: sbx in the config) or "
+        "RecurrentPPO (sb3-contrib, ppo_lstm) on the batched env; "
         "Ctrl-C saves a resumable run",
     )
     t.add_argument(
@@ -696,7 +698,11 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.fn(args)
-    except (ValueError, OSError) as e:  # bad input or an unusable path: one line, no traceback
+    except (
+        ValueError,
+        OSError,
+        MissingExtra,
+    ) as e:  # bad input, an unusable path, an extra not installed: one line
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"riser-gym: error: {msg}", file=sys.stderr)
         return 2

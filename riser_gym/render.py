@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from riser_gym.params import MissingExtra
+
 __all__ = ["RiserRenderer", "write_video", "record_episode", "headless_reason"]
 
 _COLORS = {"f": "tab:blue", "g": "tab:orange", "h": "tab:green"}
@@ -487,7 +489,7 @@ def _imageio():
         import imageio.v2 as iio
         import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary imageio writes videos with)
     except ImportError as e:
-        raise ImportError(
+        raise MissingExtra(
             f"writing videos needs imageio and imageio-ffmpeg ({e}); install them with "
             'pip install -e ".[video]" (in a clone of riser-gym)'
         ) from e

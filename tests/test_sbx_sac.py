@@ -51,7 +51,8 @@ def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tm
         ({"policy_kwargs": "dict(net_arch=[8], log_std_init=-3)"}, r"policy_kwargs keys \['log_std_init'\]"),
         ({"policy_kwargs": "dict(n_critics=0)"}, r"n_critics=0; allowed: an integer >= 1"),
         ({"optimize_memory_usage": True}, r"\['optimize_memory_usage'\]: not hyperparameters of SBX's SAC; allowed: .*'qf_learning_rate'"),
-        ({"param_resets": [1000]}, r"\['param_resets'\]: not hyperparameters"),
+        ({"param_resets": [1000]}, r"param_resets=\[1000\]: its reset counter is not in the resume state"),
+        ({"init_log_std": -1.0}, r"\['init_log_std'\]: not hyperparameters"),
     ]  # fmt: skip
     for change, msg in cases:
         with pytest.raises(ValueError, match=msg):
@@ -60,15 +61,29 @@ def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tm
     ppo = {**_yaml("ppo.yml"), "library": "sbx"}
     (tmp_path / "ppo.yml").write_text(yaml.safe_dump({ENV_ID: ppo}))
     with pytest.raises(ValueError, match=r"library='sbx' with algo='ppo'; allowed: algo 'sac'"):
-        train(out=out, config=str(tmp_path / "ppo.yml"), env_kwargs=SHORT, progress=False)
-    with pytest.raises(ValueError, match=r"init_from='x' with library='sbx'"):
+        train("ppo", out=out, config=str(tmp_path / "ppo.yml"), env_kwargs=SHORT, progress=False)
+    with pytest.raises(ValueError, match=r"library='sbx' with \['clip_range', .*not hyperparameters of SBX"):
+        train(out=out, config=str(tmp_path / "ppo.yml"), env_kwargs=SHORT, progress=False)  # SAC implied
+    with pytest.raises(ValueError, match=r"init_from='x' with library='sbx' in the config; allowed: leave"):
         train("sac", out=out, config=_small_config(tmp_path), env_kwargs=SHORT, init_from="x", progress=False)
     assert not out.exists()
-    # gSDE given off, SBX-only keys and an integer ent_coef are taken
+    # gSDE given off, SBX-only keys and an integer ent_coef are taken; library: sbx implies SAC
     off = {"use_sde": False, "sde_sample_freq": -1, "qf_learning_rate": 1e-3, "ent_coef": 1}
-    train("sac", out=out, config=_small_config(tmp_path, **off), timesteps=80, env_kwargs=SHORT, n_envs=2,
+    train(out=out, config=_small_config(tmp_path, **off), timesteps=80, env_kwargs=SHORT, n_envs=2,
           eval_freq=0, checkpoint_freq=0, progress=False)  # fmt: skip
-    assert json.loads((out / "config.json").read_text())["timesteps"] == 80
+    cfg = json.loads((out / "config.json").read_text())
+    assert (cfg["algo"], cfg["timesteps"]) == ("sac", 80)
+
+
+def test_without_sbx_the_cli_says_which_extra_in_one_line(tmp_path):
+    code = (
+        "import sys; sys.modules['sbx'] = None\n"
+        "from riser_gym.cli import main\n"
+        f"sys.exit(main(['train', '--config', {_small_config(tmp_path)!r}, '--out', {str(tmp_path / 'r')!r}]))\n"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and not (tmp_path / "r").exists()
+    assert res.stderr == "riser-gym: error: library='sbx' needs SBX and JAX: pip install -e \".[sbx]\"\n"
 
 
 @pytest.mark.parametrize("net_arch, n_critics", [([32, 16], 2), ({"pi": [16, 8, 8], "qf": [24]}, 3)])
@@ -106,7 +121,7 @@ def test_the_torch_policy_acts_and_values_as_sbx(tmp_path, net_arch, n_critics):
     venv.close()
 
 
-def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path):
+def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path, capsys):
     pytest.importorskip("sbx")
     run = tmp_path / "run"
     config = _small_config(tmp_path)
@@ -145,6 +160,13 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path):
         cfg2["timesteps"] == 240 and cfg2["training_state"]["n_updates"] > cfg["training_state"]["n_updates"]
     )
     assert list(np.load(run / "evaluations.npz")["timesteps"]) == [80, 160, 240]
+    # a top level without SBX's state is not resumed from: the latest checkpoint is, and it says so
+    (run / sbx_sac.STATE_FILE).unlink()
+    capsys.readouterr()
+    train(out=run, resume=True, timesteps=320, progress=False)
+    err = capsys.readouterr().err
+    assert f"resuming from {run / 'checkpoints' / 'step_240'} (240 steps)" in err
+    assert "holds no replay_buffer.npz: the replay buffer starts empty" in err
     # a torch-only user: agents.load and an episode with sbx, jax and flax unimportable
     code = (
         "import sys; sys.modules.update(sbx=None, jax=None, flax=None)\n"
