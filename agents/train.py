@@ -969,6 +969,14 @@ def train(
         callbacks.append(OmegaCurriculum())
     if settings["checkpoint_freq"]:
         callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
+    rollout = int(getattr(model, "n_steps", 0)) * n_envs if algo != "sac" else 0
+    if rollout and (total - done) % rollout:
+        end = done + -(-(total - done) // rollout) * rollout
+        print(
+            f"timesteps={total}: {algo} trains in whole rollouts of n_envs x n_steps = {rollout} steps, "
+            f"so this run ends at {end} steps (unless a wall budget stops it first)",
+            file=sys.stderr,
+        )
     interrupted = False
     try:
         model.learn(

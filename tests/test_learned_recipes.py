@@ -405,3 +405,23 @@ def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(t
     with pytest.raises(ValueError, match=r"\['buffer_size'.* are not ppo hyperparameters.*pass --algo sac"):
         train(config=str(CONFIG_DIR / "sac_300s.yml"), out=out, progress=False)
     assert not out.exists()
+
+
+def test_a_budget_that_is_not_whole_rollouts_is_announced_and_met_at_the_next_rollout_end(tmp_path, capsys):
+    run = tmp_path / "ppo"
+    train(
+        "ppo",
+        out=run,
+        timesteps=100,
+        env_kwargs=SHORT,
+        n_envs=2,
+        eval_freq=0,
+        checkpoint_freq=0,
+        progress=False,
+    )
+    rollout = 2 * _yaml("ppo.yml")["n_steps"]
+    assert json.loads((run / "config.json").read_text())["timesteps"] == rollout
+    assert (
+        f"rollouts of n_envs x n_steps = {rollout} steps, so this run ends at {rollout} steps"
+        in capsys.readouterr().err
+    )
