@@ -45,7 +45,7 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
         "--algo",
         "ppo",
         "--timesteps",
-        "8000",
+        "8192",
         "--n-envs",
         "2",
         "--eval-freq",
@@ -73,7 +73,7 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
     msg = _lines(err)
     assert len(msg) == 1 and f"riser-gym train --resume {run}" in msg[0], err
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["interrupted"] is True and 0 < cfg["timesteps"] < 8000
+    assert cfg["interrupted"] is True and 0 < cfg["timesteps"] < 8192
     assert cfg["machine"]["cpu_count"] == os.cpu_count() and "torch" in cfg["machine"]
     agent = load_agent(run)  # a path: the saved run
     a, _ = agent.predict(np.zeros(15, np.float32))
@@ -86,7 +86,7 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
     r = _run(["train", "--algo", "ppo", "--resume", str(run), "--no-progress"], tmp_path)
     assert r.returncode == 0, r.stderr
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["interrupted"] is False and cfg["timesteps"] >= 8000 and cfg["target_timesteps"] == 8000
+    assert cfg["interrupted"] is False and cfg["timesteps"] == 8192 and cfg["target_timesteps"] == 8192
     after = (run / "monitor.csv").read_text().splitlines()
     assert len(after) > len(monitor) and after[: len(monitor)] == monitor
     ev = np.load(run / "evaluations.npz")["timesteps"]
