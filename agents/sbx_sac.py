@@ -48,8 +48,9 @@ def _allowed() -> list[str]:
 
 def check(algo: str, hp_raw: dict) -> None:
     """Refuse ``library`` values other than :data:`LIBRARIES`; with ``sbx``: an algorithm other
-    than SAC (a SAC policy other than ``MlpPolicy`` is refused by ``agents.train.algo_of``), gSDE, keys SBX's SAC does not take from a YAML
-    (:data:`NOT_YAML`), ``policy_kwargs`` beyond :data:`POLICY_KWARGS` and ``n_critics`` < 1."""
+    than SAC (a policy other than ``MlpPolicy`` is refused by ``agents.train.algo_of``), gSDE,
+    keys SBX's SAC does not take from a YAML (:data:`NOT_YAML`), ``policy_kwargs`` beyond
+    :data:`POLICY_KWARGS` and ``n_critics`` < 1."""
     from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
 
     lib = library_of(hp_raw)
@@ -137,18 +138,12 @@ def torch_policy(model):
     from stable_baselines3.sac.policies import SACPolicy
 
     pol = model.policy
-    net_arch = (
-        pol.net_arch_pi
-        if pol.net_arch_pi == pol.net_arch_qf
-        else {"pi": list(pol.net_arch_pi), "qf": list(pol.net_arch_qf)}
-    )
+    pi, qf = list(pol.net_arch_pi), list(pol.net_arch_qf)
+    net_arch = pi if pi == qf else {"pi": pi, "qf": qf}
     tp = SACPolicy(
-        model.observation_space,
-        model.action_space,
-        lr_schedule=lambda _: 0.0,
-        net_arch=list(net_arch) if isinstance(net_arch, list) else net_arch,
+        model.observation_space, model.action_space, lr_schedule=lambda _: 0.0, net_arch=net_arch,
         n_critics=pol.n_critics,
-    )
+    )  # fmt: skip
     actor = _dense_layers(pol.actor_state.params["params"])
     hidden = [m for m in tp.actor.latent_pi if hasattr(m, "weight")]
     for layer, dense in zip([*hidden, tp.actor.mu, tp.actor.log_std], actor, strict=True):
@@ -187,12 +182,11 @@ def state_bytes(model) -> bytes:
 
 def load_state(model, data: bytes) -> None:
     """Set ``model``'s train states and random keys from :func:`state_bytes`' output."""
+    import jax
     from flax import serialization
 
     target = _states(model)
     s = serialization.from_bytes(target, data)
-    import jax
-
     for (path, want), got in zip(
         jax.tree_util.tree_leaves_with_path(target), jax.tree_util.tree_leaves(s), strict=True
     ):

@@ -343,7 +343,7 @@ def save_run_state(dest: str | Path, model, norm, config: dict, replay_buffer: b
     from agents import sbx_sac
 
     if sbx_sac.is_sbx(model):
-        atomic_write(dest / sbx_sac.STATE_FILE, sbx_sac.state_bytes(model))
+        atomic_write(dest / SBX_STATE_FILE, sbx_sac.state_bytes(model))
     state = {"params": model.get_parameters()}  # empty for SBX (no torch modules)
     if getattr(model, "log_ent_coef", None) is not None:
         state["log_ent_coef"] = model.log_ent_coef.detach().cpu().clone()
@@ -434,7 +434,7 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
 
     folder = Path(folder)
     if sbx_sac.is_sbx(model):
-        sbx_sac.load_state(model, (folder / sbx_sac.STATE_FILE).read_bytes())
+        sbx_sac.load_state(model, (folder / SBX_STATE_FILE).read_bytes())
         state = {}
     else:
         state = torch.load(folder / STATE_FILE, map_location=model.device, weights_only=True)
@@ -447,10 +447,10 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
     model._n_updates = int(c.get("n_updates", 0))
     model._episode_num = int(c.get("episode_num", 0))
     buf = folder / BUFFER_FILE
-    if getattr(model, "replay_buffer", None) is not None and not buf.exists():
+    rb = getattr(model, "replay_buffer", None)
+    if rb is not None and not buf.exists():
         print(f"{folder} holds no {BUFFER_FILE}: the replay buffer starts empty", file=sys.stderr)
-    if getattr(model, "replay_buffer", None) is not None and buf.exists():
-        rb = model.replay_buffer
+    elif rb is not None:
         with np.load(buf, allow_pickle=False) as d:
             for f in _BUFFER_FIELDS:
                 if f in d and getattr(rb, f, None) is not None:

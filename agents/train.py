@@ -727,7 +727,7 @@ def train(
         sbx_sac.check(algo, hp_raw)  # SBX's keys and values; SB3's:
         if sbx_sac.library_of(hp_raw) == "sb3":
             check_hyperparams(algo, hp_raw, config or CONFIG_DIR / f"{algo}.yml")
-        if init_from is not None and sbx_sac.library_of(hp_raw) == "sbx":
+        elif init_from is not None:
             raise ValueError(
                 f"init_from={str(init_from)!r} with library='sbx' in the config; allowed: leave init_from "
                 "out, or train with library 'sb3' (an SBX run may be the agent started from)"
@@ -969,7 +969,9 @@ def train(
         callbacks.append(OmegaCurriculum())
     if settings["checkpoint_freq"]:
         callbacks.append(Checkpoints(max(1, settings["checkpoint_freq"] // n_envs)))
-    rollout = int(getattr(model, "n_steps", 0)) * n_envs if algo != "sac" else 0
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    rollout = model.n_steps * n_envs if isinstance(model, OnPolicyAlgorithm) else 0
     if rollout and (total - done) % rollout:
         end = done + -(-(total - done) // rollout) * rollout
         print(

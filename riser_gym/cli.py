@@ -698,11 +698,8 @@ def main(argv=None):
     args = build_parser().parse_args(argv)
     try:
         args.fn(args)
-    except (
-        ValueError,
-        OSError,
-        MissingExtra,
-    ) as e:  # bad input, an unusable path, an extra not installed: one line
+    # bad input, an unusable path or an optional extra not installed: one line, no traceback
+    except (ValueError, OSError, MissingExtra) as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"riser-gym: error: {msg}", file=sys.stderr)
         return 2
