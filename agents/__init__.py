@@ -3,7 +3,8 @@
 Shipped agents (``agents/models/<name>``, each with a ``MODEL_CARD.md``): ``ppo``, ``sac``
 (trained on the ``paper`` scenario, control direction drawn per episode), ``ppo_known``,
 ``sac_known`` (direction omega = +1 known), ``ppo_sign``, ``sac_sign`` (those lifted to any
-direction by a learned sign estimator), ``ppo_lstm`` (RecurrentPPO, needs sb3-contrib) and
+direction by a learned sign estimator), ``sac_sign_sbx`` (the same lift of a known-direction SAC
+trained with SBX), ``ppo_lstm`` (RecurrentPPO, needs sb3-contrib) and
 ``ppo_student`` (distilled from a teacher that saw omega in training; ``agents/distill.py``) and
 ``ppo_rma`` (a teacher that saw omega in training, run on a learned estimate of it). A run
 folder of ``riser-gym train`` loads by path (``"./runs/ppo"``). Nothing in a folder runs code when it is loaded (safetensors + JSON).

@@ -18,7 +18,8 @@ from riser_gym.policy import BatchedPolicy
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
-# by a learned sign estimator (agents/sign_adaptive.py); ppo_lstm (RecurrentPPO, needs sb3-contrib)
+# by a learned sign estimator (agents/sign_adaptive.py); sac_sign_sbx: the same lift of a known-direction
+# SAC trained with SBX; ppo_lstm (RecurrentPPO, needs sb3-contrib)
 # and ppo_student (distilled from a privileged teacher, agents/distill.py): end to end; ppo_rma: a
 # privileged teacher run on a learned sign estimate in omega's place (RMA's second phase)
 SHIPPED = (
@@ -28,6 +29,7 @@ SHIPPED = (
     "sac_known",
     "ppo_sign",
     "sac_sign",
+    "sac_sign_sbx",
     "ppo_lstm",
     "ppo_student",
     "ppo_rma",
