@@ -1,6 +1,13 @@
 import os
+import signal
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+# A shell starts a background job (`cmd &`) with SIGINT ignored, and an ignored signal stays
+# ignored across exec: the Pythons the Ctrl-C tests start would never raise KeyboardInterrupt.
+# A handled signal is reset to the default at exec, so the children get Python's own handler.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 try:  # no wall-clock deadline per example: the first one includes numba's compilation, and the
     # machines CI runs on are shared (properties are checked, not speed)
