@@ -590,11 +590,16 @@ def machine_info() -> dict:
     }
 
 
+# the options of ``riser-gym train`` that set train()'s arguments of these names
+CLI_OPTIONS = {"algo": "--algo", "n_envs": "--n-envs", "env_kwargs": "--scenario and --set", "seed": "--seed"}
+
+
 def _same(name: str, given, saved, run: Path) -> None:
     if given is not None and given != saved:
+        cli = f" (riser-gym train: {CLI_OPTIONS[name]})" if name in CLI_OPTIONS else ""
         raise ValueError(
             f"{name}={given!r} differs from the run's {saved!r} ({run}/config.json); a resumed "
-            f"run keeps its settings: leave {name} out"
+            f"run keeps its settings: leave {name} out{cli}"
         )
 
 
@@ -690,7 +695,7 @@ def train(
         if config is not None:
             raise ValueError(
                 f"config={config!r}: a resumed run keeps the hyperparameters of {out}/config.json; "
-                "leave config out"
+                "leave config out (riser-gym train: --config)"
             )
         algo, hp_raw, n_envs, ekw = (
             prev["algo"],
@@ -1044,8 +1049,9 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
 
 def plot_curve(run: str | Path) -> Path | None:
     """Training curve: monitor episode returns (dots, and their moving median) and the periodic
-    deterministic evaluations, on a symlog axis with labelled ticks at 1, 2, 5 x 10^k."""
-    from matplotlib.ticker import FixedLocator, FuncFormatter, NullLocator
+    deterministic evaluations, on a symlog axis with labelled ticks at 1, 2, 5 x 10^k (a narrow
+    range: 1-9 x 10^k, or linear steps)."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator, NullLocator
 
     from riser_gym.files import subplots
 
@@ -1079,24 +1085,19 @@ def plot_curve(run: str | Path) -> Path | None:
     mag = max(abs(lo), abs(hi), 1.0)
     linthresh = max(1.0, 10.0 ** np.floor(np.log10(mag)) / 100)  # below the data: all of it on the log part
     ax.set_yscale("symlog", linthresh=linthresh)  # early failures cost ~1e5, good policies ~ -500
-    ticks = []
-    for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1):
-        for m in (1, 2, 5):
-            ticks += [m * 10.0**e, -m * 10.0**e]
-    ticks.append(0.0)
-    pad = 0.05 * (np.log10(mag + 1) + 1)
-    inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
-    if len(inside) < 4:  # a narrow range: 1-9 x 10^k
-        ticks = sorted(
-            {
-                s * m * 10.0**e
-                for s in (1, -1)
-                for m in range(1, 10)
-                for e in range(int(np.floor(np.log10(linthresh))), int(np.ceil(np.log10(mag))) + 1)
-            }
-        )
-        inside = [t for t in ticks if lo - abs(lo) * pad <= t <= hi + abs(hi) * pad]
+    ylo, yhi = ax.get_ylim()  # the data's range with matplotlib's margins
+    small = float(np.abs(y).min()) if np.abs(y).min() >= 1 else 1.0
+    decades = range(int(np.floor(np.log10(small))), int(np.ceil(np.log10(mag))) + 1)
+    inside = []
+    for mantissas in ((1, 2, 5), range(1, 10)):  # a narrow range: 1-9 x 10^k
+        ticks = {s * m * 10.0**e for s in (1, -1) for m in mantissas for e in decades} | {0.0}
+        inside = [t for t in ticks if ylo <= t <= yhi]
+        if len(inside) >= 4:
+            break
+    if len(inside) < 3:  # narrower still: linear steps of 1, 2, 2.5, 5 x 10^k
+        inside = [float(t) for t in MaxNLocator(5).tick_values(ylo, yhi) if ylo <= t <= yhi]
     ax.yaxis.set_major_locator(FixedLocator(sorted(set(inside))))
+    ax.set_ylim(ylo, yhi)
     ax.yaxis.set_minor_locator(NullLocator())
     ax.yaxis.set_major_formatter(
         FuncFormatter(lambda v, _: f"{v:,.0f}".replace("-", "\u2212") if abs(v) >= 1 or v == 0 else f"{v:g}")

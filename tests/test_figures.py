@@ -179,7 +179,9 @@ def test_episode_figure_and_heatmap(tmp_path):
     plt.close(fig)
 
 
-def test_training_curve_has_several_y_ticks(tmp_path):
+# log10 of minus the returns: a span of a decade, and a narrow one (-6600 to -6800)
+@pytest.mark.parametrize("decades, n_ticks", [((3.7, 4.4), 4), ((np.log10(6600), np.log10(6800)), 3)])
+def test_training_curve_has_several_y_ticks(tmp_path, decades, n_ticks):
     from agents.train import plot_curve
 
     rng = np.random.default_rng(0)
@@ -188,11 +190,11 @@ def test_training_curve_has_several_y_ticks(tmp_path):
         w = csv.writer(f)
         w.writerow(["r", "l", "t"])
         for i in range(200):
-            w.writerow([-(10 ** rng.uniform(3.7, 4.4)), 3333, i])
+            w.writerow([-(10 ** rng.uniform(*decades)), 3333, i])
     np.savez(
         tmp_path / "evaluations.npz",
         timesteps=np.arange(1, 9) * 80_000,
-        results=-(10 ** rng.uniform(3.8, 4.3, (8, 3))),
+        results=-(10 ** rng.uniform(*decades, (8, 3))),
     )
     import agents.train as train_mod
 
@@ -212,7 +214,7 @@ def test_training_curve_has_several_y_ticks(tmp_path):
     ax = captured["fig"].axes[0]
     lo, hi = ax.get_ylim()
     ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
-    assert len(ticks) >= 4, ticks
+    assert len(ticks) >= n_ticks, ticks
 
 
 def test_training_curve_of_a_run_without_episodes_plots_without_warnings(tmp_path):
