@@ -107,7 +107,8 @@ class TrainedAgent(BatchedPolicy):
         # which only the critic reads, are zeros here (agents.asymmetric)
         self.obs_dim = plain_size(self.frame_dim) if is_asymmetric(self.config) else self.frame_dim
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
-        self.name = self.config["algo"]
+        library = self.config.get("hyperparams", {}).get("library", "sb3")  # agents.sbx_sac
+        self.name = self.config["algo"] if library == "sb3" else f"{self.config['algo']}_{library}"
         self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
         self.reset()
 

@@ -4,8 +4,9 @@ Each learner trains on the training stack of ``riser-gym train`` (batched env, V
 shaping, 8-frame stack, VecNormalize) with the hyperparameters of ``agents/configs/{ppo,sac}.yml``
 for ``--warmup`` seconds (JIT compilation, SAC's ``learning_starts``), then for ``--seconds``
 more; it prints the env steps per second of the second part and the SBX / SB3 ratios. SBX's SAC
-has no gSDE, so SAC is also measured without it on SB3 (the like-for-like pair); TQC and CrossQ
-are SBX only. The process is pinned to one CPU core, with one thread for torch, BLAS and OpenMP
+has no gSDE, so SAC is also measured without it on SB3 (the like-for-like pair). SBX's PPO reads
+``target_kl`` as a KL-adaptive learning rate, SB3's as an early stop of the epochs, so PPO is also
+measured without ``target_kl`` in both (the same update). TQC and CrossQ are SBX only. The process is pinned to one CPU core, with one thread for torch, BLAS and OpenMP
 and XLA's Eigen kernels (set before the imports; XLA's runtime keeps a few threads of its own).
 
     python benchmarks/learner_speed.py [--seconds 20] [--warmup 15]
@@ -25,9 +26,14 @@ os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, whatever th
 
 import time  # noqa: E402
 
+# hyperparameters of the YAMLs left out to make the pair the same update ("SAC": SBX has no gSDE;
+# "PPO": SBX's target_kl adapts the learning rate, SB3's stops the epochs)
+SAME_UPDATE = {"ppo": ("target_kl",), "sac": ("use_sde", "sde_sample_freq")}
 
-def build(lib: str, algo: str, sde: bool = True):
-    """(model, n_envs): the learner ``algo`` of ``lib`` ("sb3" or "sbx") on the training stack."""
+
+def build(lib: str, algo: str, drop: tuple[str, ...] = ()):
+    """(model, n_envs): the learner ``algo`` of ``lib`` ("sb3" or "sbx") on the training stack,
+    without the hyperparameters ``drop``."""
     from agents.train import (
         load_env_kwargs,
         load_hyperparams,
@@ -40,9 +46,10 @@ def build(lib: str, algo: str, sde: bool = True):
     hp, n_envs, _, norm, frame_stack = split_hyperparams(load_hyperparams(base))
     if base == "sac":
         hp["learning_starts"] = 1000
-        if not sde or lib == "sbx":
-            hp.pop("use_sde", None)
-            hp.pop("sde_sample_freq", None)
+        if lib == "sbx":
+            drop = (*drop, *SAME_UPDATE["sac"])
+    for k in drop:
+        hp.pop(k, None)
     if algo == "crossq":
         hp.pop("tau")  # CrossQ has no target network
     if lib == "sbx":
@@ -64,10 +71,10 @@ def build(lib: str, algo: str, sde: bool = True):
     return cls("MlpPolicy", venv, seed=0, device="cpu", **hp), n_envs
 
 
-def measure(lib: str, algo: str, warmup: float, seconds: float, sde: bool = True) -> dict:
+def measure(lib: str, algo: str, warmup: float, seconds: float, drop: tuple[str, ...] = ()) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
 
-    model, n_envs = build(lib, algo, sde)
+    model, n_envs = build(lib, algo, drop)
     marks = {}
 
     class Clock(BaseCallback):
@@ -107,23 +114,26 @@ def main(argv=None) -> None:
         f"{a.warmup:g} s warm-up, then {a.seconds:g} s measured per learner",
         flush=True,
     )
+    same = SAME_UPDATE
     rows = [
-        ("PPO", "sb3", "ppo", True),
-        ("PPO", "sbx", "ppo", True),
-        ("SAC (gSDE)", "sb3", "sac", True),
-        ("SAC", "sb3", "sac", False),
-        ("SAC", "sbx", "sac", False),
-        ("TQC", "sbx", "tqc", False),
-        ("CrossQ", "sbx", "crossq", False),
+        ("PPO (target_kl 0.03)", "sb3", "ppo", ()),
+        ("PPO (target_kl 0.03)", "sbx", "ppo", ()),
+        ("PPO", "sb3", "ppo", same["ppo"]),
+        ("PPO", "sbx", "ppo", same["ppo"]),
+        ("SAC (gSDE)", "sb3", "sac", ()),
+        ("SAC", "sb3", "sac", same["sac"]),
+        ("SAC", "sbx", "sac", same["sac"]),
+        ("TQC", "sbx", "tqc", same["sac"]),
+        ("CrossQ", "sbx", "crossq", same["sac"]),
     ]
     res = {}
     print("| learner | library | n_envs | env steps/s | steps measured |\n|---|---|---|---|---|", flush=True)
-    for name, lib, algo, sde in rows:
-        r = measure(lib, algo, a.warmup, a.seconds, sde)
+    for name, lib, algo, drop in rows:
+        r = measure(lib, algo, a.warmup, a.seconds, drop)
         res[(name, lib)] = r["rate"]
         print(f"| {name} | {lib} | {r['n_envs']} | {r['rate']:.0f} | {r['steps']} |", flush=True)
     print()
-    for name in ("PPO", "SAC"):
+    for name in ("PPO (target_kl 0.03)", "PPO", "SAC"):
         print(f"{name}: SBX / SB3 = {res[(name, 'sbx')] / res[(name, 'sb3')]:.2f}x")
     print(f"TQC (SBX) / SAC (SB3) = {res[('TQC', 'sbx')] / res[('SAC', 'sb3')]:.2f}x")
     print(f"CrossQ (SBX) / SAC (SB3) = {res[('CrossQ', 'sbx')] / res[('SAC', 'sb3')]:.2f}x")

@@ -174,7 +174,7 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path, capsys):
         f"a = agents.load({str(run)!r}); env = a.make_env(); obs, _ = env.reset(seed=0); done = False\n"
         "while not done:\n"
         "    obs, r, term, trunc, _ = env.step(a.predict(obs)[0]); done = term or trunc\n"
-        "print('ok', np.isfinite(obs).all())\n"
+        "print('ok', np.isfinite(obs).all(), a.name)\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0 and res.stdout.split() == ["ok", "True"], res.stderr[-2000:]
+    assert res.returncode == 0 and res.stdout.split() == ["ok", "True", "sac_sbx"], res.stderr[-2000:]
