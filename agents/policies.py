@@ -53,7 +53,8 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     ``model.policy.load_state_dict(...)`` of ``policy.safetensors``, so ``model.predict(obs)`` on
     ``venv``'s observations gives the actions of :func:`load_agent` on the raw ones (tested
     equal). Only plain PPO/SAC agents: a sign-adaptive agent (``ppo_sign``, ``sac_sign``,
-    ``ppo_rma``) is not one SB3 model (its base, ``ppo_known``/``sac_known`` or the teacher, is).
+    ``sac_sign_sbx``, ``ppo_rma``) is not one SB3 model (its base, ``ppo_known``/``sac_known``,
+    ``agents/models/sac_known_sbx_seed2`` or the teacher, is).
     Its optimizer states and a SAC replay buffer are not shipped: ``model.learn`` continues from the weights, not the run
     (``riser-gym train --resume`` continues a run).
     """

@@ -125,7 +125,8 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
-        self.name = f"{self.base.name}_sign"
+        lib = self.base.library
+        self.name = f"{self.base.config['algo']}_sign" + ("" if lib == "sb3" else f"_{lib}")  # sac_sign_sbx
         self.sign_override = None
         self.privileged = bool(self.base.config.get("privileged", False))
         self.mirror = bool(self.config.get("mirror_fg", False)) and not self.privileged

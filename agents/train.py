@@ -719,7 +719,7 @@ def train(
         if init_from is not None:
             raise ValueError(
                 f"init_from={str(init_from)!r}: a resumed run continues its own parameters; leave "
-                "init_from out"
+                "init_from out (riser-gym train: --init-from)"
             )
         init = prev.get("init_from")
         curriculum = check_omega_curriculum(hp_raw, ekw)
@@ -1086,21 +1086,31 @@ def plot_curve(run: str | Path) -> Path | None:
     linthresh = max(1.0, 10.0 ** np.floor(np.log10(mag)) / 100)  # below the data: all of it on the log part
     ax.set_yscale("symlog", linthresh=linthresh)  # early failures cost ~1e5, good policies ~ -500
     ylo, yhi = ax.get_ylim()  # the data's range with matplotlib's margins
-    small = float(np.abs(y).min()) if np.abs(y).min() >= 1 else 1.0
+    # 1, 2, 5 x 10^k from the smallest return up, none inside half the linear band but 0 (crowded)
+    small = max(float(np.abs(y).min()), linthresh / 2)
     decades = range(int(np.floor(np.log10(small))), int(np.ceil(np.log10(mag))) + 1)
-    inside = []
+    inside, decimals = [], 0
     for mantissas in ((1, 2, 5), range(1, 10)):  # a narrow range: 1-9 x 10^k
         ticks = {s * m * 10.0**e for s in (1, -1) for m in mantissas for e in decades} | {0.0}
-        inside = [t for t in ticks if ylo <= t <= yhi]
+        inside = [t for t in ticks if ylo <= t <= yhi and (t == 0 or abs(t) >= linthresh / 2)]
         if len(inside) >= 4:
             break
     if len(inside) < 3:  # narrower still: linear steps of 1, 2, 2.5, 5 x 10^k
-        inside = [float(t) for t in MaxNLocator(5).tick_values(ylo, yhi) if ylo <= t <= yhi]
-    ax.yaxis.set_major_locator(FixedLocator(sorted(set(inside))))
+        steps = MaxNLocator(5).tick_values(ylo, yhi)
+        inside = [float(t) for t in steps if ylo <= t <= yhi]
+        step = float(steps[1] - steps[0])
+        decimals = next(d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * step)
+    ax.yaxis.set_major_locator(FixedLocator(sorted(inside)))
     ax.set_ylim(ylo, yhi)
     ax.yaxis.set_minor_locator(NullLocator())
     ax.yaxis.set_major_formatter(
-        FuncFormatter(lambda v, _: f"{v:,.0f}".replace("-", "\u2212") if abs(v) >= 1 or v == 0 else f"{v:g}")
+        FuncFormatter(
+            lambda v, _: (
+                f"{v:,.{decimals}f}".replace("-", "\u2212")
+                if abs(v) >= 1 or v == 0
+                else f"{v:g}".replace("-", "\u2212")
+            )
+        )
     )
     ax.grid(axis="y", color="0.9", lw=0.6)
     ax.set_axisbelow(True)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from agents import sbx_sac
 from agents import serialization as ser
 from riser_gym.policy import BatchedPolicy
 
@@ -107,8 +108,8 @@ class TrainedAgent(BatchedPolicy):
         # which only the critic reads, are zeros here (agents.asymmetric)
         self.obs_dim = plain_size(self.frame_dim) if is_asymmetric(self.config) else self.frame_dim
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
-        library = self.config.get("hyperparams", {}).get("library", "sb3")  # agents.sbx_sac
-        self.name = self.config["algo"] if library == "sb3" else f"{self.config['algo']}_{library}"
+        self.library = sbx_sac.library_of(self.config.get("hyperparams") or {})  # "sb3" or "sbx"
+        self.name = self.config["algo"] + ("" if self.library == "sb3" else f"_{self.library}")
         self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
         self.reset()
 

@@ -46,11 +46,13 @@ CONTROLLER_COLORS = {
     "sac_sign": "#44AA99",
     "ppo_known": OKABE_ITO["black"],
     "sac_known": "#999933",
+    "ppo_lstm": "#332288",
+    "ppo_student": "#117733",
     "ppo_rma": "#661100",
-    "sac_sign_sbx": "#117733",
+    "sac_sign_sbx": "#DDCC77",
 }
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)
-EXTRA_COLORS = ("#332288", "#DDCC77", "#AA4499", "#88CCEE")
+EXTRA_COLORS = ("#AA4499", "#88CCEE")
 #: directions f, g, h inside one controller's figure
 DIR_COLORS = (OKABE_ITO["blue"], OKABE_ITO["orange"], OKABE_ITO["green"])
 

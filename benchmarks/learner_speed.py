@@ -6,8 +6,9 @@ for ``--warmup`` seconds (JIT compilation, SAC's ``learning_starts``), then for 
 more; it prints the env steps per second of the second part and the SBX / SB3 ratios. SBX's SAC
 has no gSDE, so SAC is also measured without it on SB3 (the like-for-like pair). SBX's PPO reads
 ``target_kl`` as a KL-adaptive learning rate, SB3's as an early stop of the epochs, so PPO is also
-measured without ``target_kl`` in both (the same update). TQC and CrossQ are SBX only. The process is pinned to one CPU core, with one thread for torch, BLAS and OpenMP
-and XLA's Eigen kernels (set before the imports; XLA's runtime keeps a few threads of its own).
+measured without ``target_kl`` in both (the same update). TQC and CrossQ are SBX only. The
+process is pinned to one CPU core, with one thread for torch, BLAS and OpenMP and XLA's Eigen
+kernels (set before the imports; XLA's runtime keeps a few threads of its own).
 
     python benchmarks/learner_speed.py [--seconds 20] [--warmup 15]
 """
@@ -46,8 +47,6 @@ def build(lib: str, algo: str, drop: tuple[str, ...] = ()):
     hp, n_envs, _, norm, frame_stack = split_hyperparams(load_hyperparams(base))
     if base == "sac":
         hp["learning_starts"] = 1000
-        if lib == "sbx":
-            drop = (*drop, *SAME_UPDATE["sac"])
     for k in drop:
         hp.pop(k, None)
     if algo == "crossq":
@@ -114,17 +113,20 @@ def main(argv=None) -> None:
         f"{a.warmup:g} s warm-up, then {a.seconds:g} s measured per learner",
         flush=True,
     )
-    same = SAME_UPDATE
+    from agents.train import load_hyperparams
+
+    kl = f"PPO (target_kl {load_hyperparams('ppo')['target_kl']})"
+    ppo, sac = SAME_UPDATE["ppo"], SAME_UPDATE["sac"]  # SBX's SAC always without gSDE: it has none
     rows = [
-        ("PPO (target_kl 0.03)", "sb3", "ppo", ()),
-        ("PPO (target_kl 0.03)", "sbx", "ppo", ()),
-        ("PPO", "sb3", "ppo", same["ppo"]),
-        ("PPO", "sbx", "ppo", same["ppo"]),
+        (kl, "sb3", "ppo", ()),
+        (kl, "sbx", "ppo", ()),
+        ("PPO", "sb3", "ppo", ppo),
+        ("PPO", "sbx", "ppo", ppo),
         ("SAC (gSDE)", "sb3", "sac", ()),
-        ("SAC", "sb3", "sac", same["sac"]),
-        ("SAC", "sbx", "sac", same["sac"]),
-        ("TQC", "sbx", "tqc", same["sac"]),
-        ("CrossQ", "sbx", "crossq", same["sac"]),
+        ("SAC", "sb3", "sac", sac),
+        ("SAC", "sbx", "sac", sac),
+        ("TQC", "sbx", "tqc", sac),
+        ("CrossQ", "sbx", "crossq", sac),
     ]
     res = {}
     print("| learner | library | n_envs | env steps/s | steps measured |\n|---|---|---|---|---|", flush=True)
@@ -133,7 +135,7 @@ def main(argv=None) -> None:
         res[(name, lib)] = r["rate"]
         print(f"| {name} | {lib} | {r['n_envs']} | {r['rate']:.0f} | {r['steps']} |", flush=True)
     print()
-    for name in ("PPO (target_kl 0.03)", "PPO", "SAC"):
+    for name in (kl, "PPO", "SAC"):
         print(f"{name}: SBX / SB3 = {res[(name, 'sbx')] / res[(name, 'sb3')]:.2f}x")
     print(f"TQC (SBX) / SAC (SB3) = {res[('TQC', 'sbx')] / res[('SAC', 'sb3')]:.2f}x")
     print(f"CrossQ (SBX) / SAC (SB3) = {res[('CrossQ', 'sbx')] / res[('SAC', 'sb3')]:.2f}x")

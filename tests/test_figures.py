@@ -163,9 +163,14 @@ def test_omega_text_and_colours():
     assert omega_text((1, 1, 1)) == "+1"
     assert omega_text((1, 1, 1), (100.0,) * 3) == "+1 → −1 at 100 s"
     assert omega_text((-1, 1, 1)) == "(f, g, h) = (−1, +1, +1)"
-    names = ("zero", "pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign", "ppo_known")
-    assert len({CONTROLLER_COLORS[n] for n in names}) == len(names)
-    assert controller_color("my/run", ["my/run", "zero"]) not in {CONTROLLER_COLORS[n] for n in names}
+    from agents.labels import CONTROLLERS
+    from baselines.figures import EXTRA_COLORS
+
+    fixed = {n: c for n, c in CONTROLLER_COLORS.items() if n != "none"}  # "none": zero's alias
+    assert set(CONTROLLERS) <= set(fixed)  # every default controller has its own colour
+    assert len(set(fixed.values())) == len(fixed)
+    assert not set(EXTRA_COLORS) & set(fixed.values())
+    assert controller_color("my/run", ["my/run", "zero"]) == EXTRA_COLORS[0]
 
 
 def test_episode_figure_and_heatmap(tmp_path):
@@ -179,25 +184,18 @@ def test_episode_figure_and_heatmap(tmp_path):
     plt.close(fig)
 
 
-# log10 of minus the returns: a span of a decade, and a narrow one (-6600 to -6800)
-@pytest.mark.parametrize("decades, n_ticks", [((3.7, 4.4), 4), ((np.log10(6600), np.log10(6800)), 3)])
-def test_training_curve_has_several_y_ticks(tmp_path, decades, n_ticks):
-    from agents.train import plot_curve
+def _curve_axes(folder, returns, evaluations):
+    """The axes of plot_curve for a run with these monitor returns and evaluation means."""
+    import agents.train as train_mod
 
-    rng = np.random.default_rng(0)
-    with open(tmp_path / "monitor.csv", "w", newline="") as f:
+    with open(folder / "monitor.csv", "w", newline="") as f:
         f.write('#{"t_start": 0, "env_id": "None"}\n')
         w = csv.writer(f)
         w.writerow(["r", "l", "t"])
-        for i in range(200):
-            w.writerow([-(10 ** rng.uniform(*decades)), 3333, i])
-    np.savez(
-        tmp_path / "evaluations.npz",
-        timesteps=np.arange(1, 9) * 80_000,
-        results=-(10 ** rng.uniform(*decades, (8, 3))),
-    )
-    import agents.train as train_mod
-
+        for i, r in enumerate(returns):
+            w.writerow([r, 3333, i])
+    ev = np.asarray(evaluations, float)
+    np.savez(folder / "evaluations.npz", timesteps=(np.arange(len(ev)) + 1) * 80_000, results=ev)
     captured = {}
     orig = train_mod.save_figure
 
@@ -207,14 +205,44 @@ def test_training_curve_has_several_y_ticks(tmp_path, decades, n_ticks):
 
     train_mod.save_figure = keep
     try:
-        path = plot_curve(tmp_path)
+        _png(train_mod.plot_curve(folder))
     finally:
         train_mod.save_figure = orig
-    _png(path)
-    ax = captured["fig"].axes[0]
+    return captured["fig"].axes[0]
+
+
+def _ticks(ax):
+    """The y ticks inside the axis, their labels, and their smallest distance [pixels]."""
+    ax.figure.canvas.draw()
     lo, hi = ax.get_ylim()
     ticks = [t for t in ax.get_yticks() if lo <= t <= hi]
+    labels = [lab.get_text() for lab in ax.get_yticklabels() if lo <= lab.get_position()[1] <= hi]
+    px = np.sort(ax.transData.transform([(0.0, t) for t in ticks])[:, 1])
+    return ticks, labels, (np.diff(px).min() if len(px) > 1 else np.inf)
+
+
+# log10 of minus the returns: a span of a decade, and a narrow one (-6600 to -6800)
+@pytest.mark.parametrize("decades, n_ticks", [((3.7, 4.4), 4), ((np.log10(6600), np.log10(6800)), 3)])
+def test_training_curve_has_several_y_ticks(tmp_path, decades, n_ticks):
+    rng = np.random.default_rng(0)
+    ax = _curve_axes(tmp_path, -(10 ** rng.uniform(*decades, 200)), -(10 ** rng.uniform(*decades, (8, 3))))
+    ticks, labels, gap = _ticks(ax)
     assert len(ticks) >= n_ticks, ticks
+    assert len(set(labels)) == len(labels) and gap >= 10, (labels, gap)
+
+
+@pytest.mark.parametrize(
+    "returns",
+    [
+        np.r_[-(10 ** np.linspace(5, 3, 100)), -3.0],  # failures at -1e5 and one return near 0
+        np.linspace(-6701, -6700, 50),  # 1 apart: ticks with decimals
+    ],
+)
+def test_training_curve_ticks_do_not_crowd_or_repeat(tmp_path, returns):
+    ticks, labels, gap = _ticks(_curve_axes(tmp_path, returns, np.reshape(returns[:6], (6, 1))))
+    assert len(ticks) >= 3, ticks
+    assert len(set(labels)) == len(labels), labels
+    assert gap >= 10, (ticks, gap)
 
 
 def test_training_curve_of_a_run_without_episodes_plots_without_warnings(tmp_path):

@@ -112,3 +112,14 @@ def test_a_seed_folder_names_its_base_and_estimator_beside_it(tmp_path):
         agent.reset()
     for _ in range(3):
         assert np.array_equal(copy.predict(obs)[0], shipped.predict(obs)[0])
+
+
+@pytest.mark.parametrize(
+    "name, label", [("sac_sign", "sac_sign"), ("sac_sign_sbx", "sac_sign_sbx"), ("ppo_sign", "ppo_sign")]
+)
+def test_a_lifted_agent_is_named_by_its_base_algorithm_and_library(name, label):
+    """The name evaluate() labels a live agent with: the base's algorithm, "_sign", and the
+    learning library where it is not SB3 (the SBX base of sac_sign_sbx)."""
+    from agents.sign_adaptive import SignAdaptiveAgent
+
+    assert SignAdaptiveAgent(name).name == label
