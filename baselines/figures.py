@@ -49,10 +49,10 @@ CONTROLLER_COLORS = {
     "ppo_lstm": "#332288",
     "ppo_student": "#117733",
     "ppo_rma": "#661100",
-    "sac_sign_sbx": "#DDCC77",
+    "sac_sign_sbx": "#AA4499",
 }
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)
-EXTRA_COLORS = ("#AA4499", "#88CCEE")
+EXTRA_COLORS = ("#DDCC77", "#88CCEE")
 #: directions f, g, h inside one controller's figure
 DIR_COLORS = (OKABE_ITO["blue"], OKABE_ITO["orange"], OKABE_ITO["green"])
 
