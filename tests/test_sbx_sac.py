@@ -38,6 +38,8 @@ def test_the_sbx_config_is_sac_yml_without_gsde():
     assert sac.pop("policy_kwargs") == "dict(net_arch=[256, 256], log_std_init=-3)"
     assert sbx.pop("policy_kwargs") == "dict(net_arch=[256, 256])"
     assert sac == sbx
+    nogsde = _yaml("sac_nogsde.yml")  # the same on SB3's torch SAC
+    assert nogsde.pop("policy_kwargs") == "dict(net_arch=[256, 256])" and nogsde == sbx
 
 
 def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tmp_path):
