@@ -49,6 +49,7 @@ from agents.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
 from agents.labels import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
 from agents.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
+from riser_gym.metrics import rms_start
 from riser_gym.pool import imap_unordered, sigint_ignored
 from riser_gym.scenarios import BENCHMARK_SUITE, RANDOMIZED, RANDOMIZED_SEED0, is_randomized, suite_seeds  # noqa: F401
 
@@ -329,8 +330,8 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     atomic_write(
         out / "summary.md",
         f"# Benchmark ({seeds} seed{'s' if seeds != 1 else ''}, {secs:g} s episodes)\n\n"
-        f"RMS deflection over the riser and t >= {min(100.0, secs / 2):g} s, transverse (mean of f and g) / axial h [m]; "
-        f"failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached {min(100.0, secs / 2):g} s).\n\n"
+        f"RMS deflection over the riser and t >= {rms_start(secs):g} s, transverse (mean of f and g) / axial h [m]; "
+        f"failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached {rms_start(secs):g} s).\n\n"
         + compact
         + extra
         + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n"
@@ -365,7 +366,7 @@ def benchmark(
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
     Defaults: every controller of ``CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
-    (``quick``: 2 scenarios, 1 seed, at most 30 s). ``resume`` finishes the interrupted run in
+    (``quick``: 2 scenarios and 1 seed unless given, at most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
     ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
@@ -385,9 +386,9 @@ def benchmark(
         require_ray()  # installed? (before any file is written)
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
         raise ValueError(f"workers={workers!r}; allowed: an integer >= 1 or None (up to 2)")
-    if quick:
+    if quick:  # given scenarios and seeds are kept; the episodes are at most 30 s
         scenarios = scenarios or ["paper", "heldout_T+20%"]
-        seeds, episode_seconds = 1, min(episode_seconds or 200.0, 30.0)
+        seeds, episode_seconds = 1 if seeds is None else seeds, min(episode_seconds or 200.0, 30.0)
     given = {
         "controllers": controllers,
         "scenarios": scenarios,

@@ -21,6 +21,7 @@ import numpy as np
 
 from baselines.figures import DIRS, controller_color, fault_text, moving_min_max_mean, omega_text
 from riser_gym.files import save_figure, subplots
+from riser_gym.metrics import rms_start
 
 #: metrics drawn in bars.png, one panel each
 BAR_METRICS = (("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"))
@@ -282,13 +283,20 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
     handles.append(Patch(fc="white", ec="0.3", hatch=FAILED_HATCH, label="every episode failed (no RMS)"))
     handles.append(Patch(fc="0.55", ec="white", hatch=PARTIAL_HATCH, label="some failed: mean of the others"))
     n_ep = sorted({v[2] for v in _cells(summary, rows, scenarios, controllers, "rms_f").values()})
-    seeds = f"{n_ep[0]} seeds" if len(n_ep) == 1 else f"{n_ep[0]}-{n_ep[-1]} seeds"
+    seeds = (
+        f"{n_ep[0]} seed{'s' if n_ep[0] != 1 else ''}" if len(n_ep) == 1 else f"{n_ep[0]}-{n_ep[-1]} seeds"
+    )
     secs = f"{seconds:g} s episodes, " if seconds else ""
-    fig.suptitle(
-        "RMS deflection over the whole riser and t ≥ 100 s, per scenario and controller\n"
+    start = rms_start(seconds) if seconds else 100.0  # episode_metrics' default
+    note = (
         f"({secs}{seeds}; bar: mean over the episodes that did not fail"
         + (", dots: each episode" if rows is not None else "")
-        + "; failed = terminated beyond the 50 m safety bound)",
+        + "; failed = terminated beyond the 50 m safety bound)"
+    )
+    width = max(60, int(fig.get_figwidth() * 11))  # characters of 10 pt text across the figure
+    fig.suptitle(
+        f"RMS deflection over the whole riser and t ≥ {start:g} s, per scenario and controller\n"
+        + textwrap.fill(note, width),
         fontsize=10,
     )
     fig.legend(

@@ -43,6 +43,7 @@ import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from riser_gym.metrics import rms_start
 from riser_gym.policy import import_object, is_import_path, label_of, make_policy  # noqa: F401
 
 
@@ -101,7 +102,7 @@ def evaluate(
             ``pd``, ``ftc``, ``ftc-table1``), a shipped agent (``ppo_sign``, ...) or a run folder path.
         scenarios: names of the benchmark's suite (:data:`agents.benchmark.SCENARIO_SUITE`).
         seeds: a number n (seeds 0..n-1, as ``riser-gym benchmark --seeds n``) or a list of seeds.
-        episode_seconds: episode length [s]; the RMS metrics count t >= min(100, length / 2).
+        episode_seconds: episode length [s]; the RMS metrics count t >= ``riser_gym.metrics.rms_start``.
         compare: controller names run beside it (shipped ones: zero, pd, ftc, ppo, sac, ppo_sign, ...).
         workers: processes. A live object or factory runs in this process (it need not pickle),
             so with one of those everything runs here; a name may use up to 2 processes.
@@ -164,7 +165,7 @@ def evaluate(
     summary = bm.summarize(episodes)
     shown = {c: bm.label(c, labels) for c in names}
     md = (
-        f"RMS deflection over the riser and t >= {min(100.0, float(episode_seconds) / 2):g} s, transverse "
+        f"RMS deflection over the riser and t >= {rms_start(episode_seconds):g} s, transverse "
         f"(mean of f and g) / axial h [m], {len(seed_list)} seed(s), {float(episode_seconds):g} s episodes:\n\n"
         + bm.compact_markdown(episodes, scenarios, names, labels=labels)
         + "\nPer scenario: mean ± 95 % t-interval over the seeds.\n"

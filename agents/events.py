@@ -32,6 +32,8 @@ import math
 
 import numpy as np
 
+from riser_gym.metrics import rms_start
+
 #: seconds before the event whose RMS is the pre-event level
 PRE_WINDOW = 40.0  # covers a beat of the uncontrolled response (~35-40 s) and two intermittent cycles
 #: the recovery band: this factor times the pre-event RMS
@@ -78,7 +80,7 @@ def scenario_onsets(scenario: str, episode_seconds: float = 200.0) -> list[float
 
     kw = {k: v for k, v in SCENARIO_SUITE[scenario].items() if k not in ("randomize",)}
     act = build_config(**kw, episode_seconds=episode_seconds).actuators
-    return event_onsets(act, episode_seconds, min(100.0, episode_seconds / 2))
+    return event_onsets(act, episode_seconds, rms_start(episode_seconds))
 
 
 def top_transverse(traj) -> np.ndarray:
@@ -152,7 +154,7 @@ def episode_event_metrics(traj, env, scenario_kwargs: dict, episode_seconds: flo
 
         kw = {k: v for k, v in scenario_kwargs.items() if k not in ("include_action", "randomize")}
         act = build_config(**kw).actuators
-    return event_metrics(traj, event_onsets(act, episode_seconds, min(100.0, episode_seconds / 2)))
+    return event_metrics(traj, event_onsets(act, episode_seconds, rms_start(episode_seconds)))
 
 
 # ---- summary.md ---------------------------------------------------------------------------------

@@ -43,7 +43,7 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from riser_gym.metrics import episode_metrics, rollout
+    from riser_gym.metrics import episode_metrics, rms_start, rollout
     from riser_gym.policy import import_object, is_import_path, make_policy
     from riser_gym.scenarios import split_scenario
 
@@ -69,7 +69,7 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
             policy.plant = nominal_plant()
     t0 = time.perf_counter()
     traj = rollout(policy, env, seed=job.seed, record_every=job.record_every)
-    m = episode_metrics(traj, t0=min(100.0, job.episode_seconds / 2))
+    m = episode_metrics(traj, t0=rms_start(job.episode_seconds))
     m.update(
         controller=job.controller,
         scenario=job.scenario,

@@ -71,7 +71,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
         raise ValueError(
             f"agent {os.fspath(name_or_path)!r} is a sign-adaptive agent on {base!r} (a policy "
             f"plus a sign estimator), not one SB3 model; allowed: a PPO/SAC agent, e.g. "
-            f"load_sb3({base!r}), or load_agent({os.fspath(name_or_path)!r}) for the agent"
+            f"load_sb3({base!r}), or agents.load({os.fspath(name_or_path)!r}) for the agent"
         )
     if ser.is_legacy(folder):
         raise ser.legacy_error(folder)

@@ -67,7 +67,7 @@ def markdown(summary: dict, scenarios, controllers, labels: dict | None = None) 
         ("peak_top_after_t0", "peak top [m]"),
         ("settling_time", "settling [s]"),
         ("control_energy", "ctrl energy [N² s]"),
-        ("peak_u_over_uM", "peak |u|/u_M"),
+        ("peak_u_over_uM", "peak \\|u\\|/u_M"),  # "|" escaped: a table cell
         ("saturation_fraction", "sat. frac."),
         ("quantizer_events_per_s", "quant. ev/s"),
         ("return", "return"),

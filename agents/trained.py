@@ -51,19 +51,30 @@ def _baselines() -> set[str]:
 
 def model_dir(name_or_path: str | Path) -> Path:
     """The folder of a shipped agent's name, or of a run folder given as a path."""
+    import difflib
+
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise TypeError(
+            f"agent {name_or_path!r} is a {type(name_or_path).__name__}; allowed: a shipped agent's "
+            f"name ({', '.join(SHIPPED)}) or a run folder's path"
+        )
     s = os.fspath(name_or_path)
     if s in SHIPPED:
         return MODELS_DIR / s
     if is_path(s):
         p = Path(s).expanduser()
         if not p.is_dir():
-            raise ValueError(f"agent {s!r}: no such run folder")
+            raise ValueError(f"agent {s!r}: no such run folder (relative to {Path.cwd()})")
         return p
-    hint = (
-        f"to load the run folder {s!r} here, pass it as a path: ./{s}"
-        if Path(s).is_dir()
-        else "to load a run folder, pass its path (e.g. ./runs/ppo)"
-    )
+    if s and (MODELS_DIR / s).is_dir():  # a seed or base folder of a shipped agent
+        hint = f"the folder {s!r} of agents/models loads by its path: {str(MODELS_DIR / s)!r}"
+    elif s and Path(s).is_dir():
+        hint = f"to load the run folder {s!r} here, pass it as a path: ./{s}"
+    else:
+        close = difflib.get_close_matches(s.lower(), SHIPPED, n=1)
+        hint = (
+            f"did you mean {close[0]!r}? " if close else ""
+        ) + "to load a run folder, pass its path (e.g. ./runs/ppo)"
     raise ValueError(f"agent {s!r} is not a shipped model (allowed: {list(SHIPPED)}); {hint}")
 
 

@@ -84,9 +84,12 @@ def cmd_simulate(a):
     import numpy as np
 
     import riser_gym  # noqa: F401
-    from riser_gym.metrics import episode_metrics, rollout
+    from riser_gym.metrics import episode_metrics, rms_start, rollout
 
     overrides = _kv(a.set)
+    for key, option in (("scenario", "--scenario"), ("episode_seconds", "--seconds")):
+        if key in overrides:
+            raise ValueError(f"--set {key}={overrides[key]!r}: {key} has its own option; allowed: {option}")
     figure = _figure_path(a.out)
     if a.video:
         from riser_gym.render import require_video
@@ -102,7 +105,7 @@ def cmd_simulate(a):
 
     policy, env = _simulate_policy(a, overrides)
     traj = rollout(policy, env, seed=a.seed)
-    m = episode_metrics(traj, t0=min(100.0, a.seconds / 2))
+    m = episode_metrics(traj, t0=rms_start(a.seconds))
     peak = np.abs(traj.x[:, :, :]).max(axis=(0, 2))
     print(
         f"scenario {a.scenario}, controller {a.controller}, seed {a.seed}, "
@@ -111,7 +114,7 @@ def cmd_simulate(a):
     )
     print(f"  peak deflection   f {peak[0]:.3f} m   g {peak[1]:.3f} m   h {peak[2]:.3f} m")
     print(
-        f"  RMS over riser, t >= {min(100.0, a.seconds / 2):g} s: f {m['rms_f']:.3f} m   "
+        f"  RMS over riser, t >= {rms_start(a.seconds):g} s: f {m['rms_f']:.3f} m   "
         f"g {m['rms_g']:.3f} m   h {m['rms_h']:.3f} m"
     )
     print(
@@ -145,8 +148,8 @@ def cmd_figures(a):
 
 
 def cmd_benchmark(a):
-    ctrls = a.controllers.split(",") if a.controllers else None
-    scen = a.scenarios.split(",") if a.scenarios else None
+    ctrls = [c.strip() for c in a.controllers.split(",")] if a.controllers else None
+    scen = [c.strip() for c in a.scenarios.split(",")] if a.scenarios else None
     try:
         from agents.benchmark import benchmark
 
@@ -469,7 +472,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --backend ray: the Ray cluster to run on (auto, HOST:6379 or ray://HOST:10001; "
         "default: an embedded local Ray)",
     )
-    b.add_argument("--quick", action="store_true", help="2 scenarios, 1 seed, 30 s episodes (a smoke run)")
+    b.add_argument(
+        "--quick",
+        action="store_true",
+        help="2 scenarios and 1 seed unless given, episodes of at most 30 s (a smoke run)",
+    )
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     g = b.add_mutually_exclusive_group()
     g.add_argument(

@@ -132,6 +132,11 @@ def settling_time(traj: Trajectory, band: float = 0.2) -> float:
     return float(traj.t[last]) if last + 1 < len(traj.t) else float("nan")
 
 
+def rms_start(episode_seconds: float) -> float:
+    """Start [s] of the benchmark's RMS window: 100 s, or half of a shorter episode."""
+    return min(100.0, float(episode_seconds) / 2)
+
+
 def episode_metrics(traj: Trajectory, t0: float = 100.0) -> dict:
     """The benchmark's metrics of one episode."""
     dt = traj.control_period

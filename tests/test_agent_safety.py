@@ -115,6 +115,22 @@ def test_bare_unknown_name_asks_for_a_path(tmp_path, monkeypatch):
     assert "./missing" not in str(e.value)
 
 
+def test_a_mistaken_agent_name_gets_the_fix_in_its_message(tmp_path, monkeypatch):
+    from agents.policies import MODELS_DIR, load_agent
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ValueError) as e:  # a seed folder by its bare name
+        load_agent("sac_sign_sbx_seed1")
+    assert repr(str(MODELS_DIR / "sac_sign_sbx_seed1")) in str(e.value)
+    with pytest.raises(ValueError, match="did you mean 'sac_sign_sbx'"):
+        load_agent("SAC_SIGN_SBX")
+    with pytest.raises(ValueError, match=f"relative to {tmp_path}"):
+        load_agent("./missing")
+    for bad in (None, 3):
+        with pytest.raises(TypeError, match=f"agent {bad!r} is a {type(bad).__name__}; allowed: a shipped"):
+            load_agent(bad)
+
+
 def test_legacy_folder_by_path_needs_the_opt_in_and_runs_nothing(tmp_path):
     from agents.policies import load_agent
     from agents.serialization import LegacyRunError

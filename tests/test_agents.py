@@ -1,6 +1,7 @@
 """SB3 adapter, training smoke runs, shipped models and the benchmark's quick mode."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -134,6 +135,12 @@ def test_benchmark_quick_writes_its_files(tmp_path):
     assert "paper|ftc" in summary and summary["paper|zero"]["n"] == 1
     md = (tmp_path / "summary.md").read_text()
     assert "AdaptiveFTC" in md and "PPO" in md and "heldout_T+20%" in md
+    # every markdown table renders: each row has its header's cells (unescaped "|" separate them)
+    tables = re.findall(r"(?m)(?:^\|.*\n)+", md)
+    assert len(tables) >= 3
+    for table in tables:
+        widths = {len(re.split(r"(?<!\\)\|", row)) for row in table.splitlines()}
+        assert len(widths) == 1, table[:300]
     res = json.loads((tmp_path / "results.json").read_text())
     assert len(res["episodes"]) == 2 * 6 and "paper|ppo_sign" in summary
 

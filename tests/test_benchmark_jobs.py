@@ -322,3 +322,12 @@ def test_the_interrupt_message_names_no_file_when_no_episode_had_finished(tmp_pa
     msg = str(BenchmarkInterrupted(0, 8, tmp_path))
     assert "kept 0 of 8 episodes (none had finished)" in msg and "episodes.csv" not in msg
     assert f"kept 3 of 8 episodes in {tmp_path / 'episodes.csv'}" in str(BenchmarkInterrupted(3, 8, tmp_path))
+
+
+def test_quick_keeps_the_seeds_given_and_refuses_zero(tmp_path):
+    out = tmp_path / "q"
+    r = run(out, "--controllers", "zero", "--scenarios", "paper", "--quick", "--seeds", "2", "--seconds", "2")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "run.json").read_text())["seeds"] == 2
+    r = run(tmp_path / "z", "--controllers", "zero", "--quick", "--seeds", "0")
+    assert r.returncode == 2 and "seeds=0" in r.stderr and not (tmp_path / "z" / "episodes.csv").exists()

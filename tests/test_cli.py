@@ -49,6 +49,9 @@ def test_simulate_output_paths_checked_before_the_episode(tmp_path):
         assert _one_line_error(r) and match in r.stderr and "RMS" not in r.stdout
     r = run("simulate", "--seconds", "1", "--out", "", "--set", "T")
     assert _one_line_error(r) and "key=value" in r.stderr
+    for key, option in (("scenario=sign_flip", "--scenario"), ("episode_seconds=10", "--seconds")):
+        r = run("simulate", "--controller", "zero", "--seconds", "1", "--out", "", "--set", key)
+        assert _one_line_error(r) and f"allowed: {option}" in r.stderr, r.stderr
 
 
 def test_a_misspelt_long_option_is_refused_not_read_as_another(tmp_path):
