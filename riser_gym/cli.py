@@ -335,6 +335,12 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
         return text
 
 
+def _modifier_help() -> str:
+    from riser_gym.scenarios import MODIFIERS, RANDOM_MODIFIER
+
+    return ", ".join(f"~{m}" for m in [*MODIFIERS, RANDOM_MODIFIER])
+
+
 def _scenario_names() -> list[str]:
     from riser_gym.scenarios import SCENARIOS
 
@@ -396,7 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         type=_scenario,
         metavar="NAME",
-        help=f"one of {', '.join(scen)}, optionally with plant modifiers (~exact, ~morison, ~realistic)",
+        help=f"one of {', '.join(scen)}, optionally with plant modifiers ({_modifier_help()})",
     )
     s.add_argument("--controller", default="ftc", help=CONTROLLER_HELP)
     s.add_argument("--seed", type=int, default=0, help="reset seed (draws omega's sign in 'paper')")
