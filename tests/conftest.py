@@ -18,3 +18,12 @@ try:  # no wall-clock deadline per example: the first one includes numba's compi
     settings.load_profile("riser")
 except ImportError:
     pass
+
+
+# Modules whose tests import JAX in this process (SBX). JAX starts threads, and a process pool
+# forked after that may deadlock (JAX warns so, e.g. in test_tune.py's pools): they run last.
+JAX_MODULES = ("test_sbx_sac.py",)
+
+
+def pytest_collection_modifyitems(items):
+    items.sort(key=lambda item: item.path.name in JAX_MODULES)  # stable: the order is kept otherwise
