@@ -21,7 +21,7 @@ import numpy as np
 
 from baselines.figures import DIRS, controller_color, fault_text, moving_min_max_mean, omega_text
 from riser_gym.files import save_figure, subplots
-from riser_gym.metrics import rms_start
+from riser_gym.metrics import RMS_START, rms_start
 
 #: metrics drawn in bars.png, one panel each
 BAR_METRICS = (("rms_f", "RMS f [m]"), ("rms_g", "RMS g [m]"), ("rms_h", "RMS h [m]"))
@@ -287,7 +287,7 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
         f"{n_ep[0]} seed{'s' if n_ep[0] != 1 else ''}" if len(n_ep) == 1 else f"{n_ep[0]}-{n_ep[-1]} seeds"
     )
     secs = f"{seconds:g} s episodes, " if seconds else ""
-    start = rms_start(seconds) if seconds else 100.0  # episode_metrics' default
+    start = rms_start(seconds) if seconds else RMS_START
     note = (
         f"({secs}{seeds}; bar: mean over the episodes that did not fail"
         + (", dots: each episode" if rows is not None else "")

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.trained import TrainedAgent, is_path, model_dir
+from agents.trained import TrainedAgent, agent_name, is_path, model_dir
 from riser_gym import observation
 from riser_gym.policy import BatchedPolicy
 
@@ -125,8 +125,7 @@ class SignAdaptiveAgent(BatchedPolicy):
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)
-        lib = self.base.library
-        self.name = f"{self.base.config['algo']}_sign" + ("" if lib == "sb3" else f"_{lib}")  # sac_sign_sbx
+        self.name = agent_name(self.base.config, "_sign")  # sac_sign, sac_sign_sbx
         self.sign_override = None
         self.privileged = bool(self.base.config.get("privileged", False))
         self.mirror = bool(self.config.get("mirror_fg", False)) and not self.privileged

@@ -1099,7 +1099,7 @@ def plot_curve(run: str | Path) -> Path | None:
         steps = MaxNLocator(5).tick_values(ylo, yhi)
         inside = [float(t) for t in steps if ylo <= t <= yhi]
         step = float(steps[1] - steps[0])
-        decimals = next(d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * step)
+        decimals = next((d for d in range(12) if abs(round(step, d) - step) <= 1e-9 * step), 12)
     ax.yaxis.set_major_locator(FixedLocator(sorted(inside)))
     ax.set_ylim(ylo, yhi)
     ax.yaxis.set_minor_locator(NullLocator())

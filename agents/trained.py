@@ -37,6 +37,13 @@ SHIPPED = (
 )
 
 
+def agent_name(config: dict, kind: str = "") -> str:
+    """An agent's name from its run's ``config.json``: the algorithm, ``kind`` (``"_sign"``) and the
+    learning library where it is not SB3 (``sac_sign_sbx``)."""
+    library = sbx_sac.library_of(config.get("hyperparams") or {})
+    return f"{config['algo']}{kind}" + ("" if library == "sb3" else f"_{library}")
+
+
 def is_path(name_or_path: str | Path) -> bool:
     """Whether ``name_or_path`` is written as a path (a separator, or a leading '.' or '~')."""
     s = os.fspath(name_or_path)
@@ -119,8 +126,7 @@ class TrainedAgent(BatchedPolicy):
         # which only the critic reads, are zeros here (agents.asymmetric)
         self.obs_dim = plain_size(self.frame_dim) if is_asymmetric(self.config) else self.frame_dim
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
-        self.library = sbx_sac.library_of(self.config.get("hyperparams") or {})  # "sb3" or "sbx"
-        self.name = self.config["algo"] + ("" if self.library == "sb3" else f"_{self.library}")
+        self.name = agent_name(self.config)  # "sac_sbx" for an SBX run
         self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
         self.reset()
 

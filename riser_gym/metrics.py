@@ -132,12 +132,16 @@ def settling_time(traj: Trajectory, band: float = 0.2) -> float:
     return float(traj.t[last]) if last + 1 < len(traj.t) else float("nan")
 
 
+#: start [s] of the benchmark's RMS window in an episode of at least twice its length
+RMS_START = 100.0
+
+
 def rms_start(episode_seconds: float) -> float:
-    """Start [s] of the benchmark's RMS window: 100 s, or half of a shorter episode."""
-    return min(100.0, float(episode_seconds) / 2)
+    """Start [s] of the benchmark's RMS window: :data:`RMS_START`, or half of a shorter episode."""
+    return min(RMS_START, float(episode_seconds) / 2)
 
 
-def episode_metrics(traj: Trajectory, t0: float = 100.0) -> dict:
+def episode_metrics(traj: Trajectory, t0: float = RMS_START) -> dict:
     """The benchmark's metrics of one episode."""
     dt = traj.control_period
     rms = riser_rms(traj, t0)
