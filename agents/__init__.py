@@ -43,16 +43,16 @@ __all__ = ["load", "load_sb3"]
 def load(name_or_path, trust_pickle: bool = False):
     """A trained agent with ``predict``/``reset`` (as the baselines) and ``make_env(**overrides)``.
 
-    ``name_or_path``: a shipped name (:data:`agents.policies.SHIPPED`; always the shipped model) or a run folder
-    written as a path (``./my_run``, ``runs/ppo``). Returns an :class:`agents.policies.TrainedAgent`
-    or, for a sign-adaptive lift, an :class:`agents.sign_adaptive.SignAdaptiveAgent`. Its
+    ``name_or_path``: a shipped name (:data:`agents.policy.loading.SHIPPED`; always the shipped model) or a run folder
+    written as a path (``./my_run``, ``runs/ppo``). Returns an :class:`agents.policy.loading.TrainedAgent`
+    or, for a sign-adaptive lift, an :class:`agents.policy.sign_lift.SignAdaptiveAgent`. Its
     ``predict`` takes the raw observation of the env (one, shape (15,), or a batch (n, 15)) and
     does the frame stacking and the frozen normalisation of training itself;
     ``make_env(**overrides)`` is ``gym.make("RiserVessel-v0", **{**policy.env_kwargs, **overrides})``,
     the plain env it was trained on (no wrappers needed). ``trust_pickle=True`` also loads a legacy
     pickle folder (``model.zip``): unpickling can run code from it.
     """
-    from agents.policies import load_agent
+    from agents.policy.loading import load_agent
 
     return load_agent(name_or_path, trust_pickle=trust_pickle)
 
@@ -61,7 +61,7 @@ def load_sb3(name_or_path, n_envs: int = 1, seed: int = 0, **env_overrides):
     """``(model, venv)``: a real ``stable_baselines3`` ``PPO``/``SAC`` with the agent's weights and
     the SB3 ``VecEnv`` of its training (``n_envs`` envs, frame stack and frozen normalisation;
     ``env_overrides`` update the training env kwargs, e.g. ``episode_seconds=30``).
-    ``model.predict(obs)`` takes ``venv``'s observations. See :func:`agents.policies.load_sb3`."""
-    from agents.policies import load_sb3 as _load_sb3
+    ``model.predict(obs)`` takes ``venv``'s observations. See :func:`agents.policy.loading.load_sb3`."""
+    from agents.policy.loading import load_sb3 as _load_sb3
 
     return _load_sb3(name_or_path, n_envs=n_envs, seed=seed, **env_overrides)

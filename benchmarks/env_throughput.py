@@ -96,7 +96,7 @@ def batched(n, seconds, parallel=False, **kw):
 def sb3(n, seconds, **kw):
     import numpy as np
 
-    from agents.vec_adapter import RiserSB3VecEnv
+    from agents.policy.vec_env import RiserSB3VecEnv
 
     venv = RiserSB3VecEnv(n, **kw)
     venv.reset()

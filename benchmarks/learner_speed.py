@@ -20,7 +20,7 @@ import os
 
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_k] = "1"
-from agents.sbx_sac import EIGEN_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
+from agents.training.sbx import EIGEN_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
 
 os.environ["XLA_FLAGS"] = EIGEN_ONE_THREAD
 os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, whatever threads a library starts
@@ -35,13 +35,9 @@ SAME_UPDATE = {"ppo": ("target_kl",), "sac": ("use_sde", "sde_sample_freq")}
 def build(lib: str, algo: str, drop: tuple[str, ...] = ()):
     """(model, n_envs): the learner ``algo`` of ``lib`` ("sb3" or "sbx") on the training stack,
     without the hyperparameters ``drop``."""
-    from agents.train import (
-        load_env_kwargs,
-        load_hyperparams,
-        load_training_options,
-        make_vec_env,
-        split_hyperparams,
-    )
+    from agents.policy.config import split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.training.config import load_env_kwargs, load_hyperparams, load_training_options
 
     base = "ppo" if algo == "ppo" else "sac"
     hp, n_envs, _, norm, frame_stack = split_hyperparams(load_hyperparams(base))
@@ -113,7 +109,7 @@ def main(argv=None) -> None:
         f"{a.warmup:g} s warm-up, then {a.seconds:g} s measured per learner",
         flush=True,
     )
-    from agents.train import load_hyperparams
+    from agents.training.config import load_hyperparams
 
     kl = f"PPO (target_kl {load_hyperparams('ppo')['target_kl']})"
     ppo, sac = SAME_UPDATE["ppo"], SAME_UPDATE["sac"]  # SBX's SAC always without gSDE: it has none

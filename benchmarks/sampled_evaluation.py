@@ -3,7 +3,7 @@
 For each run: the mean return of its deterministic policy (the action of its periodic
 evaluations) and of its sampled policy (the Gaussian of training; torch seeded 0 .. samples-1,
 one mean return per seed), with ZeroControl and AdaptiveFTC on the same episodes (the fixed
-evaluation episodes of ``riser-gym train``, ``agents.multiseed.evaluation_episodes``). One torch
+evaluation episodes of ``riser-gym train``, ``agents.studies.multiseed.evaluation_episodes``). One torch
 thread.
 
     python benchmarks/sampled_evaluation.py RUN [RUN ...] [--samples 3]
@@ -35,9 +35,9 @@ class Sampled:
 
 def main(argv=None) -> None:
     import agents
-    from agents import serialization as ser
-    from agents.multiseed import episodes_return, evaluation_episodes
-    from agents.trained import limit_torch_threads
+    from agents.policy import serialization as ser
+    from agents.policy.agent import limit_torch_threads
+    from agents.studies.multiseed import episodes_return, evaluation_episodes
 
     ap = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False

@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import riser_gym
-from riser_gym.params import InvalidArgument
+from riser_gym.errors import InvalidArgument
 from riser_gym.scenarios import SCENARIOS, accepted_keywords
 from riser_gym.testing import BAD_ACTIONS, HOSTILE_VALUES
 

@@ -8,14 +8,14 @@
     env = gym.make("RiserVessel-v0", scenario="paper")
     venv = gym.make_vec("RiserVessel-v0", num_envs=256)
 
-``riser_gym.evaluate(policy, scenarios=..., seeds=..., compare=("zero", "ftc"))`` runs your own
-controller on the benchmark's scenarios beside the shipped ones (:mod:`agents.evaluation`).
+The env imports neither ``baselines`` nor ``agents``: your own controller is run on the benchmark's
+scenarios beside the shipped ones by ``agents.evaluate`` (``pip install "riser-gym[rl]"``).
 """
 
+from riser_gym.errors import InvalidArgument, MissingExtra
 from riser_gym.params import (
     ActuatorParams,
     FaultSchedule,
-    InvalidArgument,
     LoadParams,
     NumericsParams,
     RiserParams,
@@ -33,6 +33,7 @@ __all__ = [
     "ActuatorParams",
     "FaultSchedule",
     "InvalidArgument",
+    "MissingExtra",
     "LoadParams",
     "NumericsParams",
     "RiserParams",
@@ -40,18 +41,17 @@ __all__ = [
     "Simulator",
     "TaskSettings",
     "build_config",
-    "evaluate",
     "register_envs",
 ]
 
 register_envs()
 
 
-def __getattr__(name):
-    # riser_gym.evaluate (agents.evaluation.evaluate), imported on first use: the benchmark and
-    # the agents behind it stay out of `import riser_gym`
-    if name == "evaluate":
-        from agents.evaluation import evaluate
 
-        return evaluate
+def __getattr__(name):
+    if name == "evaluate":  # moved up, out of the env: riser_gym imports no agents
+        raise AttributeError(
+            "riser_gym.evaluate moved to agents.evaluate (the benchmark harness is above the env): "
+            "import agents; agents.evaluate(policy, ...)"
+        )
     raise AttributeError(f"module 'riser_gym' has no attribute {name!r}")

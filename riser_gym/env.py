@@ -10,9 +10,10 @@ from gymnasium import spaces
 
 from riser_gym import layout as Y
 from riser_gym._jit import ensure_cache
+from riser_gym.errors import InvalidArgument
 from riser_gym.info import single_builder
 from riser_gym.initial import initial_state
-from riser_gym.params import InvalidArgument, choice
+from riser_gym.params import choice
 from riser_gym.physics.forces import stability_frequency, substeps_for
 from riser_gym.scenarios import EnvConfig, build_config, sample_episode
 from riser_gym.simulator import Simulator

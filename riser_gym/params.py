@@ -16,8 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from riser_gym.errors import InvalidArgument
+
 __all__ = [
-    "InvalidArgument",
     "Record",
     "RiserParams",
     "LoadParams",
@@ -28,18 +29,6 @@ __all__ = [
     "record_fields",
     "numeric_fields",
 ]
-
-
-class InvalidArgument(ValueError, TypeError):
-    """A rejected input: the message names the parameter, the value and what is allowed.
-
-    Both a ``ValueError`` and a ``TypeError`` (wrong values and wrong types alike), as numpy's
-    ``AxisError`` is both a ValueError and an IndexError.
-    """
-
-
-class MissingExtra(ImportError):
-    """An optional dependency is not installed; the message says which extra installs it."""
 
 
 def _interval(lo, hi, lo_open, hi_open) -> str:

@@ -173,7 +173,7 @@ def import_object(path: str):
 def _import(mod_name: str):
     """``importlib.import_module``; a module not found on ``sys.path`` is looked up in the
     working folder too (appended last, as ``python -m`` would find it), so the console script
-    and ``python -m riser_gym.cli`` resolve the same paths."""
+    and ``python -m agents.cli`` resolve the same paths."""
     import sys
 
     try:

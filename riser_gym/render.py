@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from riser_gym.params import MissingExtra
+from riser_gym.errors import MissingExtra
 
 __all__ = ["RiserRenderer", "write_video", "record_episode", "headless_reason"]
 

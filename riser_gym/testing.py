@@ -14,7 +14,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
-from riser_gym.params import InvalidArgument
+from riser_gym.errors import InvalidArgument
 
 #: hostile keyword values: extremes, bool, str, complex, arrays, huge ints, NaN/inf
 HOSTILE_VALUES = [

@@ -17,10 +17,11 @@ from riser_gym.env import (
     reset_slot,
     start_episode,
 )
+from riser_gym.errors import InvalidArgument
 from riser_gym.info import info_arrays
 from riser_gym.initial import initial_state
 from riser_gym.layout import OK
-from riser_gym.params import InvalidArgument, choice, flag, integer
+from riser_gym.params import choice, flag, integer
 from riser_gym.scenarios import build_config
 from riser_gym.simulator import Simulator
 

@@ -48,7 +48,7 @@ def test_planted_folder_is_effective_when_trusted(tmp_path):
     """The planted files really run code when unpickled (so the tests below can fail)."""
     marker = tmp_path / "MARKER"
     _plant(tmp_path / "ppo", marker)
-    from agents.policies import load_agent
+    from agents.policy.loading import load_agent
 
     with pytest.raises(Exception):  # noqa: B017  (the fake model is not loadable after it ran)
         load_agent(tmp_path / "ppo", trust_pickle=True)
@@ -56,7 +56,7 @@ def test_planted_folder_is_effective_when_trusted(tmp_path):
 
 
 def test_shipped_name_is_the_shipped_model_whatever_the_cwd_holds(tmp_path, monkeypatch):
-    from agents.policies import MODELS_DIR, is_agent, load_agent
+    from agents.policy.loading import MODELS_DIR, is_agent, load_agent
 
     marker = tmp_path / "MARKER"
     for name in ("ppo", "ppo_known", "zero", "ppo_known_seed0"):
@@ -78,7 +78,7 @@ def riser_gym_command() -> list[str]:
     script = Path(sys.executable).parent / "riser-gym"
     if script.exists():
         return [str(script)]
-    return [sys.executable, "-c", "import sys; from riser_gym.cli import main; sys.exit(main())"]
+    return [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main())"]
 
 
 def test_cli_simulate_uses_the_shipped_model_in_a_planted_cwd(tmp_path):
@@ -101,7 +101,7 @@ def test_cli_simulate_uses_the_shipped_model_in_a_planted_cwd(tmp_path):
 
 
 def test_bare_unknown_name_asks_for_a_path(tmp_path, monkeypatch):
-    from agents.policies import is_agent, load_agent
+    from agents.policy.loading import is_agent, load_agent
 
     (tmp_path / "myrun").mkdir()
     monkeypatch.chdir(tmp_path)
@@ -116,7 +116,7 @@ def test_bare_unknown_name_asks_for_a_path(tmp_path, monkeypatch):
 
 
 def test_a_mistaken_agent_name_gets_the_fix_in_its_message(tmp_path, monkeypatch):
-    from agents.policies import MODELS_DIR, load_agent
+    from agents.policy.loading import MODELS_DIR, load_agent
 
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ValueError) as e:  # a seed folder by its bare name
@@ -132,8 +132,8 @@ def test_a_mistaken_agent_name_gets_the_fix_in_its_message(tmp_path, monkeypatch
 
 
 def test_legacy_folder_by_path_needs_the_opt_in_and_runs_nothing(tmp_path):
-    from agents.policies import load_agent
-    from agents.serialization import LegacyRunError
+    from agents.policy.loading import load_agent
+    from agents.policy.serialization import LegacyRunError
 
     marker = tmp_path / "MARKER"
     run = _plant(tmp_path / "legacy", marker)
@@ -149,7 +149,7 @@ def _tiny_legacy_run(folder: Path) -> Path:
     """A legacy run folder written by SB3's own save (model.zip, vecnormalize.pkl)."""
     from stable_baselines3 import PPO
 
-    from agents.train import make_vec_env
+    from agents.policy.stack import make_vec_env
 
     folder.mkdir()
     venv = make_vec_env(2, EK, 2, {"norm_obs": True, "norm_reward": True, "gamma": 0.99}, 0)
@@ -174,9 +174,9 @@ def _tiny_legacy_run(folder: Path) -> Path:
 
 
 def test_legacy_run_loads_with_trust_pickle_and_converts_bitwise(tmp_path, capsys):
-    from agents.policies import load_agent
-    from agents.serialization import is_legacy
-    from riser_gym.cli import main
+    from agents.cli import main
+    from agents.policy.loading import load_agent
+    from agents.policy.serialization import is_legacy
 
     run = _tiny_legacy_run(tmp_path / "legacy")
     legacy = load_agent(run, trust_pickle=True)
@@ -197,7 +197,7 @@ def test_legacy_run_loads_with_trust_pickle_and_converts_bitwise(tmp_path, capsy
 
 
 def test_shipped_folders_hold_no_pickles():
-    from agents.policies import MODELS_DIR, SHIPPED
+    from agents.policy.loading import MODELS_DIR, SHIPPED
 
     for name in SHIPPED:
         files = {p.name for p in (MODELS_DIR / name).iterdir()}
@@ -207,7 +207,7 @@ def test_shipped_folders_hold_no_pickles():
 
 
 def test_config_json_policy_classes_are_allowlisted(tmp_path):
-    from agents.policies import MODELS_DIR, load_agent
+    from agents.policy.loading import MODELS_DIR, load_agent
 
     run = tmp_path / "run"
     run.mkdir()
@@ -254,7 +254,8 @@ def _yaml(tmp_path, policy_kwargs: str) -> Path:
     ],
 )
 def test_policy_kwargs_that_are_not_data_are_refused(text, tmp_path, monkeypatch):
-    from agents.train import load_hyperparams, split_hyperparams
+    from agents.policy.config import split_hyperparams
+    from agents.training.config import load_hyperparams
 
     monkeypatch.chdir(tmp_path)
     with pytest.raises(ValueError, match="policy_kwargs"):
@@ -263,20 +264,21 @@ def test_policy_kwargs_that_are_not_data_are_refused(text, tmp_path, monkeypatch
 
 
 def test_policy_kwargs_refusal_names_what_is_allowed():
-    from agents.train import _parse_policy_kwargs
+    from agents.policy.config import parse_policy_kwargs
 
     with pytest.raises(ValueError, match=r"policy_kwargs=.*allowed: literals.*nn\.ReLU"):
-        _parse_policy_kwargs("__import__('os')")
+        parse_policy_kwargs("__import__('os')")
 
 
 def test_allowed_policy_kwargs_parse_as_before(tmp_path):
     import torch.nn as nn
 
-    from agents.train import CONFIG_DIR, _parse_policy_kwargs, load_hyperparams, split_hyperparams
+    from agents.policy.config import parse_policy_kwargs, split_hyperparams
+    from agents.training.config import CONFIG_DIR, load_hyperparams
 
     for algo in ("ppo", "sac"):
         raw = load_hyperparams(algo)["policy_kwargs"]
-        assert _parse_policy_kwargs(raw) == _old_parse(raw)
+        assert parse_policy_kwargs(raw) == _old_parse(raw)
         assert split_hyperparams(load_hyperparams(algo, CONFIG_DIR / f"{algo}.yml"))[0][
             "policy_kwargs"
         ] == _old_parse(raw)
@@ -287,7 +289,7 @@ def test_allowed_policy_kwargs_parse_as_before(tmp_path):
         "dict(activation_fn=nn.GELU)",
         "dict(activation_fn=nn.SiLU, net_arch=[])",
     ):
-        assert _parse_policy_kwargs(text) == _old_parse(text)
-    assert _parse_policy_kwargs("dict(activation_fn=th.nn.ReLU)") == {"activation_fn": nn.ReLU}
-    assert _parse_policy_kwargs("dict(activation_fn=torch.nn.Tanh)") == {"activation_fn": nn.Tanh}
-    assert _parse_policy_kwargs({"net_arch": [4]}) == {"net_arch": [4]} and _parse_policy_kwargs(None) == {}
+        assert parse_policy_kwargs(text) == _old_parse(text)
+    assert parse_policy_kwargs("dict(activation_fn=th.nn.ReLU)") == {"activation_fn": nn.ReLU}
+    assert parse_policy_kwargs("dict(activation_fn=torch.nn.Tanh)") == {"activation_fn": nn.Tanh}
+    assert parse_policy_kwargs({"net_arch": [4]}) == {"net_arch": [4]} and parse_policy_kwargs(None) == {}

@@ -8,8 +8,8 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.trained import SHIPPED  # noqa: E402
-from agents.vec_adapter import RiserSB3VecEnv  # noqa: E402
+from agents.policy.agent import SHIPPED  # noqa: E402
+from agents.policy.vec_env import RiserSB3VecEnv  # noqa: E402
 
 
 def test_sb3_adapter_terminal_observation_and_time_limit():
@@ -42,8 +42,8 @@ def test_sb3_vec_env_checker_style_seeding():
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_training_smoke_and_reload(algo, tmp_path):
-    from agents.policies import load_agent
-    from agents.train import train
+    from agents.policy.loading import load_agent
+    from agents.training.train import train
 
     out = train(
         algo,
@@ -96,7 +96,8 @@ def test_training_smoke_and_reload(algo, tmp_path):
 
 
 def test_rl_zoo_format_hyperparams_parse():
-    from agents.train import load_hyperparams, split_hyperparams
+    from agents.policy.config import split_hyperparams
+    from agents.training.config import load_hyperparams
 
     for algo in ("ppo", "sac"):
         hp, n_envs, n_steps, norm, stack = split_hyperparams(load_hyperparams(algo))
@@ -109,7 +110,7 @@ def test_shipped_models_load_and_run_in_the_env(name):
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.policies import MODELS_DIR, load_agent
+    from agents.policy.loading import MODELS_DIR, load_agent
     from riser_gym.metrics import episode_metrics, rollout
 
     if not (MODELS_DIR / name / "config.json").exists():
@@ -121,7 +122,7 @@ def test_shipped_models_load_and_run_in_the_env(name):
 
 
 def test_benchmark_quick_writes_its_files(tmp_path):
-    from agents.benchmark import benchmark
+    from agents.bench.benchmark import benchmark
 
     summary = benchmark(
         tmp_path,
@@ -170,7 +171,7 @@ def test_package_data_ships_every_model_file():
 
 @pytest.mark.parametrize("name", ["ppo", "sac"])
 def test_fast_action_path_equals_sb3_predict(name):
-    from agents.policies import TrainedAgent
+    from agents.policy.loading import TrainedAgent
 
     a = TrainedAgent(name)
     rng = np.random.default_rng(0)
@@ -182,8 +183,8 @@ def test_fast_action_path_equals_sb3_predict(name):
 
 
 def test_the_benchmark_runs_the_baselines_and_every_shipped_agent_each_with_a_label():
-    from agents.labels import CONTROLLERS, LABELS
-    from agents.trained import SHIPPED
+    from agents.bench.registry import CONTROLLERS, LABELS
+    from agents.policy.agent import SHIPPED
 
     assert sorted(c for c in CONTROLLERS if c not in ("zero", "pd", "ftc")) == sorted(SHIPPED)
     assert set(LABELS) == set(CONTROLLERS) and len(set(LABELS.values())) == len(LABELS)

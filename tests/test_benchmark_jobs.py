@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-CLI = [sys.executable, "-m", "riser_gym.cli", "benchmark"]
+CLI = [sys.executable, "-m", "agents.cli", "benchmark"]
 SMALL = ["--controllers", "zero,ftc", "--scenarios", "paper", "--workers", "2", "--no-progress"]
 RUN = SMALL + ["--seeds", "4", "--seconds", "20"]  # 8 episodes
 
@@ -103,7 +103,7 @@ def resume_command(msg):
     """The command the interrupt message names, run with this interpreter."""
     cmd = shlex.split(msg.split("resume with: ", 1)[1])
     assert cmd[:3] == ["riser-gym", "benchmark", "--resume"], msg
-    return [sys.executable, "-m", "riser_gym.cli"] + cmd[1:]
+    return [sys.executable, "-m", "agents.cli"] + cmd[1:]
 
 
 @pytest.fixture(scope="module")
@@ -293,7 +293,7 @@ def test_impossible_out_fails_at_the_start(tmp_path):
 def test_benchmark_function_returns_the_summary_and_saves_trajectories(tmp_path):
     import numpy as np
 
-    from agents.benchmark import benchmark, load_trajectory
+    from agents.bench.benchmark import benchmark, load_trajectory
 
     summary = benchmark(
         tmp_path,
@@ -317,7 +317,7 @@ def test_benchmark_function_returns_the_summary_and_saves_trajectories(tmp_path)
 
 
 def test_the_interrupt_message_names_no_file_when_no_episode_had_finished(tmp_path):
-    from agents.benchmark import BenchmarkInterrupted
+    from agents.bench.benchmark import BenchmarkInterrupted
 
     msg = str(BenchmarkInterrupted(0, 8, tmp_path))
     assert "kept 0 of 8 episodes (none had finished)" in msg and "episodes.csv" not in msg

@@ -21,7 +21,7 @@ def cli(*args, cwd=ROOT, pythonpath=None):
     if pythonpath is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(pythonpath), str(ROOT)])
     return subprocess.run(
-        [sys.executable, "-m", "riser_gym.cli", *args],
+        [sys.executable, "-m", "agents.cli", *args],
         cwd=cwd,
         env=env,
         capture_output=True,
@@ -69,7 +69,7 @@ def test_benchmark_cli_runs_an_import_path_beside_the_shipped_controllers(cli_ru
 
 def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
     import riser_gym
-    from agents.benchmark import METRICS
+    from agents.bench.benchmark import METRICS
     from docs.snippets.byo_controller import make_policy
 
     _, out = cli_run
@@ -193,8 +193,8 @@ def test_only_the_module_attr_form_imports(tmp_path):
 def test_import_riser_gym_stays_free_of_agents_and_torch():
     code = (
         "import sys, riser_gym; "
-        "bad = [m for m in ('torch', 'agents', 'agents.benchmark', 'stable_baselines3') if m in sys.modules]; "
-        "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.evaluation'; "
+        "bad = [m for m in ('torch', 'agents', 'agents.bench.benchmark', 'stable_baselines3') if m in sys.modules]; "
+        "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.bench.evaluation'; "
         "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; assert not bad, bad"
     )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)

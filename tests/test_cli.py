@@ -3,7 +3,7 @@ import sys
 
 
 def run(*args):
-    return subprocess.run([sys.executable, "-m", "riser_gym.cli", *args], capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-m", "agents.cli", *args], capture_output=True, text=True)
 
 
 def test_simulate_prints_summary_and_writes_figure(tmp_path):
@@ -56,7 +56,7 @@ def test_simulate_output_paths_checked_before_the_episode(tmp_path):
 
 def test_a_misspelt_long_option_is_refused_not_read_as_another(tmp_path):
     """argparse would read --resum as --resume and --seed as --seeds; every parser refuses that."""
-    from riser_gym.cli import build_parser
+    from agents.cli import build_parser
 
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "cmd")
@@ -70,7 +70,7 @@ def test_a_misspelt_long_option_is_refused_not_read_as_another(tmp_path):
 
 
 def test_every_option_has_help_with_its_default():
-    from riser_gym.cli import build_parser
+    from agents.cli import build_parser
 
     p = build_parser()
     sub = next(a for a in p._actions if a.dest == "cmd")
@@ -112,21 +112,14 @@ def test_file_path_controller_and_missing_resume_folder_are_one_line_errors(tmp_
 
 
 def test_train_algorithms_of_the_cli_are_those_of_agents_train():
-    from agents.train import ALGOS
-    from riser_gym.cli import TRAIN_ALGOS
+    from agents.cli import TRAIN_ALGOS
+    from agents.policy.config import ALGOS
 
     assert sorted(TRAIN_ALGOS) == sorted(ALGOS)
 
 
-def test_distill_is_a_cli_command_and_agents_distill_runs_it(tmp_path):
+def test_distill_is_a_cli_command(tmp_path):
     missing = str(tmp_path / "no_teacher")
-    for r in (
-        run("distill", "--teacher", missing, "--out", str(tmp_path / "s")),
-        subprocess.run(
-            [sys.executable, "-m", "agents.distill", "--teacher", missing, "--out", str(tmp_path / "s")],
-            capture_output=True,
-            text=True,
-        ),
-    ):
-        assert _one_line_error(r) and "no_teacher" in r.stderr and "is missing" in r.stderr, r.stderr
+    r = run("distill", "--teacher", missing, "--out", str(tmp_path / "s"))
+    assert _one_line_error(r) and "no_teacher" in r.stderr and "is missing" in r.stderr, r.stderr
     assert not (tmp_path / "s").exists()

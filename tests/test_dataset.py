@@ -10,7 +10,7 @@ pytest.importorskip("h5py")  # minari[hdf5]
 
 
 def test_dataset_round_trip(tmp_path, monkeypatch):
-    from riser_gym.cli import main
+    from agents.cli import main
 
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "unused"))
     out = tmp_path / "datasets"

@@ -1,4 +1,4 @@
-"""agents.equivariant: the policy is sign-equivariant by construction, trains, saves and loads."""
+"""agents.policy.equivariant: the policy is sign-equivariant by construction, trains, saves and loads."""
 
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ pytest.importorskip("stable_baselines3")
 from gymnasium import spaces  # noqa: E402
 from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
 
-from agents.equivariant import SIGNS, SignEquivariantPolicy, flip_index  # noqa: E402
-from agents.train import CONFIG_DIR, train  # noqa: E402
+from agents.policy.equivariant import SIGNS, SignEquivariantPolicy, flip_index  # noqa: E402
+from agents.training.config import CONFIG_DIR  # noqa: E402
+from agents.training.train import train  # noqa: E402
 
 FRAME, STACK = 15, 4  # 12 boundary values + the last action, 4 frames
 OBS = spaces.Box(-10, 10, (FRAME * STACK,), np.float32)
@@ -120,7 +121,7 @@ def trained_run(tmp_path_factory):
 
 def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(trained_run):
     import agents
-    from agents import serialization as ser
+    from agents.policy import serialization as ser
 
     run = trained_run
     cfg = json.loads((run / "config.json").read_text())
@@ -143,7 +144,7 @@ def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(t
     agent = agents.load(str(run))
     obs, _ = agent.make_env().reset(seed=0)
     assert agent.predict(obs)[0].shape == (3,)
-    from agents.policies import load_sb3
+    from agents.policy.loading import load_sb3
 
     model, venv = load_sb3(str(run))  # the real SB3 model has the same policy class and actions
     assert isinstance(model.policy, SignEquivariantPolicy)
@@ -157,7 +158,7 @@ def test_the_recipe_trains_keeps_the_action_means_at_zero_and_loads_as_trained(t
 def test_the_pinned_mean_survives_copies_and_combined_statistics():
     from stable_baselines3.common.running_mean_std import RunningMeanStd
 
-    from agents.equivariant import ZeroMeanAt
+    from agents.policy.equivariant import ZeroMeanAt
 
     rms = ZeroMeanAt(RunningMeanStd(shape=(4,)), [1, 3])
     rms.update(np.arange(8.0).reshape(2, 4) + 5.0)
@@ -194,8 +195,8 @@ def test_the_recipe_is_refused_without_past_actions_before_the_folder_is_touched
 def test_a_saved_flip_index_that_does_not_match_the_observation_is_refused_on_load(trained_run, tmp_path):
     import shutil
 
-    from agents import serialization as ser
-    from agents.policies import load_sb3
+    from agents.policy import serialization as ser
+    from agents.policy.loading import load_sb3
 
     run = Path(shutil.copytree(trained_run, tmp_path / "eq"))
     path = run / "config.json"

@@ -83,9 +83,9 @@ def _rows():
 def test_bars_png_and_failed_cells_are_marked(tmp_path):
     import matplotlib.pyplot as plt
 
-    from agents.benchmark import summarize
-    from agents.benchmark_figures import draw_bars, plot_bars
-    from agents.tables import METRICS
+    from agents.bench.benchmark import summarize
+    from agents.bench.figures import draw_bars, plot_bars
+    from agents.bench.tables import METRICS
 
     rows = _rows()
     for r in rows:
@@ -118,7 +118,7 @@ def test_bars_png_and_failed_cells_are_marked(tmp_path):
 def test_timeseries_marks_the_sign_flip_and_omega(tmp_path):
     import matplotlib.pyplot as plt
 
-    from agents.benchmark_figures import draw_timeseries, plot_timeseries
+    from agents.bench.figures import draw_timeseries, plot_timeseries
 
     trajs = {"zero": _traj(), "pd": _traj(t_end=135.0, terminated=True, amp=30.0), "ftc": _traj(amp=0.3)}
     fig = draw_timeseries(trajs, "sign_flip")
@@ -136,7 +136,7 @@ def test_timeseries_marks_the_sign_flip_and_omega(tmp_path):
 def test_timeseries_fault_windows_and_stuck_onset_from_the_scenario():
     import matplotlib.pyplot as plt
 
-    from agents.benchmark_figures import draw_timeseries, scenario_events
+    from agents.bench.figures import draw_timeseries, scenario_events
 
     ev = scenario_events("intermittent_fault", t_end=200.0)
     assert (
@@ -163,7 +163,7 @@ def test_omega_text_and_colours():
     assert omega_text((1, 1, 1)) == "+1"
     assert omega_text((1, 1, 1), (100.0,) * 3) == "+1 → −1 at 100 s"
     assert omega_text((-1, 1, 1)) == "(f, g, h) = (−1, +1, +1)"
-    from agents.labels import CONTROLLERS
+    from agents.bench.registry import CONTROLLERS
     from baselines.figures import EXTRA_COLORS
 
     fixed = {n: c for n, c in CONTROLLER_COLORS.items() if n != "none"}  # "none": zero's alias
@@ -186,7 +186,7 @@ def test_episode_figure_and_heatmap(tmp_path):
 
 def _curve_axes(folder, returns, evaluations):
     """The axes of plot_curve for a run with these monitor returns and evaluation means."""
-    import agents.train as train_mod
+    import agents.training.train as train_mod
 
     with open(folder / "monitor.csv", "w", newline="") as f:
         f.write('#{"t_start": 0, "env_id": "None"}\n')
@@ -248,7 +248,7 @@ def test_training_curve_ticks_do_not_crowd_or_repeat(tmp_path, returns):
 def test_training_curve_of_a_run_without_episodes_plots_without_warnings(tmp_path):
     import warnings
 
-    from agents.train import plot_curve
+    from agents.training.curve import plot_curve
 
     (tmp_path / "monitor.csv").write_text('#{"t_start": 0, "env_id": "None"}\nr,l,t\n')  # no episode yet
     with warnings.catch_warnings():

@@ -16,7 +16,9 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from agents.train import CONFIG_DIR, ENV_ID, train  # noqa: E402
+from agents.training.config import CONFIG_DIR  # noqa: E402
+from agents.training.train import train  # noqa: E402
+from riser_gym.registration import ENV_ID  # noqa: E402
 
 SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
 
@@ -84,7 +86,7 @@ def test_recipe_configs_differ_from_the_recipe_they_vary_only_where_stated():
 
 
 def test_wall_budget_stops_saves_and_resumes(tmp_path):
-    from agents.vec_adapter import RiserSB3VecEnv
+    from agents.policy.vec_env import RiserSB3VecEnv
 
     warm = RiserSB3VecEnv(1, **SHORT)  # the kernel's compilation is not what the budget measures
     warm.reset()
@@ -101,8 +103,8 @@ def test_wall_budget_stops_saves_and_resumes(tmp_path):
     d = np.load(run / "evaluations.npz")
     assert len(d["train_time_s"]) == len(d["timesteps"]) >= 2 and np.all(np.diff(d["train_time_s"]) > 0)
     # every evaluation ran the same episodes: the reference of multiseed is computed on them
-    from agents.multiseed import ftc_reference
-    from agents.trained import TrainedAgent
+    from agents.policy.agent import TrainedAgent
+    from agents.studies.multiseed import ftc_reference
 
     best = TrainedAgent(run / "best")
     i = list(d["timesteps"]).index(best.config["best_step"])
@@ -139,8 +141,8 @@ def test_recurrent_ppo_recipe_trains_saves_and_loads(tmp_path):
 
 def test_teacher_student_recipe(tmp_path):
     import agents
-    from agents.distill import distill
-    from agents.train import make_vec_env
+    from agents.policy.stack import make_vec_env
+    from agents.training.distill import distill
 
     venv = make_vec_env(2, SHORT, 1, None, seed=0, privileged=True)
     obs = venv.reset()
@@ -148,14 +150,14 @@ def test_teacher_student_recipe(tmp_path):
     sim = venv.venv.venv.venv.sim  # VecMonitor -> PrivilegedObs -> RiserSB3VecEnv -> vector env
     assert np.array_equal(obs[:, 15:18], sim.omega.astype(np.float32))
     assert np.array_equal(obs[:, 18:21], np.full((2, 3), 0.7, np.float32))  # u_h itself (layout 2)
-    from agents.vec_adapter import privileged_features, privileged_layout
+    from agents.policy.vec_env import privileged_features, privileged_layout
 
     old = privileged_features(sim, layout=1)  # the layout of runs without the record
     assert np.allclose(old[:, 3:6], 0.7 / 2e6) and np.array_equal(old[:, 6:], obs[:, 21:30])
     assert privileged_layout({}) == 1 and privileged_layout({"privileged_features": 2}) == 2
     with pytest.raises(ValueError, match=r"privileged_features=3 in a run's config.json; allowed: \(1, 2\)"):
         privileged_layout({"privileged_features": 3})
-    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv
+    from agents.policy.vec_env import PrivilegedObs, RiserSB3VecEnv
 
     with pytest.raises(ValueError, match=r"layout=3; allowed: \(1, 2\)"):
         PrivilegedObs(RiserSB3VecEnv(1, **SHORT), layout=3)
@@ -189,10 +191,10 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
     """RMA's second phase (``riser-gym train-sign --base TEACHER``): the estimate takes omega's
     place in the teacher's input. Given the true omega instead of the estimate, the agent on the
     plain env acts exactly as the teacher on the privileged observation of the same episode."""
-    from agents.sign_adaptive import SignAdaptiveAgent
-    from agents.sign_adaptive import train as train_sign
-    from agents.trained import TrainedAgent
-    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv
+    from agents.policy.agent import TrainedAgent
+    from agents.policy.sign_lift import SignAdaptiveAgent
+    from agents.policy.sign_lift import train as train_sign
+    from agents.policy.vec_env import PrivilegedObs, RiserSB3VecEnv
 
     teacher = tmp_path / "teacher"
     train(
@@ -227,7 +229,7 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
         aug, _, _, _ = priv.step(b)
     plain.close()
     priv.close()
-    from agents.sign_adaptive import teacher_features
+    from agents.policy.sign_lift import teacher_features
 
     bad = json.loads((teacher / "config.json").read_text())
     bad["env_kwargs"]["scenario"] = "sign_flip"
@@ -242,7 +244,7 @@ def test_asymmetric_actor_critic_acts_on_the_plain_observation(tmp_path):
     import torch
 
     import agents
-    from agents.asymmetric import actor_index
+    from agents.policy.asymmetric import actor_index
 
     run = tmp_path / "asym"
     train(
@@ -312,7 +314,7 @@ def test_asymmetric_actor_critic_is_refused_with_a_privileged_actor_or_another_a
     from gymnasium import spaces
     from stable_baselines3.common.torch_layers import NatureCNN
 
-    from agents.asymmetric import AsymmetricActorCriticPolicy, actor_index
+    from agents.policy.asymmetric import AsymmetricActorCriticPolicy, actor_index
 
     box = spaces.Box(-1, 1, (150,))
     with pytest.raises(ValueError, match="features_extractor_class='NatureCNN'; allowed: FlattenExtractor"):
@@ -330,8 +332,8 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.train import curriculum_prob, set_omega_negative_prob
-    from agents.vec_adapter import RiserSB3VecEnv
+    from agents.policy.vec_env import RiserSB3VecEnv
+    from agents.training.config import curriculum_prob, set_omega_negative_prob
 
     assert curriculum_prob((0.0, 0.5, 0.5), 0, 100) == 0.0
     assert curriculum_prob((0.0, 0.5, 0.5), 25, 100) == 0.25
@@ -351,7 +353,7 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
     assert np.all(venv.venv.sim.omega == -1.0)
     venv.close()
 
-    import agents.train as train_module
+    import agents.training.train as train_module
 
     calls = []
 
@@ -392,7 +394,7 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
 
 
 def test_every_shipped_yaml_fits_its_algorithm_and_a_mismatch_is_refused_first(tmp_path):
-    from agents.train import algo_of, check_hyperparams, load_hyperparams
+    from agents.training.config import algo_of, check_hyperparams, load_hyperparams
 
     for name, algo in [("ppo", "ppo"), ("ppo_300s", "ppo"), ("sac", "sac"), ("sac_300s", "sac"),
                        ("ppo_teacher", "ppo"), ("ppo_lstm", None)]:  # fmt: skip

@@ -1,11 +1,11 @@
-"""agents.multiseed's rules on synthetic learning curves: flattening, time to the reference."""
+"""agents.studies.multiseed's rules on synthetic learning curves: flattening, time to the reference."""
 
 import json
 
 import numpy as np
 import pytest
 
-from agents.multiseed import flattened, kept_groups, seeds_markdown, time_to_reference
+from agents.studies.multiseed import flattened, kept_groups, seeds_markdown, time_to_reference
 
 
 def _run(path, steps, scores, times=True):
@@ -82,7 +82,7 @@ def test_update_keeps_the_other_groups_in_their_order_and_refuses_a_missing_repo
 
 
 def test_suite_rows_on_two_processes_equal_those_of_one_in_the_same_order():
-    from agents.multiseed import suite_rows
+    from agents.studies.multiseed import suite_rows
 
     args = (["zero", "ftc"], ["paper", "tight_saturation"], 1, 3.0)
     one = suite_rows(*args)
@@ -95,7 +95,7 @@ def test_suite_rows_on_two_processes_equal_those_of_one_in_the_same_order():
 
 
 def test_a_worker_count_below_one_is_refused_before_anything_runs(tmp_path, capsys):
-    from agents.multiseed import main
+    from agents.studies.multiseed import main
 
     with pytest.raises(SystemExit) as e:
         main(["--group", f"x={tmp_path / 'run'}", "--out", str(tmp_path / "out"), "--workers", "0"])
@@ -104,7 +104,7 @@ def test_a_worker_count_below_one_is_refused_before_anything_runs(tmp_path, caps
 
 
 def test_a_students_budget_is_its_teachers_wall_or_step_budget_plus_its_own(tmp_path):
-    from agents.multiseed import _budget
+    from agents.studies.multiseed import _budget
 
     wall, steps = tmp_path / "wall", tmp_path / "steps"
     for path, cfg in (
@@ -123,8 +123,8 @@ def test_a_students_budget_is_its_teachers_wall_or_step_budget_plus_its_own(tmp_
 
 
 def test_an_interrupted_episode_run_keeps_its_finished_episodes_and_resumes_to_the_same_rows(tmp_path):
-    from agents.jobs import Job
-    from agents.multiseed import episode_rows
+    from agents.bench.jobs import Job
+    from agents.studies.multiseed import episode_rows
 
     jobs = [Job("zero", "paper", s, 3.0) for s in range(3)] + [Job("ftc", "paper", 0, 3.0)]
     fresh = episode_rows(jobs)
@@ -149,7 +149,7 @@ def test_an_interrupted_episode_run_keeps_its_finished_episodes_and_resumes_to_t
 
 
 def _main_error(argv, capsys):
-    from agents.multiseed import main
+    from agents.studies.multiseed import main
 
     with pytest.raises(SystemExit) as e:
         main(argv)
@@ -180,7 +180,7 @@ def test_ctrl_c_exits_with_130_and_a_changed_run_or_a_new_run_does_not_take_its_
 ):
     import shutil
 
-    from agents import multiseed
+    from agents.studies import multiseed
 
     run, out = tmp_path / "run", tmp_path / "out"
     shutil.copytree("agents/models/ppo_known_seed0", run)
@@ -204,8 +204,8 @@ def test_ctrl_c_exits_with_130_and_a_changed_run_or_a_new_run_does_not_take_its_
 
 
 def test_bad_groups_scenarios_and_journals_are_refused_before_anything_runs(tmp_path, capsys):
-    from agents.jobs import Job
-    from agents.multiseed import episode_rows
+    from agents.bench.jobs import Job
+    from agents.studies.multiseed import episode_rows
 
     k, out = "agents/models/ppo_known_seed0", str(tmp_path / "out")
     assert "repeat one" in _main_error(["--group", f"a={k}", "--group", f"a={k}", "--out", out], capsys)

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 import riser_gym  # noqa: F401  (registers the env)
+from riser_gym.errors import InvalidArgument
 from riser_gym.initial import initial_state
-from riser_gym.params import InvalidArgument, LoadParams, RiserParams
+from riser_gym.params import LoadParams, RiserParams
 from riser_gym.physics.forces import internal_forces
 from riser_gym.physics.hydro import morison_drag
 from riser_gym.presets import realistic

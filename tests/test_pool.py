@@ -95,7 +95,7 @@ def test_ctrl_c_stops_riser_gym_tune_and_nothing_is_written(tmp_path):
     """The terminal's Ctrl-C (SIGINT to the process group) while the tuning episodes run."""
     out = tmp_path / "tune.json"
     p = subprocess.Popen(
-        [sys.executable, "-m", "riser_gym.cli", "tune", "--quick", "--out", str(out)],
+        [sys.executable, "-m", "agents.cli", "tune", "--quick", "--out", str(out)],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,

@@ -13,7 +13,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.trained import SHIPPED  # noqa: E402
+from agents.policy.agent import SHIPPED  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -32,7 +32,7 @@ def test_readme_snippet_use_shipped_agent_runs():
 @pytest.mark.parametrize("name", SHIPPED)
 def test_load_gives_predict_reset_and_the_training_env(name):
     import agents
-    from agents.policies import MODELS_DIR
+    from agents.policy.loading import MODELS_DIR
 
     policy = agents.load(name)
     assert callable(policy.predict) and callable(policy.reset)
@@ -70,7 +70,7 @@ def test_load_sb3_is_a_real_sb3_model_with_the_same_actions(name):
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
     import agents
-    from agents.vec_adapter import N_PRIV
+    from agents.policy.vec_env import N_PRIV
 
     model, venv = agents.load_sb3(name, n_envs=2, episode_seconds=3.0)  # 50 steps per episode
     assert isinstance(model, SAC if name.startswith("sac") else PPO)
@@ -117,7 +117,7 @@ def test_import_agents_loads_no_torch():
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_model_cards_quote_the_config_and_the_benchmark(name):
-    from agents.policies import MODELS_DIR
+    from agents.policy.loading import MODELS_DIR
 
     card = (MODELS_DIR / name / "MODEL_CARD.md").read_text()
     cfg = json.loads((MODELS_DIR / name / "config.json").read_text())

@@ -39,7 +39,7 @@ def rows(path):
 
 def cli(*args, timeout=240):
     return subprocess.run(
-        [sys.executable, "-m", "riser_gym.cli", *args],
+        [sys.executable, "-m", "agents.cli", *args],
         cwd=ROOT,
         capture_output=True,
         text=True,

@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import riser_gym
-from riser_gym.params import InvalidArgument
+from riser_gym.errors import InvalidArgument
 from riser_gym.scenarios import accepted_keywords
 from riser_gym.testing import BAD_ACTIONS, HOSTILE_VALUES
 

@@ -13,8 +13,11 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from agents import sbx_sac  # noqa: E402
-from agents.train import CONFIG_DIR, ENV_ID, train  # noqa: E402
+from agents.policy import sbx_weights  # noqa: E402
+from agents.training import sbx as sbx_sac  # noqa: E402
+from agents.training.config import CONFIG_DIR  # noqa: E402
+from agents.training.train import train  # noqa: E402
+from riser_gym.registration import ENV_ID  # noqa: E402
 
 SHORT = {"scenario": "paper", "include_action": True, "episode_seconds": 2.0}  # 33 steps
 
@@ -80,7 +83,7 @@ def test_sbx_settings_it_does_not_have_are_refused_before_anything_is_written(tm
 def test_without_sbx_the_cli_says_which_extra_in_one_line(tmp_path):
     code = (
         "import sys; sys.modules['sbx'] = None\n"
-        "from riser_gym.cli import main\n"
+        "from agents.cli import main\n"
         f"sys.exit(main(['train', '--config', {_small_config(tmp_path)!r}, '--out', {str(tmp_path / 'r')!r}]))\n"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
@@ -93,14 +96,16 @@ def test_the_torch_policy_acts_and_values_as_sbx(tmp_path, net_arch, n_critics):
     pytest.importorskip("sbx")
     import torch
 
-    from agents.train import load_hyperparams, make_vec_env, split_hyperparams
+    from agents.policy.config import split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.training.config import load_hyperparams
 
     hp, n_envs, _, norm, stack = split_hyperparams(load_hyperparams("sac", _small_config(tmp_path)))
     hp["policy_kwargs"] = {"net_arch": net_arch, "n_critics": n_critics}
     venv = make_vec_env(n_envs, SHORT, stack, norm, seed=0)
     model = sbx_sac.make_model(venv, 0, 0, None, **hp)
     model.learn(200)  # past learning_starts: the weights are trained, not the initial ones
-    tp = sbx_sac.torch_policy(model)
+    tp = sbx_weights.torch_policy(model)
     rng = np.random.default_rng(0)
     obs = rng.normal(size=(50, *venv.observation_space.shape)).astype(np.float32)
     act = rng.uniform(-1, 1, size=(50, 3)).astype(np.float32)
@@ -133,13 +138,16 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path, capsys):
     assert cfg["hyperparams"]["library"] == "sbx" and cfg["policy"]["algo"] == "sac"
     assert (run / sbx_sac.STATE_FILE).exists() and (run / "checkpoints/step_80" / sbx_sac.STATE_FILE).exists()
     # the resume state restores SBX's train states: a model built afresh and loaded acts as saved
-    from agents import serialization as ser
-    from agents.train import load_hyperparams, make_vec_env, split_hyperparams
+    from agents.policy import serialization as ser
+    from agents.policy.config import split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.training import run_state
+    from agents.training.config import load_hyperparams
 
     hp, _, _, norm, stack = split_hyperparams(load_hyperparams("sac", config))
     venv = make_vec_env(2, SHORT, stack, norm, seed=5)
     fresh = sbx_sac.make_model(venv, 5, 0, None, **hp)
-    ser.load_run_state(fresh, run, cfg)
+    run_state.load_run_state(fresh, run, cfg)
     assert fresh.num_timesteps == 160 and fresh.replay_buffer.pos == 80
     import jax
     from flax import serialization
@@ -150,7 +158,7 @@ def test_an_sbx_run_saves_resumes_and_loads_without_jax(tmp_path, capsys):
     assert all(np.array_equal(a, b) for a, b in zip(loaded, stored, strict=True))
     policy, _ = ser.load_policy(run)
     saved = {k: v.numpy() for k, v in policy.state_dict().items()}
-    rebuilt = {k: v.numpy() for k, v in sbx_sac.torch_policy(fresh).state_dict().items()}
+    rebuilt = {k: v.numpy() for k, v in sbx_weights.torch_policy(fresh).state_dict().items()}
     assert saved.keys() == rebuilt.keys() and all(np.array_equal(saved[k], rebuilt[k]) for k in saved)
     with pytest.raises(ValueError, match=r"sbx_state.msgpack: .* has shape"):  # another network's state
         small = sbx_sac.make_model(venv, 5, 0, None, **{**hp, "policy_kwargs": {"net_arch": [8]}})

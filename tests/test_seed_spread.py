@@ -1,4 +1,4 @@
-"""agents.seed_spread: joining the shipped agents' benchmark run with the other seeds' run."""
+"""agents.studies.seed_spread: joining the shipped agents' benchmark run with the other seeds' run."""
 
 import json
 
@@ -20,7 +20,7 @@ def _copy_run(src, dst, edit):
 def two_runs(tmp_path_factory):
     """A real quick benchmark of zero, ftc, ppo (``main``), and ``seeds``: its zero and ppo
     episodes, ppo's under the name of a seed folder (the same weights, so the same numbers)."""
-    from agents.benchmark import benchmark
+    from agents.bench.benchmark import benchmark
 
     tmp = tmp_path_factory.mktemp("spread")
     benchmark(tmp / "main", controllers=("zero", "ftc", "ppo"), quick=True, workers=1, progress=False)
@@ -35,7 +35,7 @@ def two_runs(tmp_path_factory):
 
 
 def test_join_names_each_training_seed_and_keeps_one_copy_of_the_baselines(two_runs):
-    from agents.seed_spread import join
+    from agents.studies.seed_spread import join
 
     rows, groups, baselines = join(two_runs / "main", two_runs / "seeds")
     assert groups == {"ppo": ["ppo#0", "ppo#7"]} and baselines == ["zero", "ftc"]
@@ -47,7 +47,7 @@ def test_join_names_each_training_seed_and_keeps_one_copy_of_the_baselines(two_r
 
 def test_spread_markdown_has_every_scenario_and_both_aggregates(two_runs):
     pytest.importorskip("rliable")
-    from agents.seed_spread import join, spread_markdown
+    from agents.studies.seed_spread import join, spread_markdown
 
     md = spread_markdown(*join(two_runs / "main", two_runs / "seeds"))
     assert "| ppo (2 seeds) |" in md and "| paper |" in md
@@ -57,7 +57,7 @@ def test_spread_markdown_has_every_scenario_and_both_aggregates(two_runs):
 
 
 def test_join_refuses_runs_on_other_episodes_or_a_seed_twice(two_runs, tmp_path):
-    from agents.seed_spread import join
+    from agents.studies.seed_spread import join
 
     with pytest.raises(ValueError, match="ppo#0 is in both"):
         join(two_runs / "main", two_runs / "main")

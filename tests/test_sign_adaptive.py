@@ -37,8 +37,8 @@ def test_plant_symmetry_in_the_control_direction(scenario):
 
 
 def test_shipped_sign_agent_identifies_the_direction_and_controls():
-    from agents.policies import load_agent
-    from agents.sign_adaptive import SignAdaptiveAgent
+    from agents.policy.loading import load_agent
+    from agents.policy.sign_lift import SignAdaptiveAgent
 
     agent = load_agent("ppo_sign")
     assert isinstance(agent, SignAdaptiveAgent)
@@ -64,8 +64,8 @@ def test_shipped_sign_agent_identifies_the_direction_and_controls():
 
 
 def test_sign_estimator_training_smoke(tmp_path):
-    from agents.policies import load_agent
-    from agents.sign_adaptive import train
+    from agents.policy.loading import load_agent
+    from agents.policy.sign_lift import train
 
     out = train(tmp_path / "sign", iterations=2, n_envs=4, steps=120, epochs=1)
     cfg = json.loads((out / "config.json").read_text())
@@ -76,7 +76,7 @@ def test_sign_estimator_training_smoke(tmp_path):
 
 
 def test_fg_swap_index_maps_the_observation_of_the_swapped_plant():
-    from agents.sign_adaptive import _SWAP_FG
+    from agents.policy.sign_lift import _SWAP_FG
 
     ea = gym.make("RiserVessel-v0", scenario="paper", include_action=True, omega=(1, 1, 1)).unwrapped
     eb = gym.make("RiserVessel-v0", scenario="paper", include_action=True, omega=(1, 1, 1)).unwrapped
@@ -96,8 +96,8 @@ def test_a_seed_folder_names_its_base_and_estimator_beside_it(tmp_path):
     copied tree of seed folders loads from any working directory."""
     import shutil
 
-    from agents.sign_adaptive import SignAdaptiveAgent, resolve_ref
-    from agents.trained import MODELS_DIR, model_dir
+    from agents.policy.agent import MODELS_DIR, model_dir
+    from agents.policy.sign_lift import SignAdaptiveAgent, resolve_ref
 
     cfg = json.loads((MODELS_DIR / "sac_sign" / "config.json").read_text())
     for key, copy_name in (("base", "sac_known_seed5"), ("estimator", "ppo_sign_seed5")):
@@ -120,6 +120,6 @@ def test_a_seed_folder_names_its_base_and_estimator_beside_it(tmp_path):
 def test_a_lifted_agent_is_named_by_its_base_algorithm_and_library(name, label):
     """The name evaluate() labels a live agent with: the base's algorithm, "_sign", and the
     learning library where it is not SB3 (the SBX base of sac_sign_sbx)."""
-    from agents.sign_adaptive import SignAdaptiveAgent
+    from agents.policy.sign_lift import SignAdaptiveAgent
 
     assert SignAdaptiveAgent(name).name == label

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents import benchmark as bm
-from agents import events, statistics
+from agents.bench import benchmark as bm
+from agents.bench import events, statistics
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -213,7 +213,7 @@ def test_event_times_from_the_scenarios():
 
 def used_seeds() -> list[range]:
     """Every seed range tuning and training use: baselines/tune.py, agents/train.py (seed + step,
-    eval seed + 10000) and the sign estimator (agents/sign_adaptive.py), from the shipped configs."""
+    eval seed + 10000) and the sign estimator (agents/policy/sign_lift.py), from the shipped configs."""
     from baselines.tune import TUNING_SEEDS
 
     used = [range(min(TUNING_SEEDS), max(TUNING_SEEDS) + 1)]

@@ -22,7 +22,7 @@ def _cli() -> list[str]:
     script = Path(sys.executable).parent / "riser-gym"
     if script.exists():
         return [str(script)]
-    return [sys.executable, "-c", "import sys; from riser_gym.cli import main; sys.exit(main())"]
+    return [sys.executable, "-c", "import sys; from agents.cli import main; sys.exit(main())"]
 
 
 def _run(args, cwd, **kw):
@@ -37,7 +37,7 @@ def _lines(text: str) -> list[str]:
 
 
 def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
-    from agents.policies import load_agent
+    from agents.policy.loading import load_agent
 
     run = tmp_path / "run"
     args = [
@@ -94,7 +94,7 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
     assert load_agent(run).config["timesteps"] == cfg["timesteps"]
 
     # the finished run is not overwritten without --resume or --force (the CLI's main, in-process)
-    from riser_gym.cli import main
+    from agents.cli import main
 
     before = {p: p.read_bytes() for p in run.rglob("*") if p.is_file()}
     capsys.readouterr()
@@ -122,9 +122,10 @@ def test_ctrl_c_saves_a_loadable_run_and_resume_finishes_it(tmp_path, capsys):
 
 
 def test_resume_after_sigkill_uses_the_latest_checkpoint_and_force_replaces(tmp_path):
-    from agents import serialization as ser
-    from agents.policies import load_agent
-    from agents.train import train
+    from agents.policy import serialization as ser
+    from agents.policy.loading import load_agent
+    from agents.training import run_state
+    from agents.training.train import train
 
     run = tmp_path / "sac"
     train(
@@ -147,7 +148,7 @@ def test_resume_after_sigkill_uses_the_latest_checkpoint_and_force_replaces(tmp_
     (run / "checkpoints" / "step_1200").rename(tmp_path / "gone")
     for f in (ser.POLICY_FILE, ser.STATE_FILE, ser.CONFIG_FILE, ser.NORM_FILE, ser.BUFFER_FILE):
         (run / f).unlink()
-    assert ser.latest_state(run) == (800, run / "checkpoints" / "step_800")
+    assert run_state.latest_state(run) == (800, run / "checkpoints" / "step_800")
     mon = (run / "monitor.csv").read_text().splitlines()
     with pytest.raises(ValueError, match="algo='ppo' differs"):
         train("ppo", out=run, resume=True, progress=False)
@@ -184,8 +185,10 @@ def test_resumed_sac_continues_its_parameters_and_buffer(tmp_path):
     import torch
     from stable_baselines3 import SAC
 
-    from agents import serialization as ser
-    from agents.train import make_vec_env, split_hyperparams
+    from agents.policy import serialization as ser
+    from agents.policy.config import split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.training import run_state
 
     run = tmp_path / "run"
     run.mkdir()
@@ -202,10 +205,10 @@ def test_resumed_sac_continues_its_parameters_and_buffer(tmp_path):
     model = SAC("MlpPolicy", venv, seed=0, device="cpu", **hp)
     model.learn(200)
     vn = ser.find_vecnormalize(venv)
-    ser.save_run_state(run, model, vn, {"algo": "sac"})
+    run_state.save_run_state(run, model, vn, {"algo": "sac"})
     cfg = ser.read_config(run)
     fresh = SAC("MlpPolicy", make_vec_env(2, EK, 1, {"norm_obs": True}, 1), seed=1, device="cpu", **hp)
-    ser.load_run_state(fresh, run, cfg)
+    run_state.load_run_state(fresh, run, cfg)
     for k, v in model.policy.state_dict().items():
         assert torch.equal(v, fresh.policy.state_dict()[k]), k
     assert torch.equal(model.log_ent_coef, fresh.log_ent_coef)
@@ -221,8 +224,8 @@ def test_resumed_sac_continues_its_parameters_and_buffer(tmp_path):
 
 
 def test_train_sign_refuses_an_existing_run_unless_forced(tmp_path, capsys):
-    from agents.sign_adaptive import train
-    from riser_gym.cli import main
+    from agents.cli import main
+    from agents.training.sign_estimator import train
     from riser_gym.files import OutputExists
 
     out = tmp_path / "sign"
@@ -246,8 +249,9 @@ def test_linear_learning_rate_follows_the_runs_total_across_a_resume(tmp_path):
     import torch
     import yaml
 
-    from agents import serialization as ser
-    from agents.train import split_hyperparams, train
+    from agents.policy import serialization as ser
+    from agents.policy.config import split_hyperparams
+    from agents.training.train import train
 
     start = 1e-3
     for bad in ("lin_x", "fast", "lin_-1", True, 0.0):
@@ -287,7 +291,7 @@ def test_the_resume_hint_after_ctrl_c_is_a_command_that_runs():
     refused, so the hint asks for a larger total; a folder name with a space is quoted."""
     import shlex
 
-    from agents.train import TrainingInterrupted
+    from agents.training.train import TrainingInterrupted
 
     mid = TrainingInterrupted(Path("runs/my run"), 4096, 8192).resume_command()
     assert shlex.split(mid) == ["riser-gym", "train", "--resume", "runs/my run"]
@@ -305,9 +309,9 @@ def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does
     import torch
     import yaml
 
-    from agents import multiseed
-    from agents import serialization as ser
-    from agents.train import train
+    from agents.policy import serialization as ser
+    from agents.studies import multiseed
+    from agents.training.train import train
 
     hp = {"n_envs": 2, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "frame_stack": 2}
     hp["normalize"] = "{'norm_obs': True, 'norm_reward': True}"
@@ -339,7 +343,7 @@ def test_init_from_starts_a_new_run_from_a_saved_agent_and_refuses_one_that_does
     assert not torch.allclose(a["log_std"], r["log_std"], rtol=0, atol=1e-3)
     assert all(torch.allclose(a[k], r[k], rtol=0, atol=1e-8) for k in a if k != "log_std")
     # a resume continues the run's own parameters: no second load of the source, no second reset
-    import agents.train as train_module
+    import agents.training.train as train_module
 
     def no_reload(*args, **kwargs):
         raise AssertionError("a resume loaded the init_from agent again")

@@ -5,7 +5,7 @@ env_kwargs:
   scenario: paper
   include_action: true
 # Training-only settings (not env kwargs). energy_shaping: potential-based shaping coefficient
-# (agents.vec_adapter.EnergyShaping); the monitor, the evaluations and the benchmark use the
+# (agents.policy.vec_env.EnergyShaping); the monitor, the evaluations and the benchmark use the
 # env's own reward.
 training:
   energy_shaping: 20.0

@@ -15,8 +15,9 @@ import sys
 
 import numpy as np
 
-from agents.serialization import SBX_STATE_FILE as STATE_FILE
-from riser_gym.params import MissingExtra
+from agents.policy.config import RUN_KEYS, ZOO_KEYS, library_of, parse_policy_kwargs
+from agents.policy.serialization import SBX_STATE_FILE as STATE_FILE
+from riser_gym.errors import MissingExtra
 
 LIBRARIES = ("sb3", "sbx")
 # policy_kwargs keys both SBX's and SB3's SAC policies take, with the same meaning
@@ -34,11 +35,6 @@ INSTALL = 'pip install -e ".[sbx]"'
 EIGEN_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false"
 
 
-def library_of(hp_raw: dict) -> str:
-    """The YAML's ``library`` ("sb3" unless given)."""
-    return hp_raw.get("library", "sb3")
-
-
 def _allowed() -> list[str]:
     import inspect
 
@@ -48,11 +44,9 @@ def _allowed() -> list[str]:
 
 def check(algo: str, hp_raw: dict) -> None:
     """Refuse ``library`` values other than :data:`LIBRARIES`; with ``sbx``: an algorithm other
-    than SAC (a policy other than ``MlpPolicy`` is refused by ``agents.train.algo_of``), gSDE,
+    than SAC (a policy other than ``MlpPolicy`` is refused by ``agents.training.train.algo_of``), gSDE,
     keys SBX's SAC does not take from a YAML (:data:`NOT_YAML`), ``policy_kwargs`` beyond
     :data:`POLICY_KWARGS` and ``n_critics`` < 1."""
-    from agents.train import RUN_KEYS, ZOO_KEYS, _parse_policy_kwargs
-
     lib = library_of(hp_raw)
     if lib not in LIBRARIES:
         raise ValueError(f"library={lib!r}; allowed: {', '.join(map(repr, LIBRARIES))}")
@@ -81,7 +75,7 @@ def check(algo: str, hp_raw: dict) -> None:
             f"library='sbx' with {unknown}: not hyperparameters of SBX's SAC; allowed: {allowed} "
             f"and {sorted(run_keys)}"
         )
-    pk = _parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
+    pk = parse_policy_kwargs(hp_raw.get("policy_kwargs", "dict()"))
     extra = sorted(set(pk) - set(POLICY_KWARGS))
     if extra:
         raise ValueError(f"library='sbx' with policy_kwargs keys {extra}; allowed: {list(POLICY_KWARGS)}")
@@ -111,54 +105,6 @@ def make_model(venv, seed: int, verbose: int, tensorboard: str | None, **hp):
     if isinstance(hp.get("ent_coef"), int) and not isinstance(hp["ent_coef"], bool):
         hp["ent_coef"] = float(hp["ent_coef"])
     return sbx.SAC("MlpPolicy", venv, seed=seed, verbose=verbose, tensorboard_log=tensorboard, **hp)
-
-
-def is_sbx(model) -> bool:
-    return type(model).__module__.startswith("sbx.")
-
-
-def _linear(layer, dense: dict, index: int | None = None) -> None:
-    import torch
-
-    k, b = np.asarray(dense["kernel"]), np.asarray(dense["bias"])
-    if index is not None:
-        k, b = k[index], b[index]
-    with torch.no_grad():
-        layer.weight.copy_(torch.as_tensor(k.T.copy()))
-        layer.bias.copy_(torch.as_tensor(b.copy()))
-
-
-def _dense_layers(params: dict) -> list[dict]:
-    return [params[f"Dense_{i}"] for i in range(len(params))]
-
-
-def torch_policy(model):
-    """SB3's torch ``SACPolicy`` holding the weights of the SBX SAC ``model`` (actor, critics and
-    target critics); in eval mode, on the CPU."""
-    from stable_baselines3.sac.policies import SACPolicy
-
-    pol = model.policy
-    pi, qf = list(pol.net_arch_pi), list(pol.net_arch_qf)
-    net_arch = pi if pi == qf else {"pi": pi, "qf": qf}
-    tp = SACPolicy(
-        model.observation_space, model.action_space, lr_schedule=lambda _: 0.0, net_arch=net_arch,
-        n_critics=pol.n_critics,
-    )  # fmt: skip
-    actor = _dense_layers(pol.actor_state.params["params"])
-    hidden = [m for m in tp.actor.latent_pi if hasattr(m, "weight")]
-    for layer, dense in zip([*hidden, tp.actor.mu, tp.actor.log_std], actor, strict=True):
-        _linear(layer, dense)
-    for critic, params in (
-        (tp.critic, pol.qf_state.params),
-        (tp.critic_target, pol.qf_state.target_params),
-    ):
-        dense = _dense_layers(params["params"]["VmapContinuousCritic_0"])
-        for i, q in enumerate(critic.q_networks):
-            layers = [m for m in q if hasattr(m, "weight")]
-            for layer, d in zip(layers, dense, strict=True):
-                _linear(layer, d, i)
-    tp.set_training_mode(False)
-    return tp
 
 
 def _states(model) -> dict:

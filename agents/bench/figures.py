@@ -32,7 +32,7 @@ FORCE_WINDOW = 2.0
 
 
 def _label(ctrl: str) -> str:
-    from agents.labels import label
+    from agents.bench.registry import label
 
     return label(ctrl)
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from agents.labels import label
+from agents.bench.registry import label
 
 METRICS = (
     "rms_f",

@@ -208,3 +208,5 @@ class PrivilegedObs(VecEnvWrapper):
             ).astype(np.float32)
         self._last = aug
         return aug, rew, dones, infos
+
+

@@ -1,5 +1,5 @@
 """One benchmark episode: a :class:`Job` (controller, scenario, seed, length) and :func:`run_job`,
-which the process pool, the Ray backend, the sweep, the datasets and :func:`agents.evaluation.evaluate`
+which the process pool, the Ray backend, the sweep, the datasets and :func:`agents.bench.evaluation.evaluate`
 all run."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ class Job:
 
 
 def _make_policy(name: str, env):
-    from agents.policies import is_agent
+    from agents.policy.loading import is_agent
     from baselines.controllers import make_controller
 
     return _agent(name) if is_agent(name) else make_controller(name, env)
@@ -30,7 +30,7 @@ def _make_policy(name: str, env):
 @functools.cache
 def _agent(name: str):
     """A trained agent, loaded once per process (one torch thread: small MLPs only lose by more)."""
-    from agents.policies import limit_torch_threads, load_agent
+    from agents.policy.loading import limit_torch_threads, load_agent
 
     limit_torch_threads()
     return load_agent(name)
@@ -77,7 +77,7 @@ def run_job(job: Job, policy=None) -> tuple[dict, object]:
         omega=traj.omega.tolist(),
         wall_s=time.perf_counter() - t0,
     )
-    from agents.events import episode_event_metrics
+    from agents.bench.events import episode_event_metrics
 
     m.update(episode_event_metrics(traj, env, kw, job.episode_seconds))  # columns after wall_s
     env.close()

@@ -3,7 +3,7 @@
     riser-gym dataset --controller ftc --scenario paper --episodes 100 --out datasets
     riser-gym dataset --controller ppo_sign --scenario paper --episodes 100 --noise 0.1
 
-Each episode runs on the benchmark's env (:data:`agents.benchmark.SCENARIO_SUITE`, the last
+Each episode runs on the benchmark's env (:data:`agents.bench.benchmark.SCENARIO_SUITE`, the last
 action in the observation, ``include_action=True``) with the controller built as the benchmark
 builds it (a baseline sees the nominal plant). Episode ``i`` is reset with seed ``seed + i`` (the
 seed draws the unknown control direction in ``paper``). The recorded action is the one the env
@@ -58,13 +58,13 @@ def default_id(controller: str, scenario: str, noise: float = 0.0) -> str:
 
 
 def _env_and_policy(controller: str, scenario: str, episode_seconds: float):
-    """The benchmark's env for ``scenario`` and the controller as :func:`agents.benchmark.run_job`
+    """The benchmark's env for ``scenario`` and the controller as :func:`agents.bench.benchmark.run_job`
     builds it."""
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.jobs import SCENARIO_SUITE, _make_policy
-    from agents.policies import is_agent
+    from agents.bench.jobs import SCENARIO_SUITE, _make_policy
+    from agents.policy.loading import is_agent
     from baselines.controllers import PlantInfo
     from riser_gym.policy import import_object, is_import_path, make_policy
 
@@ -130,8 +130,8 @@ def _step_callback(policy):
 
 def reference_scores(scenario: str, episode_seconds: float, seeds, candidates=REFERENCE_CONTROLLERS):
     """``(ref_min_score, ref_max_score, best controller, {controller: mean return})``: mean
-    returns from the benchmark's runner (:func:`agents.benchmark.run_job`)."""
-    from agents.jobs import Job, run_job
+    returns from the benchmark's runner (:func:`agents.bench.benchmark.run_job`)."""
+    from agents.bench.jobs import Job, run_job
 
     def mean_return(c):
         return float(
@@ -160,7 +160,7 @@ def make_dataset(
 ):
     """Record ``episodes`` roll-outs of ``controller`` on ``scenario`` as a Minari dataset;
     returns the :class:`minari.MinariDataset` (see the module docstring)."""
-    from agents.benchmark import LABELS, SCENARIO_SUITE, check_controllers
+    from agents.bench.benchmark import LABELS, SCENARIO_SUITE, check_controllers
 
     if scenario not in SCENARIO_SUITE:
         raise ValueError(f"scenario {scenario!r} is unknown; allowed: {sorted(SCENARIO_SUITE)}")

@@ -1,4 +1,4 @@
-"""Loading trained agents: :func:`load_agent` (a :class:`~agents.trained.TrainedAgent` or a
+"""Loading trained agents: :func:`load_agent` (a :class:`~agents.policy.agent.TrainedAgent` or a
 sign-adaptive lift), :func:`is_agent`, and :func:`load_sb3` (a plain Stable-Baselines3 model).
 """
 
@@ -8,9 +8,8 @@ import json
 import os
 from pathlib import Path
 
-from agents import serialization as ser
-from agents.sign_adaptive import SignAdaptiveAgent, resolve_ref
-from agents.trained import (  # noqa: F401  (re-exported: the names callers use)
+from agents.policy import serialization as ser
+from agents.policy.agent import (  # noqa: F401  (re-exported: the names callers use)
     MODELS_DIR,
     SHIPPED,
     TrainedAgent,
@@ -21,6 +20,7 @@ from agents.trained import (  # noqa: F401  (re-exported: the names callers use)
     make_env,
     model_dir,
 )
+from agents.policy.sign_lift import SignAdaptiveAgent, resolve_ref
 
 
 def is_agent(name_or_path: str | Path) -> bool:
@@ -32,7 +32,7 @@ def is_agent(name_or_path: str | Path) -> bool:
 
 def load_agent(name_or_path: str | Path, trust_pickle: bool = False):
     """A shipped agent by name or a run folder by path: :class:`TrainedAgent`, or
-    :class:`~agents.sign_adaptive.SignAdaptiveAgent` for a lift of a base agent (its config
+    :class:`~agents.policy.sign_lift.SignAdaptiveAgent` for a lift of a base agent (its config
     names a ``base``). ``trust_pickle``: see :class:`TrainedAgent`."""
     config = ser.read_config(model_dir(name_or_path))
     if "base" in config:
@@ -60,9 +60,10 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     """
     from safetensors.torch import load
 
-    from agents.asymmetric import check_saved_actor_index, is_asymmetric
-    from agents.train import make_vec_env, split_hyperparams
-    from agents.vec_adapter import privileged_layout
+    from agents.policy.asymmetric import check_saved_actor_index, is_asymmetric
+    from agents.policy.config import split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.policy.vec_env import privileged_layout
 
     folder = model_dir(name_or_path)
     config = ser.read_config(folder)
@@ -93,7 +94,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     )
     cls = ser._algo_classes()[config["algo"]]
     policy = ser.policy_class(config["policy"])
-    from agents.equivariant import SignEquivariantPolicy, check_saved_flip_index
+    from agents.policy.equivariant import SignEquivariantPolicy, check_saved_flip_index
 
     saved = config["policy"]["kwargs"]
     if issubclass(policy, SignEquivariantPolicy):  # built with its flip_index

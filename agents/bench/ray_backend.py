@@ -1,10 +1,10 @@
 """Ray backend of the benchmark (``riser-gym benchmark --backend ray [--address ADDR]``) and the
-Ray session shared with ``riser-gym sweep`` (:mod:`agents.sweep`).
+Ray session shared with ``riser-gym sweep`` (:mod:`agents.studies.sweep`).
 
-Each episode (:class:`agents.benchmark.Job`) is one Ray task running the same
-:func:`agents.benchmark.run_job` as the process pool, so ``episodes.csv`` is the same, bit for
+Each episode (:class:`agents.bench.benchmark.Job`) is one Ray task running the same
+:func:`agents.bench.benchmark.run_job` as the process pool, so ``episodes.csv`` is the same, bit for
 bit, except the ``wall_s`` column (the episodes are deterministic and the task only moves the
-result back). Results come back as they finish; :func:`agents.benchmark.benchmark` appends them
+result back). Results come back as they finish; :func:`agents.bench.benchmark.benchmark` appends them
 to ``episodes.csv`` at once and keeps its guarantees (Ctrl-C keeps the finished episodes and
 prints the resume line; ``--resume`` runs the missing ones, on either backend).
 
@@ -129,7 +129,7 @@ def _task(job):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker's main thread
         pass
-    from agents.jobs import run_job
+    from agents.bench.jobs import run_job
 
     return run_job(job)
 

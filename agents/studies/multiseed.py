@@ -1,7 +1,7 @@
 """Several training seeds per recipe: learning curves, time to the reference, selection, suite scores.
 
 A *group* is one recipe trained with several seeds: run folders of ``riser-gym train`` or of
-:mod:`agents.distill` (trained with ``eval_reseed``: every periodic evaluation runs the same
+:mod:`agents.training.distill` (trained with ``eval_reseed``: every periodic evaluation runs the same
 ``eval_episodes`` episodes of the training scenario, eval env seed = training seed + 10000;
 runs saved before that have curves but no reference), or sign agents (a base run lifted by a
 sign estimator: one evaluation at the end, no curve).
@@ -12,12 +12,12 @@ sign estimator: one evaluation at the end, no curve).
   whose mean return is >= the reference; if none is, the best evaluation and its time.
 * **Selection rule** (fixed before any result was seen): the selected seed of a group is the
   one whose *final* policy has the highest mean return on ``paper`` with reset seeds
-  20000..20000+n-1 (the sweep's evaluation seeds, :data:`agents.sweep.EVAL_SEED0`: disjoint from
+  20000..20000+n-1 (the sweep's evaluation seeds, :data:`agents.studies.sweep.EVAL_SEED0`: disjoint from
   the benchmark's 0..9 and 1e8.., the training envs' and the evaluations' 10000..).
-* **Suite scores** (:func:`suite_rows`): benchmark episodes (:func:`agents.jobs.run_job`) of
+* **Suite scores** (:func:`suite_rows`): benchmark episodes (:func:`agents.bench.jobs.run_job`) of
   every run of every group on the scenarios and seeds given (on ``--workers`` processes);
   :func:`seed_aggregates` gives rliable's IQM and optimality gap of the normalised score
-  (:mod:`agents.statistics`) over runs = (training seed, evaluation seed) pairs, so the
+  (:mod:`agents.bench.statistics`) over runs = (training seed, evaluation seed) pairs, so the
   intervals hold both spreads.
 
 Every finished selection and suite episode is appended at once to ``--out/episodes.csv``; Ctrl-C
@@ -25,7 +25,7 @@ exits with code 130, and the same command with ``--resume`` runs only the episod
 (its options are checked against ``--out/run.json``). A folder that holds files is refused
 unless ``--resume``, ``--update`` or ``--force`` (which deletes the report's files first).
 
-    python -m agents.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
+    python -m agents.studies.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
         --group ppo_lstm=... --out docs/learned --suite-seeds 3
 """
 
@@ -41,11 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import serialization as ser
+from agents.policy import serialization as ser
 from riser_gym.files import append_line, atomic_write, prepare_out_dir, save_figure, subplots
 from riser_gym.pool import sigint_ignored
 
-SELECT_SEED0 = 20_000  # agents.sweep.EVAL_SEED0
+SELECT_SEED0 = 20_000  # agents.studies.sweep.EVAL_SEED0
 SELECT_EPISODES = 5
 EPISODE_SECONDS = 200.0  # of every selection and suite episode
 
@@ -58,7 +58,7 @@ def evaluation_episodes(run: str | Path) -> tuple[dict, int, int]:
     kwargs but the direction drawn (omega dropped), seeded with the base's training seed + 10000."""
     cfg = ser.read_config(run)
     if "base" in cfg:
-        from agents.sign_adaptive import SignAdaptiveAgent
+        from agents.policy.sign_lift import SignAdaptiveAgent
 
         base = SignAdaptiveAgent(run).base
         ekw = dict(base.env_kwargs)
@@ -76,7 +76,7 @@ def episodes_return(controller, env_kwargs: dict, seed: int, episodes: int) -> f
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.vec_adapter import RiserSB3VecEnv
+    from agents.policy.vec_env import RiserSB3VecEnv
     from baselines.controllers import make_controller
 
     if isinstance(controller, str):
@@ -105,7 +105,7 @@ def training_seed(folder: str | Path) -> int:
     if "training_seed" in cfg:
         return int(cfg["training_seed"])
     if "base" in cfg:
-        from agents.sign_adaptive import SignAdaptiveAgent
+        from agents.policy.sign_lift import SignAdaptiveAgent
 
         return int(SignAdaptiveAgent(folder).base.config["seed"])
     return int(cfg["seed"])
@@ -120,7 +120,7 @@ def ftc_reference(run: str | Path, controller="ftc") -> float:
 def sign_agent_row(run: str | Path) -> dict:
     """A sign agent's final score on its evaluation episodes against AdaptiveFTC's, and its
     training time (the base run's plus the estimator's): it has no periodic evaluations."""
-    from agents.sign_adaptive import SignAdaptiveAgent
+    from agents.policy.sign_lift import SignAdaptiveAgent
 
     agent = SignAdaptiveAgent(run)
     episodes = evaluation_episodes(run)
@@ -225,11 +225,11 @@ JOURNAL_KEYS = (*SUITE_KEYS, "episode_seconds")
 
 
 def episode_rows(jobs, workers: int = 1, progress=None, journal: str | Path | None = None) -> list[dict]:
-    """The :data:`SUITE_KEYS` of :func:`agents.jobs.run_job`'s metrics of each job, in the jobs'
+    """The :data:`SUITE_KEYS` of :func:`agents.bench.jobs.run_job`'s metrics of each job, in the jobs'
     order, on ``workers`` processes (the benchmark's runner); ``progress(row)`` as each one ends.
     With ``journal`` (a CSV file), the jobs found there are read back instead of run, and each
     finished one is appended to it at once, so an interrupted call loses no finished episode."""
-    from agents.benchmark import _csv_line, _key, _parse_line, _run_jobs
+    from agents.bench.benchmark import _csv_line, _key, _parse_line, _run_jobs
 
     header, lines = _check_journal(journal) if journal else (None, {})
     rows = {k: _parse_line(list(JOURNAL_KEYS), ln) for k, ln in lines.items()}
@@ -262,8 +262,8 @@ def _suite_row(row: dict) -> dict:
 
 
 def _check_journal(path: str | Path) -> tuple[str | None, dict]:
-    """:func:`agents.benchmark.read_episodes` of a journal; other columns are a ValueError."""
-    from agents.benchmark import read_episodes
+    """:func:`agents.bench.benchmark.read_episodes` of a journal; other columns are a ValueError."""
+    from agents.bench.benchmark import read_episodes
 
     header, lines = read_episodes(Path(path))
     if header is not None and next(csv.reader([header])) != list(JOURNAL_KEYS):
@@ -275,7 +275,7 @@ def selection_scores(
     runs, episodes: int = SELECT_EPISODES, seconds: float = EPISODE_SECONDS, workers: int = 1, journal=None
 ) -> list[float]:
     """Mean return of each run's final policy on ``paper``, reset seeds 20000.. (the rule)."""
-    from agents.jobs import Job
+    from agents.bench.jobs import Job
 
     jobs = [Job(str(r), "paper", SELECT_SEED0 + i, seconds) for r in runs for i in range(episodes)]
     ret = np.array([m["return"] for m in episode_rows(jobs, workers, journal=journal)], float)
@@ -291,9 +291,9 @@ def suite_rows(
     workers: int = 1,
     journal=None,
 ) -> list[dict]:
-    """Benchmark episodes (:func:`agents.jobs.run_job`) of every controller, on ``workers``
+    """Benchmark episodes (:func:`agents.bench.jobs.run_job`) of every controller, on ``workers``
     processes; rows in the order scenario, controller, seed; ``journal`` as in :func:`episode_rows`."""
-    from agents.jobs import Job
+    from agents.bench.jobs import Job
     from riser_gym.scenarios import suite_seeds
 
     jobs = [
@@ -307,7 +307,7 @@ def suite_rows(
 
 def scored_scenarios(rows: list[dict]) -> list[str]:
     """The scenarios of ``rows`` (in order) whose ZeroControl episodes give the score a reference."""
-    from agents import statistics as st
+    from agents.bench import statistics as st
 
     return st.scored_scenarios(rows, list(dict.fromkeys(r["scenario"] for r in rows)))[0]
 
@@ -327,7 +327,7 @@ def read_suite_csv(path: str | Path) -> list[dict]:
 def seed_aggregates(rows: list[dict], groups: dict, singles=()) -> dict:
     """rliable IQM / optimality gap per group over (training seed, eval seed) runs x scenarios,
     and per single controller over eval seeds; needs the ``zero`` episodes in ``rows``."""
-    from agents import statistics as st
+    from agents.bench import statistics as st
 
     scenarios = scored_scenarios(rows)
     mats = {}
@@ -504,7 +504,7 @@ def main(argv=None) -> None:
     try:
         _report(a, out, groups, report, settings)
     except KeyboardInterrupt:
-        from agents.benchmark import read_episodes
+        from agents.bench.benchmark import read_episodes
 
         print(
             f"interrupted: kept {len(read_episodes(out / JOURNAL)[1])} finished episodes in "
@@ -537,7 +537,7 @@ def fingerprint(run: str | Path) -> str:
 
 def _settings(a) -> dict:
     """The options of a run, checked (a ValueError names the bad one); what --resume compares."""
-    from agents.benchmark import SCENARIO_SUITE, check_controllers
+    from agents.bench.benchmark import SCENARIO_SUITE, check_controllers
     from riser_gym.scenarios import BENCHMARK_SUITE
 
     if a.suite_seeds < 0:
@@ -606,7 +606,7 @@ def _write_run_file(out: Path, settings: dict, finished: bool) -> None:
 
 
 def _report(a, out: Path, groups: dict, report: dict, settings: dict) -> None:
-    from agents.policies import limit_torch_threads
+    from agents.policy.loading import limit_torch_threads
 
     limit_torch_threads()
     journal = out / JOURNAL
@@ -704,7 +704,7 @@ def seeds_markdown(report: dict) -> str:
     return (
         head
         + "\n".join(lines)
-        + "\n\nFlattening of the seed-mean curve (`agents.multiseed.flattened`: every later evaluation within "
+        + "\n\nFlattening of the seed-mean curve (`agents.studies.multiseed.flattened`: every later evaluation within "
         + f"{FLAT_TOLERANCE:.0%} of the final level over at least the last {FLAT_SHARE:.0%} of the steps):\n\n"
         + "\n".join(flat)
         + "\n"
@@ -713,7 +713,7 @@ def seeds_markdown(report: dict) -> str:
 
 def write_suite_markdown(rows: list[dict], groups: dict, singles, path: Path) -> None:
     """Per scenario, each group's mean over all its runs and seeds (compact table), and rliable."""
-    from agents.tables import compact_markdown
+    from agents.bench.tables import compact_markdown
 
     merged = [
         {

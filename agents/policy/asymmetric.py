@@ -1,13 +1,13 @@
 """An asymmetric actor-critic for PPO: the critic sees what a teacher sees, the actor does not.
 
-In training the observation is the privileged one of :class:`agents.vec_adapter.PrivilegedObs`
+In training the observation is the privileged one of :class:`agents.policy.vec_env.PrivilegedObs`
 (each stacked frame: the plain observation, omega and the fault state, omega_d * observation).
 :class:`AsymmetricActorCriticPolicy`'s value network takes all of it; its action network takes
 only the plain observation of each frame (``actor_index``), selected inside the network, so the
 actions do not depend on the privileged entries for any parameter value. The value only shapes
 the advantages of training (Pinto et al., "Asymmetric Actor Critic for Image-Based Robot
 Learning", 2018); the agent acts on the plain env, learning the direction from reward and its
-observation history alone. :class:`agents.trained.TrainedAgent` fills the privileged entries
+observation history alone. :class:`agents.policy.agent.TrainedAgent` fills the privileged entries
 with zeros, which the actor never reads.
 """
 
@@ -17,7 +17,7 @@ import torch as th
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 
-from agents.vec_adapter import plain_size
+from agents.policy.vec_env import plain_size
 
 NAME = "AsymmetricActorCriticPolicy"  # its name in a YAML's ``policy`` and in config.json
 

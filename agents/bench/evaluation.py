@@ -75,7 +75,7 @@ class EvaluationResult:
 
     def to_csv(self, path) -> Path:
         """Write ``episodes`` as an ``episodes.csv`` (the benchmark's format)."""
-        from agents.benchmark import _csv_line, _episode_fields, _episode_line
+        from agents.bench.benchmark import _csv_line, _episode_fields, _episode_line
         from riser_gym.files import atomic_write
 
         names = _episode_fields(self.episodes[0])
@@ -100,7 +100,7 @@ def evaluate(
             :class:`~baselines.controllers.PlantInfo`, called per episode with the scenario's
             nominal plant), or a name: ``module:attr`` (import path), a baseline (``zero``,
             ``pd``, ``ftc``, ``ftc-table1``), a shipped agent (``ppo_sign``, ...) or a run folder path.
-        scenarios: names of the benchmark's suite (:data:`agents.benchmark.SCENARIO_SUITE`).
+        scenarios: names of the benchmark's suite (:data:`agents.bench.benchmark.SCENARIO_SUITE`).
         seeds: a number n (seeds 0..n-1, as ``riser-gym benchmark --seeds n``) or a list of seeds.
         episode_seconds: episode length [s]; the RMS metrics count t >= ``riser_gym.metrics.rms_start``.
         compare: controller names run beside it (shipped ones: zero, pd, ftc, ppo, sac, ppo_sign, ...).
@@ -110,7 +110,7 @@ def evaluate(
     Returns an :class:`EvaluationResult` (per-episode metrics and the summary table). Unknown
     names and objects without ``predict`` are a :class:`ValueError` before any episode runs.
     """
-    from agents import benchmark as bm
+    from agents.bench import benchmark as bm
 
     compare = [str(c) for c in (compare or ())]
     scenarios = [str(s) for s in ([scenarios] if isinstance(scenarios, str) else scenarios)]

@@ -5,11 +5,11 @@
 
 The grid is every seed times every combination of the ``--set`` values (``lr`` is
 ``learning_rate``; any hyperparameter of the algorithm's YAML or SB3 constructor, and
-``n_envs``). Each trial is one :func:`agents.train.train` run into a normal run folder
+``n_envs``). Each trial is one :func:`agents.training.train.train` run into a normal run folder
 ``OUT/trials/<trial>/`` (loadable with ``--controllers OUT/trials/<trial>`` in the benchmark),
 its hyperparameters in ``OUT/configs/<trial>.yml`` (the algorithm's YAML with the overrides).
 The final policy is then evaluated with the benchmark's runner and metrics
-(:func:`agents.benchmark.run_job`) on ``eval_seeds`` episodes of ``eval_scenario``, reset seeds
+(:func:`agents.bench.benchmark.run_job`) on ``eval_seeds`` episodes of ``eval_scenario``, reset seeds
 20000, 20001, ...: disjoint from the benchmark's seeds (0..N-1), the training envs' and the
 training evaluations' (training seed + 10000). Its result goes to ``OUT/trials/<trial>/sweep_result.json``.
 
@@ -102,7 +102,8 @@ def parse_grid(items) -> dict:
 def _allowed_keys(algo: str) -> set[str]:
     import inspect
 
-    from agents.train import RUN_KEYS, algo_class, load_hyperparams
+    from agents.policy.config import RUN_KEYS, algo_class
+    from agents.training.config import load_hyperparams
 
     cls = algo_class(algo)
     params = set(inspect.signature(cls.__init__).parameters) - {
@@ -128,7 +129,8 @@ def _trial_config(out: Path, algo: str, params: dict, name: str) -> tuple[Path, 
     """Write the algorithm's YAML with the overrides to ``out/configs/<name>.yml``; (path, n_envs)."""
     import yaml
 
-    from agents.train import ENV_ID, load_hyperparams
+    from agents.training.config import load_hyperparams
+    from riser_gym.registration import ENV_ID
 
     hp = load_hyperparams(algo)
     params = dict(params)
@@ -152,9 +154,10 @@ def run_trial(
     checkpoint_freq: int,
 ) -> dict:
     """Train (or resume, or read back) one trial and evaluate it; its result dict."""
-    from agents import serialization as ser
-    from agents.jobs import Job, run_job
-    from agents.train import train
+    from agents.bench.jobs import Job, run_job
+    from agents.policy import serialization as ser
+    from agents.training import run_state
+    from agents.training.train import train
 
     name = trial_name(algo, params, seed)
     run = out / "trials" / name
@@ -163,7 +166,7 @@ def run_trial(
         return json.loads(done_file.read_text())
     t0 = time.time()
     config, n_envs = _trial_config(out, algo, params, name)
-    state = ser.latest_state(run) if run.is_dir() else None
+    state = run_state.latest_state(run) if run.is_dir() else None
     kw = dict(timesteps=timesteps, eval_freq=eval_freq, checkpoint_freq=checkpoint_freq, progress=False)
     if state is not None and state[0] < int(
         float(timesteps or ser.read_config(state[1])["target_timesteps"])
@@ -192,7 +195,7 @@ def run_trial(
 
 
 def _metric_names():
-    from agents.tables import METRICS
+    from agents.bench.tables import METRICS
 
     return [m for m in METRICS]
 
@@ -224,7 +227,7 @@ def _trainable(base: dict):
 
 
 def _t(x):
-    from agents.tables import t_interval
+    from agents.bench.tables import t_interval
 
     return t_interval(x)
 
@@ -296,8 +299,8 @@ def sweep(
     """Run the sweep (see the module docstring); returns the best config's row."""
     import os
 
-    from agents.benchmark import METRICS, SCENARIO_SUITE
-    from agents.ray_backend import ray_session, require_ray
+    from agents.bench.benchmark import METRICS, SCENARIO_SUITE
+    from agents.bench.ray_backend import ray_session, require_ray
 
     require_ray()
     out = Path(out).resolve()
@@ -311,7 +314,7 @@ def sweep(
             )
         s = json.loads(path.read_text())
     else:
-        from agents.train import ALGOS
+        from agents.policy.config import ALGOS
 
         if algo not in ALGOS:
             raise ValueError(f"algo={algo!r} is unknown; allowed: {sorted(ALGOS)}")

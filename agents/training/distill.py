@@ -1,7 +1,7 @@
 """Teacher-student distillation: a history-based student learns to act like a privileged teacher.
 
 The teacher is a PPO run of ``agents/configs/ppo_teacher.yml``: its observation also holds the
-control direction omega, the fault state and omega_d * obs (:class:`agents.vec_adapter.PrivilegedObs`),
+control direction omega, the fault state and omega_d * obs (:class:`agents.policy.vec_env.PrivilegedObs`),
 available in simulation only. The student sees what a deployed controller sees, the last
 ``history`` observations (boundary values and last action, frame-stacked), and is trained by
 supervised regression on the teacher's deterministic actions with DAgger (Ross et al. 2011):
@@ -12,12 +12,12 @@ rather than its latent code. No label reaches the student at test time, and no s
 coded anywhere: the teacher learns the role of omega from reward.
 
 The student is saved as a plain PPO agent folder (``MlpPolicy`` actor, ``frame_stack`` =
-``history``, frozen normalisation; :mod:`agents.serialization`), so :func:`agents.load` and the
+``history``, frozen normalisation; :mod:`agents.policy.serialization`), so :func:`agents.load` and the
 benchmark load it like any run. After each round it is evaluated on the teacher run's
 evaluation episodes (eval env seed = training seed + 10000, the same episodes every round);
 ``evaluations.npz`` holds those scores against the training time (teacher's plus student's).
 
-    riser-gym distill --teacher runs/teacher_s0 --out runs/student_s0 --seed 0  # or python -m agents.distill
+    riser-gym distill --teacher runs/teacher_s0 --out runs/student_s0 --seed 0
 """
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from agents import serialization as ser
+from agents.policy import serialization as ser
 from riser_gym.files import atomic_write, prepare_out_dir
 
-CONFIG = Path(__file__).resolve().parent / "configs" / "student.yml"
+CONFIG = Path(__file__).resolve().parent.parent / "configs" / "student.yml"
 OUTPUTS = (ser.POLICY_FILE, ser.NORM_FILE, ser.CONFIG_FILE, "best", "evaluations.npz", "curve.png")
 
 
@@ -92,9 +92,11 @@ def distill(
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.vec_env import VecFrameStack, VecNormalize
 
-    from agents.train import machine_info, make_vec_env, plot_curve
-    from agents.trained import TrainedAgent
-    from agents.vec_adapter import PrivilegedObs, RiserSB3VecEnv, privileged_layout
+    from agents.policy.agent import TrainedAgent
+    from agents.policy.stack import make_vec_env
+    from agents.policy.vec_env import PrivilegedObs, RiserSB3VecEnv, privileged_layout
+    from agents.training.curve import plot_curve
+    from agents.training.train import machine_info
 
     s = _check({**load_settings(config), **overrides})
     run = Path(teacher)
@@ -238,15 +240,3 @@ def distill(
     shell.close()
     return out
 
-
-def main(argv=None) -> int:
-    """``python -m agents.distill ...`` is ``riser-gym distill ...``."""
-    import sys
-
-    from riser_gym.cli import main as cli_main
-
-    return cli_main(["distill", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

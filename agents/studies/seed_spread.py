@@ -9,7 +9,7 @@ scenario it gives the transverse RMS of each training seed. It also gives
 rliable's IQM and optimality gap over runs = (training seed, evaluation seed) pairs (the spread
 over both), next to those of the selected seed over evaluation seeds alone.
 
-    python -m agents.seed_spread --main docs/benchmark --seeds docs/benchmark_seeds
+    python -m agents.studies.seed_spread --main docs/benchmark --seeds docs/benchmark_seeds
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.multiseed import training_seed
+from agents.studies.multiseed import training_seed
 from riser_gym.files import atomic_write
 from riser_gym.scenarios import suite_seeds
 
@@ -34,7 +34,7 @@ def recipe_of(controller: str) -> tuple[str, int] | None:
     """``(recipe, training seed)`` of a benchmark controller: a seed folder
     ``.../<name>_seed<S>``, or a shipped agent (its folder's training seed); None for a baseline
     (a name of :data:`baselines.controllers.CONTROLLERS`). Anything else is refused."""
-    from agents.trained import SHIPPED, _baselines, model_dir
+    from agents.policy.agent import SHIPPED, _baselines, model_dir
 
     m = SEED_FOLDER.match(controller)
     if m:
@@ -123,7 +123,7 @@ def join(main: str | Path, seeds: str | Path) -> tuple[list[dict], dict, list[st
 def spread_markdown(rows: list[dict], groups: dict, baselines) -> str:
     """Per scenario: each recipe's transverse RMS, the selected seed's and the range over its
     seeds (mean over evaluation seeds of each); then rliable over training x evaluation seeds."""
-    from agents import statistics as st
+    from agents.bench import statistics as st
 
     scen = list(dict.fromkeys(r["scenario"] for r in rows))
     multi = {g: runs for g, runs in groups.items() if len(runs) > 1}

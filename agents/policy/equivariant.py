@@ -1,6 +1,6 @@
 """A PPO policy that is equivariant to the sign of each control direction by its architecture.
 
-The plant's symmetry (:mod:`agents.sign_adaptive`): the gain omega_d and the command a_d reach
+The plant's symmetry (:mod:`agents.policy.sign_lift`): the gain omega_d and the command a_d reach
 the vessel as their product (saturation and the quantizer are odd; only the bias fault breaks
 it), so the plant with omega_d and commands a_d behaves as the plant with -omega_d and commands
 -a_d, and its observation differs only in the sign of the past actions a_d it holds

@@ -1,7 +1,7 @@
 """A trained PPO/SAC agent behind the same ``predict``/``reset`` interface as the baselines.
 
 A run folder (``agents/models/<name>`` or a ``riser-gym train`` output) holds ``policy.safetensors``,
-``normalization.json`` and ``config.json`` (:mod:`agents.serialization`). :class:`TrainedAgent`
+``normalization.json`` and ``config.json`` (:mod:`agents.policy.serialization`). :class:`TrainedAgent`
 rebuilds the observation pipeline of training (frame stacking, frozen normalisation) for plain
 single-env or batched observations.
 """
@@ -13,13 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import sbx_sac
-from agents import serialization as ser
+from agents.policy import serialization as ser
+from agents.policy.config import library_of
 from riser_gym.policy import BatchedPolicy
 
-MODELS_DIR = Path(__file__).resolve().parent / "models"
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
-# by a learned sign estimator (agents/sign_adaptive.py); sac_sign_sbx: the same lift of a known-direction
+# by a learned sign estimator (agents/policy/sign_lift.py); sac_sign_sbx: the same lift of a known-direction
 # SAC trained with SBX; ppo_lstm (RecurrentPPO, needs sb3-contrib)
 # and ppo_student (distilled from a privileged teacher, agents/distill.py): end to end; ppo_rma: a
 # privileged teacher run on a learned sign estimate in omega's place (RMA's second phase)
@@ -40,7 +40,7 @@ SHIPPED = (
 def agent_name(config: dict, kind: str = "") -> str:
     """An agent's name from its run's ``config.json``: the algorithm, ``kind`` (``"_sign"``) and the
     learning library where it is not SB3 (``sac_sign_sbx``)."""
-    library = sbx_sac.library_of(config.get("hyperparams") or {})
+    library = library_of(config.get("hyperparams") or {})
     return f"{config['algo']}{kind}" + ("" if library == "sb3" else f"_{library}")
 
 
@@ -117,13 +117,13 @@ class TrainedAgent(BatchedPolicy):
             self.policy.set_training_mode(False)
         else:
             self.policy, self.norm = ser.load_policy(self.run, self.config)
-        from agents.asymmetric import is_asymmetric
-        from agents.vec_adapter import plain_size
+        from agents.policy.asymmetric import is_asymmetric
+        from agents.policy.vec_env import plain_size
 
         self.n_stack = int(self.config.get("frame_stack", 1))
         self.frame_dim = int(self.policy.observation_space.shape[0]) // self.n_stack
         # an asymmetric actor-critic acts on the plain observation: its privileged entries,
-        # which only the critic reads, are zeros here (agents.asymmetric)
+        # which only the critic reads, are zeros here (agents.policy.asymmetric)
         self.obs_dim = plain_size(self.frame_dim) if is_asymmetric(self.config) else self.frame_dim
         self.env_kwargs = dict(self.config.get("env_kwargs", {}))
         self.name = agent_name(self.config)  # "sac_sbx" for an SBX run

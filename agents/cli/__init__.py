@@ -1,4 +1,4 @@
-"""The ``riser-gym`` console command (``python -m riser_gym.cli``): simulate, figures, benchmark,
+"""The ``riser-gym`` console command (``python -m agents.cli``): simulate, figures, benchmark,
 train, train-sign, convert-run, sweep, dataset, tune. Every input is checked before any work starts."""
 
 from __future__ import annotations
@@ -8,8 +8,8 @@ import shlex
 import sys
 from pathlib import Path
 
-from agents.trained import SHIPPED
-from riser_gym.params import MissingExtra
+from agents.policy.agent import SHIPPED
+from riser_gym.errors import MissingExtra
 
 
 def _kv(items):
@@ -57,7 +57,7 @@ def _simulate_policy(a, overrides):
     """(policy, env) for ``simulate``: the controller name checked before anything runs."""
     import gymnasium as gym
 
-    from agents.policies import SHIPPED, is_path
+    from agents.policy.loading import SHIPPED, is_path
     from baselines.controllers import CONTROLLERS, PlantInfo, make_controller
     from riser_gym.policy import is_import_path, load_controller, refuse_file_path
 
@@ -72,7 +72,7 @@ def _simulate_policy(a, overrides):
         env = gym.make("RiserVessel-v0", **base, **overrides)
         return make_controller(a.controller, env), env
     if a.controller in SHIPPED or is_path(a.controller):
-        from agents.policies import limit_torch_threads, load_agent
+        from agents.policy.loading import limit_torch_threads, load_agent
 
         limit_torch_threads()  # as in the benchmark's workers
         policy = load_agent(a.controller)
@@ -151,7 +151,7 @@ def cmd_benchmark(a):
     ctrls = [c.strip() for c in a.controllers.split(",")] if a.controllers else None
     scen = [c.strip() for c in a.scenarios.split(",")] if a.scenarios else None
     try:
-        from agents.benchmark import benchmark
+        from agents.bench.benchmark import benchmark
 
         benchmark(
             a.out,
@@ -176,7 +176,7 @@ def cmd_benchmark(a):
 
 
 def cmd_sweep(a):
-    from agents.sweep import parse_grid, parse_seeds, sweep
+    from agents.studies.sweep import parse_grid, parse_seeds, sweep
 
     try:
         sweep(
@@ -203,7 +203,7 @@ def cmd_sweep(a):
 
 
 def cmd_dataset(a):
-    from agents.dataset import make_dataset
+    from agents.studies.dataset import make_dataset
 
     ds = make_dataset(
         a.controller,
@@ -227,11 +227,11 @@ def cmd_dataset(a):
 
 
 def cmd_train(a):
-    from agents.train import TrainingInterrupted, train
+    from agents.training.train import TrainingInterrupted, train
 
     ekw = None
     if a.scenario or a.set:
-        from agents.train import load_env_kwargs
+        from agents.training.config import load_env_kwargs
 
         ekw = load_env_kwargs()
         if a.scenario:
@@ -271,7 +271,7 @@ def cmd_train(a):
 
 
 def cmd_train_sign(a):
-    from agents.sign_adaptive import train
+    from agents.training.sign_estimator import train
 
     out = train(
         a.out,
@@ -286,7 +286,7 @@ def cmd_train_sign(a):
 
 
 def cmd_distill(a):
-    from agents.distill import distill
+    from agents.training.distill import distill
 
     over = {} if a.budget_seconds is None else {"budget_s": a.budget_seconds}
     out = distill(a.teacher, a.out, seed=a.seed, config=a.config, force=a.force, **over)
@@ -294,7 +294,7 @@ def cmd_distill(a):
 
 
 def cmd_convert_run(a):
-    from agents.serialization import convert_legacy_run
+    from agents.training.run_state import convert_legacy_run
 
     out = convert_legacy_run(a.run, a.out, trust_pickle=a.trust_pickle)
     print(f"converted {a.run} -> {out} (policy.safetensors, normalization.json, config.json)")
@@ -349,7 +349,7 @@ def _scenario_names() -> list[str]:
 
 def _scenario(text: str) -> str:
     """argparse type: a scenario name with optional plant modifiers (``paper~realistic``)."""
-    from riser_gym.params import InvalidArgument
+    from riser_gym.errors import InvalidArgument
     from riser_gym.scenarios import split_scenario
 
     try:
@@ -365,7 +365,7 @@ def _suite_names() -> list[str]:
     return list(BENCHMARK_SUITE)
 
 
-#: the algorithms of ``riser-gym train`` and ``sweep`` (agents.train.ALGOS; named here so that the
+#: the algorithms of ``riser-gym train`` and ``sweep`` (agents.training.train.ALGOS; named here so that the
 #: parser does not import torch; tests/test_cli.py checks they agree)
 TRAIN_ALGOS = ("ppo", "sac", "ppo_lstm")
 
@@ -378,7 +378,7 @@ CONTROLLER_HELP = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from agents.labels import CONTROLLERS as BENCHMARK_CONTROLLERS
+    from agents.bench.registry import CONTROLLERS as BENCHMARK_CONTROLLERS
     from riser_gym import __version__
 
     # allow_abbrev=False: a misspelt long option (--resum) is an error, not another option
@@ -564,7 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
     e = command(
         "train-sign",
         "train the sign estimator that lifts a known-direction policy to any direction, or stands in "
-        "for omega in a privileged teacher's input (DAgger; agents/sign_adaptive.py)",
+        "for omega in a privileged teacher's input (DAgger; agents/training/sign_estimator.py)",
     )
     e.add_argument(
         "--base",

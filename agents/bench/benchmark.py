@@ -1,7 +1,7 @@
 """Benchmark every controller over a scenario suite and several seeds.
 
-Controllers (default): :data:`agents.labels.CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
-AdaptiveFTC "tuned") and every shipped agent (:data:`agents.trained.SHIPPED`, their model cards
+Controllers (default): :data:`agents.bench.registry.CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
+AdaptiveFTC "tuned") and every shipped agent (:data:`agents.policy.agent.SHIPPED`, their model cards
 in ``agents/models/<name>/``). Scenarios: the named fault scenarios plus held-out physics (T
 and M shifted by +-20 % on the paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
 nothing else: the scenarios are deterministic otherwise). Outputs in ``--out``:
@@ -44,10 +44,10 @@ from urllib.parse import quote
 
 import numpy as np
 
-from agents.benchmark_figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
-from agents.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
-from agents.labels import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
-from agents.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
+from agents.bench.figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
+from agents.bench.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
+from agents.bench.registry import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
+from agents.bench.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
 from riser_gym.metrics import rms_start
 from riser_gym.pool import imap_unordered, sigint_ignored
@@ -110,9 +110,9 @@ def _run_jobs(
 ):
     """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order). ``policies``:
     live controllers or factories by controller name (run in this process: they need not pickle).
-    ``backend="ray"``: Ray tasks (:mod:`agents.ray_backend`; a cluster at ``address``)."""
+    ``backend="ray"``: Ray tasks (:mod:`agents.bench.ray_backend`; a cluster at ``address``)."""
     if backend == "ray" and not policies:
-        from agents.ray_backend import run_jobs_ray
+        from agents.bench.ray_backend import run_jobs_ray
 
         yield from run_jobs_ray(jobs, workers, address)
         return
@@ -223,7 +223,7 @@ def check_controllers(controllers) -> list[str]:
     """The controller names as a list; unknown ones are a ValueError before any job runs
     (an agent's folder is looked up, not loaded; an import path ``module:attr`` is imported and
     its controller built once, for the paper's nominal plant, to check it has ``predict``)."""
-    from agents import policies
+    from agents.policy import loading as policies
     from baselines.controllers import CONTROLLERS as BASELINES
     from riser_gym.policy import is_import_path, refuse_file_path
 
@@ -314,7 +314,7 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
         "wall_s": round(wall_s, 1),  # this invocation's (a --resume ran only the missing episodes)
         "episodes_wall_s": round(sum(float(r["wall_s"]) for r in rows), 1),  # every episode's, summed
     }
-    from agents.statistics import report_sections
+    from agents.bench.statistics import report_sections
 
     extra, stats = report_sections(rows, scenarios, controllers, out=out)  # + profiles.png, aggregates.png
     atomic_write(
@@ -370,7 +370,7 @@ def benchmark(
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
     ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
-    local Ray, or the cluster at ``address``; :mod:`agents.ray_backend`).
+    local Ray, or the cluster at ``address``; :mod:`agents.bench.ray_backend`).
     """
     from tqdm import tqdm
 
@@ -381,7 +381,7 @@ def benchmark(
     if address is not None and backend != "ray":
         raise ValueError(f"address={address!r} needs backend='ray'")
     if backend == "ray":
-        from agents.ray_backend import require_ray
+        from agents.bench.ray_backend import require_ray
 
         require_ray()  # installed? (before any file is written)
     if workers is not None and (isinstance(workers, bool) or int(workers) != workers or workers < 1):
