@@ -16,7 +16,15 @@ from collections import defaultdict
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-LAYERS = ("riser_gym", "baselines", "agents.policy", "agents.training", "agents.bench", "agents.studies", "agents.cli")
+LAYERS = (
+    "riser_gym",
+    "baselines",
+    "agents.policy",
+    "agents.training",
+    "agents.bench",
+    "agents.studies",
+    "agents.cli",
+)
 FACE = {"agents": ("agents.policy", "agents.bench")}
 
 
@@ -115,7 +123,9 @@ def main() -> int:
         print(f"upward: {a} -> {b}")
     for c in circ:
         print("circle: " + " -> ".join(c))
-    print(f"{len(mods)} modules, {sum(len(v) for v in g.values())} imports, {len(up)} upward, {len(circ)} circles")
+    print(
+        f"{len(mods)} modules, {sum(len(v) for v in g.values())} imports, {len(up)} upward, {len(circ)} circles"
+    )
     return 1 if up or circ else 0
 
 

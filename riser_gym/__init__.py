@@ -47,7 +47,6 @@ __all__ = [
 register_envs()
 
 
-
 def __getattr__(name):
     if name == "evaluate":  # moved up, out of the env: riser_gym imports no agents
         raise AttributeError(

@@ -23,4 +23,6 @@ def require_extra(module: str, extra: str, what: str):
     try:
         return importlib.import_module(module)
     except ImportError as e:
-        raise MissingExtra(f'{what} needs the [{extra}] extra (pip install "riser-gym[{extra}]"): {e}') from None
+        raise MissingExtra(
+            f'{what} needs the [{extra}] extra (pip install "riser-gym[{extra}]"): {e}'
+        ) from None

@@ -112,7 +112,7 @@ def test_file_path_controller_and_missing_resume_folder_are_one_line_errors(tmp_
 
 
 def test_train_algorithms_of_the_cli_are_those_of_agents_train():
-    from agents.cli import TRAIN_ALGOS
+    from agents.cli.common import TRAIN_ALGOS
     from agents.policy.config import ALGOS
 
     assert sorted(TRAIN_ALGOS) == sorted(ALGOS)

@@ -95,11 +95,12 @@ def test_suite_rows_on_two_processes_equal_those_of_one_in_the_same_order():
 
 
 def test_a_worker_count_below_one_is_refused_before_anything_runs(tmp_path, capsys):
-    from agents.studies.multiseed import main
+    from agents.cli import main
 
-    with pytest.raises(SystemExit) as e:
-        main(["--group", f"x={tmp_path / 'run'}", "--out", str(tmp_path / "out"), "--workers", "0"])
-    assert e.value.code == 2 and "--workers 0; allowed: an integer >= 1" in capsys.readouterr().err
+    code = main(
+        ["multiseed", "--group", f"x={tmp_path / 'run'}", "--out", str(tmp_path / "out"), "--workers", "0"]
+    )
+    assert code == 2 and "--workers 0; allowed: an integer >= 1" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
@@ -149,11 +150,9 @@ def test_an_interrupted_episode_run_keeps_its_finished_episodes_and_resumes_to_t
 
 
 def _main_error(argv, capsys):
-    from agents.studies.multiseed import main
+    from agents.cli import main
 
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
+    assert main(["multiseed", *argv]) == 2
     return capsys.readouterr().err
 
 
@@ -180,6 +179,7 @@ def test_ctrl_c_exits_with_130_and_a_changed_run_or_a_new_run_does_not_take_its_
 ):
     import shutil
 
+    from agents.cli import main
     from agents.studies import multiseed
 
     run, out = tmp_path / "run", tmp_path / "out"
@@ -191,7 +191,7 @@ def test_ctrl_c_exits_with_130_and_a_changed_run_or_a_new_run_does_not_take_its_
 
     monkeypatch.setattr(multiseed, "_report", interrupted)
     with pytest.raises(SystemExit) as e:
-        multiseed.main(argv)
+        main(["multiseed", *argv])
     err = capsys.readouterr().err
     assert e.value.code == 130 and "kept 0 finished episodes" in err and "--resume (without --force)" in err
     saved = json.loads((out / "run.json").read_text())

@@ -401,5 +401,3 @@ def load_legacy(folder: str | Path, trust_pickle: bool = False, config: dict | N
             norm = pickle.load(f)
         norm.training = False
     return model, norm
-
-

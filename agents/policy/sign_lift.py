@@ -219,5 +219,3 @@ def teacher_features(config: dict) -> tuple[np.ndarray, float]:
 
 
 # ---- training (DAgger) ------------------------------------------------------------------------
-
-

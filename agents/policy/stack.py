@@ -67,8 +67,6 @@ def make_vec_env(
     """
     from stable_baselines3.common.vec_env import VecFrameStack, VecMonitor, VecNormalize
 
-
-
     venv = RiserSB3VecEnv(n_envs, **env_kwargs)
     venv.seed(seed)
     if privileged:

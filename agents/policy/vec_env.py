@@ -208,5 +208,3 @@ class PrivilegedObs(VecEnvWrapper):
             ).astype(np.float32)
         self._last = aug
         return aug, rew, dones, infos
-
-

@@ -25,13 +25,12 @@ exits with code 130, and the same command with ``--resume`` runs only the episod
 (its options are checked against ``--out/run.json``). A folder that holds files is refused
 unless ``--resume``, ``--update`` or ``--force`` (which deletes the report's files first).
 
-    python -m agents.studies.multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
+    riser-gym multiseed --group ppo=runs/ppo/seed_0,runs/ppo/seed_1,runs/ppo/seed_2 \\
         --group ppo_lstm=... --out docs/learned --suite-seeds 3
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import io
@@ -459,11 +458,15 @@ def kept_groups(path: Path, groups: dict) -> dict:
     return {n: ({"runs": []} if n in groups else g) for n, g in old.items()}
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
+def add_options(ap) -> None:
+    """The options of ``riser-gym multiseed``."""
+    ap.add_argument(
+        "--group",
+        action="append",
+        required=True,
+        metavar="NAME=RUN,RUN,...",
+        help="a group of run folders of one recipe (one per training seed); repeat for more groups",
     )
-    ap.add_argument("--group", action="append", required=True, metavar="NAME=RUN,RUN,...")
     ap.add_argument("--out", required=True, help="folder for seeds.json, curves.png, suite.csv, suite.md")
     ap.add_argument(
         "--suite-seeds", type=int, default=0, help="benchmark seeds per scenario (0: no suite run)"
@@ -488,16 +491,16 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--force", action="store_true", help="replace the report in --out (its files are deleted first)"
     )
-    a = ap.parse_args(argv)
+
+
+def run(a) -> None:
+    """``riser-gym multiseed`` with the parsed options ``a``: every option checked before any episode."""
     out = Path(a.out)
-    try:
-        settings = _settings(a)
-        _check_out(out, settings, a)
-        prepare_out_dir(out, resume=a.resume or a.update, force=a.force, outputs=OUTPUTS)
-        groups = dict(settings["groups"])
-        report = kept_groups(out / "seeds.json", groups) if a.update else {}
-    except ValueError as e:
-        ap.error(str(e))
+    settings = _settings(a)
+    _check_out(out, settings, a)
+    prepare_out_dir(out, resume=a.resume or a.update, force=a.force, outputs=OUTPUTS)
+    groups = dict(settings["groups"])
+    report = kept_groups(out / "seeds.json", groups) if a.update else {}
     if not a.resume:  # a new run: a new journal
         (out / JOURNAL).unlink(missing_ok=True)
         _write_run_file(out, settings, finished=False)
@@ -511,7 +514,7 @@ def main(argv=None) -> None:
             f"{out / JOURNAL}; finish with the same command and --resume (without --force)",
             file=sys.stderr,
         )
-        sys.exit(130)
+        raise SystemExit(130) from None
     _write_run_file(out, settings, finished=True)
 
 
@@ -738,7 +741,3 @@ def write_suite_markdown(rows: list[dict], groups: dict, singles, path: Path) ->
     except ImportError as e:
         md += f"(rliable aggregates left out: {e})\n"
     atomic_write(path, md)
-
-
-if __name__ == "__main__":
-    main()

@@ -9,12 +9,11 @@ scenario it gives the transverse RMS of each training seed. It also gives
 rliable's IQM and optimality gap over runs = (training seed, evaluation seed) pairs (the spread
 over both), next to those of the selected seed over evaluation seeds alone.
 
-    python -m agents.studies.seed_spread --main docs/benchmark --seeds docs/benchmark_seeds
+    riser-gym seed-spread --main docs/benchmark --seeds docs/benchmark_seeds
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import re
 from pathlib import Path
@@ -183,22 +182,16 @@ def spread_markdown(rows: list[dict], groups: dict, baselines) -> str:
     return md
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False
-    )
+def add_options(ap) -> None:
+    """The options of ``riser-gym seed-spread``."""
     ap.add_argument("--main", default="docs/benchmark", help="benchmark folder of the shipped agents")
     ap.add_argument("--seeds", default="docs/benchmark_seeds", help="benchmark folder of the other seeds")
     ap.add_argument("--out", default=None, help="markdown file (default: SEEDS/spread.md)")
-    a = ap.parse_args(argv)
-    try:
-        rows, groups, baselines = join(a.main, a.seeds)
-    except ValueError as e:
-        ap.error(str(e))
+
+
+def run(a) -> None:
+    """Write the spread table of the two benchmark folders named by ``a``."""
+    rows, groups, baselines = join(a.main, a.seeds)
     out = Path(a.out or Path(a.seeds) / "spread.md")
     atomic_write(out, "# Spread over training seeds\n\n" + spread_markdown(rows, groups, baselines))
     print(f"wrote {out}")
-
-
-if __name__ == "__main__":
-    main()

@@ -65,7 +65,9 @@ class OmegaCurriculum(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         run = self.run
-        set_omega_negative_prob(run.venv, curriculum_prob(run.curriculum, self.model.num_timesteps, run.total))
+        set_omega_negative_prob(
+            run.venv, curriculum_prob(run.curriculum, self.model.num_timesteps, run.total)
+        )
 
     def _on_step(self) -> bool:
         return True

@@ -239,4 +239,3 @@ def distill(
     venv.close()
     shell.close()
     return out
-

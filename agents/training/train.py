@@ -312,8 +312,11 @@ class Run:
     def checkpoint(self) -> None:
         """A resumable state in ``checkpoints/step_<N>/``; older replay buffers pruned."""
         dest = self.out / "checkpoints" / f"step_{self.model.num_timesteps}"
-        save = lambda tmp: save_run_state(tmp, self.model, self.vn, self.meta(), replay_buffer=self.off_policy)  # noqa: E731
-        ser.write_folder(dest, save)
+
+        def fill(tmp: Path) -> None:
+            save_run_state(tmp, self.model, self.vn, self.meta(), replay_buffer=self.off_policy)
+
+        ser.write_folder(dest, fill)
         prune_replay_buffers(self.out, keep=dest)
 
     def callbacks(self) -> list:
@@ -354,7 +357,9 @@ class Run:
         main = threading.current_thread() is threading.main_thread()
         handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
-            save_run_state(self.out, self.model, self.vn, self.meta(interrupted), replay_buffer=self.off_policy)
+            save_run_state(
+                self.out, self.model, self.vn, self.meta(interrupted), replay_buffer=self.off_policy
+            )
             prune_replay_buffers(self.out, keep=self.out)
             plot_curve(self.out)
         finally:
@@ -379,7 +384,10 @@ def _resumed(out: Path, algo, timesteps, seed, config, env_kwargs, n_envs, eval_
         )
     done, state_dir = found
     if state_dir != out:
-        print(f"resuming from {state_dir} ({done} steps): {out} itself holds no complete run state", file=sys.stderr)
+        print(
+            f"resuming from {state_dir} ({done} steps): {out} itself holds no complete run state",
+            file=sys.stderr,
+        )
     prev = ser.read_config(state_dir)
     for name, given in (("algo", algo), ("n_envs", n_envs), ("env_kwargs", env_kwargs), ("seed", seed),
                         ("energy_shaping", energy_shaping)):  # fmt: skip
@@ -558,5 +566,3 @@ def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path
     if dest.exists():
         raise ValueError(f"dest={str(dest)!r} already exists; allowed: a new folder")
     return ser.write_folder(dest, fill)
-
-
