@@ -5,7 +5,7 @@ Shipped agents (``agents/models/<name>``, each with a ``MODEL_CARD.md``): ``ppo`
 ``sac_known`` (direction omega = +1 known), ``ppo_sign``, ``sac_sign`` (those lifted to any
 direction by a learned sign estimator), ``sac_sign_sbx`` (the same lift of a known-direction SAC
 trained with SBX), ``ppo_lstm`` (RecurrentPPO, needs sb3-contrib) and
-``ppo_student`` (distilled from a teacher that saw omega in training; ``agents/distill.py``) and
+``ppo_student`` (distilled from a teacher that saw omega in training; ``agents/training/distill.py``) and
 ``ppo_rma`` (a teacher that saw omega in training, run on a learned estimate of it). A run
 folder of ``riser-gym train`` loads by path (``"./runs/ppo"``). Nothing in a folder runs code when it is loaded (safetensors + JSON).
 
@@ -37,7 +37,61 @@ statistics); on the same episode the actions equal ``agents.load("ppo").predict`
 
 from __future__ import annotations
 
-__all__ = ["load", "load_sb3"]
+import importlib
+import importlib.abc
+import importlib.util
+import sys
+import warnings
+
+__all__ = ["evaluate", "load", "load_sb3"]
+
+#: module paths of earlier releases -> their home now (a thin alias with a DeprecationWarning)
+MOVED = {
+    "agents.serialization": "agents.policy.serialization",
+    "agents.trained": "agents.policy.agent",
+    "agents.policies": "agents.policy.loading",
+    "agents.equivariant": "agents.policy.equivariant",
+    "agents.asymmetric": "agents.policy.asymmetric",
+    "agents.vec_adapter": "agents.policy.vec_env",
+    "agents.sign_adaptive": "agents.policy.sign_lift",
+    "agents.sbx_sac": "agents.training.sbx",
+    "agents.train": "agents.training.train",
+    "agents.distill": "agents.training.distill",
+    "agents.benchmark": "agents.bench.benchmark",
+    "agents.benchmark_figures": "agents.bench.figures",
+    "agents.jobs": "agents.bench.jobs",
+    "agents.labels": "agents.bench.registry",
+    "agents.tables": "agents.bench.tables",
+    "agents.statistics": "agents.bench.statistics",
+    "agents.events": "agents.bench.events",
+    "agents.ray_backend": "agents.bench.ray_backend",
+    "agents.evaluation": "agents.bench.evaluation",
+    "agents.sweep": "agents.studies.sweep",
+    "agents.multiseed": "agents.studies.multiseed",
+    "agents.seed_spread": "agents.studies.seed_spread",
+    "agents.dataset": "agents.studies.dataset",
+}
+
+
+class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
+    """``import agents.benchmark`` gives ``agents.bench.benchmark`` itself, with a DeprecationWarning
+    naming the new home (CHANGELOG.md lists every move)."""
+
+    def find_spec(self, name, path=None, target=None):
+        return importlib.util.spec_from_loader(name, self) if name in MOVED else None
+
+    def create_module(self, spec):
+        warnings.warn(
+            f"{spec.name} moved to {MOVED[spec.name]}; import it from there", DeprecationWarning, stacklevel=2
+        )
+        return importlib.import_module(MOVED[spec.name])
+
+    def exec_module(self, module) -> None:
+        pass
+
+
+if not any(isinstance(f, _MovedModules) for f in sys.meta_path):
+    sys.meta_path.append(_MovedModules())
 
 
 def load(name_or_path, trust_pickle: bool = False):
@@ -55,6 +109,14 @@ def load(name_or_path, trust_pickle: bool = False):
     from agents.policy.loading import load_agent
 
     return load_agent(name_or_path, trust_pickle=trust_pickle)
+
+
+def evaluate(policy, **kwargs):
+    """Your controller on the benchmark's scenarios beside the shipped ones: see
+    :func:`agents.bench.evaluation.evaluate` (the same arguments)."""
+    from agents.bench.evaluation import evaluate as _evaluate
+
+    return _evaluate(policy, **kwargs)
 
 
 def load_sb3(name_or_path, n_envs: int = 1, seed: int = 0, **env_overrides):

@@ -211,6 +211,8 @@ class AdaptiveFTC(Controller):
 
 
 CONTROLLERS = {"zero": ZeroControl, "pd": BoundaryPD, "ftc": AdaptiveFTC}
+#: every name :func:`make_controller` builds (``ftc-table1``: AdaptiveFTC with the paper's Table 1 gains)
+BASELINE_NAMES = (*CONTROLLERS, "ftc-table1")
 
 
 def make_controller(name: str, env=None, **kwargs) -> Controller:
@@ -219,5 +221,5 @@ def make_controller(name: str, env=None, **kwargs) -> Controller:
     if name == "ftc-table1":
         return AdaptiveFTC(plant, "table1")
     if name not in CONTROLLERS:
-        raise ValueError(f"controller={name!r} is unknown; allowed: {sorted(CONTROLLERS) + ['ftc-table1']}")
+        raise ValueError(f"controller={name!r} is unknown; allowed: {sorted(BASELINE_NAMES)}")
     return CONTROLLERS[name](plant, **kwargs)

@@ -48,7 +48,7 @@ def real_number(name: str, value: Any) -> float:
         raise InvalidArgument(f"{name}={value!r} is too large for a float") from None
 
 
-def _check_number(name: str, value: Any, allowed: str, ok) -> float:
+def check_number(name: str, value: Any, allowed: str, ok) -> float:
     x = real_number(name, value) if not isinstance(value, float) else value
     if math.isnan(x) or not ok(x):
         raise InvalidArgument(f"{name}={value!r} is invalid; allowed: {allowed}")
@@ -58,7 +58,7 @@ def _check_number(name: str, value: Any, allowed: str, ok) -> float:
 def bounded(name: str, value: Any, lo: float, hi: float, lo_open=False, hi_open=False, unit="") -> float:
     """A real number in the interval [lo, hi] (ends open as asked); InvalidArgument otherwise."""
     allowed = f"a real number in {_interval(lo, hi, lo_open, hi_open)}{' ' + unit if unit else ''}"
-    return _check_number(
+    return check_number(
         name, value, allowed, lambda x: (lo < x if lo_open else lo <= x) and (x < hi if hi_open else x <= hi)
     )
 
@@ -458,7 +458,7 @@ class ActuatorParams(Record):
             triple(
                 "u_M",
                 self.u_M,
-                lambda n, v: _check_number(
+                lambda n, v: check_number(
                     n,
                     v,
                     "a real number in (0, 1e12] or inf (no saturation)",
@@ -480,7 +480,7 @@ class ActuatorParams(Record):
                 triple(
                     "omega",
                     self.omega,
-                    lambda n, v: _check_number(
+                    lambda n, v: check_number(
                         n,
                         v,
                         "a nonzero real number with 1e-6 <= |omega| <= 1e6",
@@ -501,7 +501,7 @@ class ActuatorParams(Record):
             triple(
                 "omega_flip_time",
                 self.omega_flip_time,
-                lambda n, v: _check_number(
+                lambda n, v: check_number(
                     n, v, "a real number in [0, 1e9] or inf (never)", lambda x: 0 <= x <= 1e9 or x == math.inf
                 ),
             ),

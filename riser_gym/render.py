@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from riser_gym.errors import MissingExtra
+from riser_gym.errors import require_extra
 
 __all__ = ["RiserRenderer", "write_video", "record_episode", "headless_reason"]
 
@@ -485,15 +485,8 @@ def _flags(on) -> str:
 
 # ---- videos -------------------------------------------------------------------------------------
 def _imageio():
-    try:
-        import imageio.v2 as iio
-        import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary imageio writes videos with)
-    except ImportError as e:
-        raise MissingExtra(
-            f"writing videos needs imageio and imageio-ffmpeg ({e}); install them with "
-            'pip install -e ".[video]" (in a clone of riser-gym)'
-        ) from e
-    return iio
+    require_extra("imageio_ffmpeg", "video", "writing videos")  # the ffmpeg binary imageio writes with
+    return require_extra("imageio.v2", "video", "writing videos")
 
 
 def require_video() -> None:

@@ -24,8 +24,8 @@ from riser_gym.params import (
     LoadParams,
     NumericsParams,
     RiserParams,
-    _check_number,
     bounded,
+    check_number,
     choice,
     numeric_fields,
     record_fields,
@@ -345,7 +345,7 @@ def build_config(
     scale = triple(
         "action_scale",
         action_scale,
-        lambda n, v: _check_number(
+        lambda n, v: check_number(
             n, v, "a real number in (0, 1e12] N (give it explicitly when u_M is inf)", lambda x: 0 < x <= 1e12
         ),
     )

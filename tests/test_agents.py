@@ -183,7 +183,8 @@ def test_fast_action_path_equals_sb3_predict(name):
 
 
 def test_the_benchmark_runs_the_baselines_and_every_shipped_agent_each_with_a_label():
-    from agents.bench.registry import CONTROLLERS, LABELS
+    from agents.bench.registry import DEFAULT_CONTROLLERS as CONTROLLERS
+    from agents.bench.registry import LABELS
     from agents.policy.agent import SHIPPED
 
     assert sorted(c for c in CONTROLLERS if c not in ("zero", "pd", "ftc")) == sorted(SHIPPED)

@@ -1,5 +1,5 @@
 """Bring your own controller: `module:attr` in `riser-gym benchmark --controllers` and
-`riser-gym simulate --controller`, checked before any episode runs, and `riser_gym.evaluate`.
+`riser-gym simulate --controller`, checked before any episode runs, and `agents.evaluate`.
 The example is docs/snippets/byo_controller.py (short episodes, baselines only beside it)."""
 
 import csv
@@ -68,7 +68,7 @@ def test_benchmark_cli_runs_an_import_path_beside_the_shipped_controllers(cli_ru
 
 
 def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
-    import riser_gym
+    import agents
     from agents.bench.benchmark import METRICS
     from docs.snippets.byo_controller import make_policy
 
@@ -76,7 +76,7 @@ def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
     with open(out / "episodes.csv", newline="") as f:
         reader = csv.DictReader(f)
         header, rows = reader.fieldnames, list(reader)
-    res = riser_gym.evaluate(make_policy, scenarios=["paper"], seeds=2, episode_seconds=20, compare=("zero",))
+    res = agents.evaluate(make_policy, scenarios=["paper"], seeds=2, episode_seconds=20, compare=("zero",))
     assert res.controller == LABEL and res.controllers == [LABEL, "zero"]
     assert [list(e) for e in res.episodes] == [header] * 4 and set(METRICS) <= set(header)
     for e, row in zip(res.episodes, rows):  # same episodes as the CLI's, metric for metric
@@ -92,21 +92,19 @@ def test_evaluate_matches_the_cli_and_has_the_benchmark_columns(cli_run):
 
 
 def test_evaluate_takes_an_object_and_an_import_path():
-    import riser_gym
+    import agents
     from baselines.controllers import PlantInfo
     from docs.snippets.byo_controller import SaturatedDamper
 
     obj = SaturatedDamper(PlantInfo(), sign=(-1.0, 1.0, 1.0))
-    res = riser_gym.evaluate(obj, scenarios="paper", seeds=[1], episode_seconds=6, compare=())
+    res = agents.evaluate(obj, scenarios="paper", seeds=[1], episode_seconds=6, compare=())
     assert len(res.episodes) == 1 and np.isfinite(res.episodes[0]["rms_f"])
-    res = riser_gym.evaluate(
-        BYO, scenarios=["paper"], seeds=1, episode_seconds=6, compare=("zero",), workers=1
-    )
+    res = agents.evaluate(BYO, scenarios=["paper"], seeds=1, episode_seconds=6, compare=("zero",), workers=1)
     assert res.controllers == [BYO, "zero"] and res.labels[BYO] == LABEL
     with pytest.raises(ValueError, match="no predict"):
-        riser_gym.evaluate(object(), seeds=1, episode_seconds=6)
+        agents.evaluate(object(), seeds=1, episode_seconds=6)
     with pytest.raises(ValueError, match="scenario 'nope' is unknown"):
-        riser_gym.evaluate(obj, scenarios=["nope"], seeds=1, episode_seconds=6)
+        agents.evaluate(obj, scenarios=["nope"], seeds=1, episode_seconds=6)
 
 
 def test_simulate_cli_runs_an_import_path():
@@ -194,7 +192,7 @@ def test_import_riser_gym_stays_free_of_agents_and_torch():
     code = (
         "import sys, riser_gym; "
         "bad = [m for m in ('torch', 'agents', 'agents.bench.benchmark', 'stable_baselines3') if m in sys.modules]; "
-        "assert not bad, bad; assert riser_gym.evaluate.__module__ == 'agents.bench.evaluation'; "
+        "assert not bad, bad; import agents; from agents.bench import evaluation; "
         "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; assert not bad, bad"
     )
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)

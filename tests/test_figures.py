@@ -163,7 +163,7 @@ def test_omega_text_and_colours():
     assert omega_text((1, 1, 1)) == "+1"
     assert omega_text((1, 1, 1), (100.0,) * 3) == "+1 → −1 at 100 s"
     assert omega_text((-1, 1, 1)) == "(f, g, h) = (−1, +1, +1)"
-    from agents.bench.registry import CONTROLLERS
+    from agents.bench.registry import DEFAULT_CONTROLLERS as CONTROLLERS
     from baselines.figures import EXTRA_COLORS
 
     fixed = {n: c for n, c in CONTROLLER_COLORS.items() if n != "none"}  # "none": zero's alias

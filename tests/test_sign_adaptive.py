@@ -1,4 +1,4 @@
-"""The sign-equivariant lift and the learned sign estimator (agents/sign_adaptive.py)."""
+"""The sign-equivariant lift and the learned sign estimator (agents/policy/sign_lift.py)."""
 
 import json
 

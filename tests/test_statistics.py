@@ -212,7 +212,7 @@ def test_event_times_from_the_scenarios():
 
 
 def used_seeds() -> list[range]:
-    """Every seed range tuning and training use: baselines/tune.py, agents/train.py (seed + step,
+    """Every seed range tuning and training use: baselines/tune.py, agents/training/train.py (seed + step,
     eval seed + 10000) and the sign estimator (agents/policy/sign_lift.py), from the shipped configs."""
     from baselines.tune import TUNING_SEEDS
 

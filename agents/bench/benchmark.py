@@ -1,6 +1,6 @@
 """Benchmark every controller over a scenario suite and several seeds.
 
-Controllers (default): :data:`agents.bench.registry.CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
+Controllers (default): :data:`agents.bench.registry.DEFAULT_CONTROLLERS`, the baselines (ZeroControl, BoundaryPD,
 AdaptiveFTC "tuned") and every shipped agent (:data:`agents.policy.agent.SHIPPED`, their model cards
 in ``agents/models/<name>/``). Scenarios: the named fault scenarios plus held-out physics (T
 and M shifted by +-20 % on the paper scenario; no model was trained on them). Seeds draw the unknown control direction (and
@@ -24,7 +24,7 @@ exits with code 130; pool workers ignore SIGINT and exit when the parent is gone
 A controller named ``module:attr`` is imported (that runs the module's code: the import path is
 the explicit opt-in; no other name imports anything): an object with ``predict``/``reset`` or a
 factory called per episode with the scenario's nominal :class:`~baselines.controllers.PlantInfo`
-(:mod:`riser_gym.policy`; from Python: :func:`riser_gym.evaluate`). It is checked (module
+(:mod:`riser_gym.policy`; from Python: :func:`agents.evaluate`). It is checked (module
 importable, attribute present, ``predict`` there) before any episode runs, and labelled by its
 ``name`` attribute or its import path.
 """
@@ -45,8 +45,23 @@ from urllib.parse import quote
 import numpy as np
 
 from agents.bench.figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
-from agents.bench.jobs import Job, _agent, _make_policy, run_job  # noqa: F401
-from agents.bench.registry import CONTROLLERS, LABELS, _import_label, label  # noqa: F401
+from agents.bench.jobs import Job, run_job  # noqa: F401
+from agents.bench.records import (
+    csv_line,
+    episode_fields,
+    episode_key,
+    episode_line,
+    parse_line,
+    read_episodes,
+)
+from agents.bench.registry import (  # noqa: F401
+    BASELINES,
+    DEFAULT_CONTROLLERS,
+    LABELS,
+    import_label,
+    label,
+    unknown_name_hint,
+)
 from agents.bench.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
 from riser_gym.metrics import rms_start
@@ -101,7 +116,7 @@ class BenchmarkInterrupted(KeyboardInterrupt):
 # ---- running the jobs ---------------------------------------------------------------------------
 
 
-def _run_jobs(
+def run_jobs(
     jobs: list[Job],
     workers: int,
     policies: dict | None = None,
@@ -126,61 +141,6 @@ def _run_jobs(
 
 
 # ---- files of a run -----------------------------------------------------------------------------
-
-
-def _key(job_or_row) -> tuple[str, str, int]:
-    if isinstance(job_or_row, Job):
-        return job_or_row.scenario, job_or_row.controller, job_or_row.seed
-    return job_or_row["scenario"], job_or_row["controller"], int(job_or_row["seed"])
-
-
-def _csv_line(values) -> str:
-    buf = io.StringIO()
-    csv.writer(buf).writerow(values)  # ends in "\r\n", as csv.DictWriter wrote episodes.csv before
-    return buf.getvalue()
-
-
-def _episode_fields(m: dict) -> list[str]:
-    first = ["controller", "scenario", "seed", "omega"]
-    return first + [k for k in m if k not in first]
-
-
-def _episode_line(fields_: list[str], m: dict) -> str:
-    return _csv_line(" ".join(f"{v:+.0f}" for v in m[k]) if k == "omega" else m[k] for k in fields_)
-
-
-def _parse_value(key: str, text: str):
-    if key in ("controller", "scenario"):
-        return text
-    if key == "seed":
-        return int(text)
-    if key == "omega":
-        return [float(v) for v in text.split()]
-    if text in ("True", "False"):
-        return text == "True"
-    try:
-        return float(text)
-    except ValueError:
-        return text
-
-
-def _parse_line(header: list[str], line: str) -> dict:
-    return {k: _parse_value(k, v) for k, v in zip(header, next(csv.reader([line])))}
-
-
-def read_episodes(path: Path) -> tuple[str | None, dict]:
-    """Header line and ``{(scenario, controller, seed): line}`` of the complete lines of an
-    episodes.csv (a partial last line is dropped); ``(None, {})`` if there is none."""
-    if not path.exists():
-        return None, {}
-    with open(path, newline="") as f:
-        lines = f.read().splitlines(keepends=True)
-    if lines and not lines[-1].endswith("\n"):
-        lines.pop()
-    if not lines:
-        return None, {}
-    header = next(csv.reader([lines[0]]))
-    return lines[0], {_key(_parse_line(header, ln)): ln for ln in lines[1:]}
 
 
 def _trajectory_path(out: Path, job: Job) -> Path:
@@ -224,11 +184,10 @@ def check_controllers(controllers) -> list[str]:
     (an agent's folder is looked up, not loaded; an import path ``module:attr`` is imported and
     its controller built once, for the paper's nominal plant, to check it has ``predict``)."""
     from agents.policy import loading as policies
-    from baselines.controllers import CONTROLLERS as BASELINES
     from riser_gym.policy import is_import_path, refuse_file_path
 
     controllers = [str(c) for c in controllers]
-    baselines = sorted(BASELINES) + ["ftc-table1"]
+    baselines = sorted(BASELINES)
     if not controllers:
         raise ValueError("controllers=[] is empty; allowed: one or more names")
     if any(not c.strip() for c in controllers):
@@ -241,11 +200,11 @@ def check_controllers(controllers) -> list[str]:
             continue
         refuse_file_path(c)
         if is_import_path(c):  # the explicit opt-in to importing (running) the user's module
-            _import_label(c)
+            import_label(c)
             continue
         if not Path(c).expanduser().is_dir():
             raise ValueError(
-                f"controllers: {c!r} is unknown; allowed: baselines {baselines}, shipped agents "
+                f"controllers: {c!r} is unknown{unknown_name_hint(c)}; allowed: baselines {baselines}, shipped agents "
                 f"{list(policies.SHIPPED)}, a run folder or your own controller as an import "
                 "path 'module:attr'"
             )
@@ -303,7 +262,7 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     """Rebuild episodes.csv (job order), results.json, summary.md, bars.png and timeseries_*.png."""
     atomic_write(out / "episodes.csv", header_line + "".join(lines))
     header = next(csv.reader([header_line]))
-    rows = [_parse_line(header, ln) for ln in lines]
+    rows = [parse_line(header, ln) for ln in lines]
     scenarios, controllers, seeds, secs = s["scenarios"], s["controllers"], s["seeds"], s["episode_seconds"]
     summary = summarize(rows)
     meta = {
@@ -365,7 +324,7 @@ def benchmark(
 ) -> dict:
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
-    Defaults: every controller of ``CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
+    Defaults: every controller of ``DEFAULT_CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
     (``quick``: 2 scenarios and 1 seed unless given, at most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
@@ -401,7 +360,7 @@ def benchmark(
     else:
         s = _check_settings(
             {
-                "controllers": controllers or CONTROLLERS,
+                "controllers": controllers or DEFAULT_CONTROLLERS,
                 "scenarios": scenarios or list(SCENARIO_SUITE),
                 "seeds": 10 if seeds is None else seeds,
                 "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
@@ -419,7 +378,7 @@ def benchmark(
         for c in s["controllers"]
         for seed in suite_seeds(sc, s["seeds"])
     ]
-    keys = {_key(j) for j in jobs}
+    keys = {episode_key(j) for j in jobs}
     csv_path = out / "episodes.csv"
     header_line, done = read_episodes(csv_path) if resume else (None, {})
     done = {k: ln for k, ln in done.items() if k in keys}
@@ -430,7 +389,7 @@ def benchmark(
             csv_path.unlink(missing_ok=True)
     else:
         atomic_write(out / "run.json", json.dumps(s, indent=1) + "\n")
-    todo = [j for j in jobs if _key(j) not in done]
+    todo = [j for j in jobs if episode_key(j) not in done]
     cluster = (
         backend == "ray" and address is not None and workers is None
     )  # in flight: all, the cluster schedules
@@ -446,28 +405,28 @@ def benchmark(
     )
     print(f"benchmark: writing {out}/ ({len(todo)} of {len(jobs)} episodes to run on {where})", flush=True)
     t0 = time.time()
-    runs = _run_jobs(todo, workers, backend=backend, address=address)
+    runs = run_jobs(todo, workers, backend=backend, address=address)
     plotted = timeseries_scenarios(s["scenarios"], s.get("quick"))
     bar = tqdm(total=len(jobs), initial=len(done), desc="benchmark", disable=not progress)
     try:
         for job, m, traj in runs:
             if traj is not None and job.scenario in plotted:
                 save_trajectory(traj, _trajectory_path(out, job))
-            names = _episode_fields(m)
+            names = episode_fields(m)
             if header_line is None:
-                header_line = _csv_line(names)
+                header_line = csv_line(names)
                 append_line(csv_path, header_line)
             elif names != next(csv.reader([header_line])):
                 raise ValueError(
                     f"{csv_path} has the columns of another version of the metrics; "
                     "allowed: rerun with --force"
                 )
-            line = _episode_line(names, m)
+            line = episode_line(names, m)
             append_line(csv_path, line)  # the "\r\n" ending survives: append_line strips only "\n"
-            done[_key(job)] = line
+            done[episode_key(job)] = line
             bar.update()
         bar.close()
-        return _write_results(out, header_line, [done[_key(j)] for j in jobs], s, time.time() - t0)
+        return _write_results(out, header_line, [done[episode_key(j)] for j in jobs], s, time.time() - t0)
     except KeyboardInterrupt:
         with sigint_ignored():
             runs.close()

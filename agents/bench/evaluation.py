@@ -28,12 +28,12 @@ summary labels it by the controller's ``name`` attribute, if it has one, else by
 path. From Python, :func:`evaluate` takes the object, the factory or the import path itself::
 
     import riser_gym
-    res = riser_gym.evaluate(make_policy, scenarios=["paper", "sign_flip"], seeds=2,
+    res = agents.evaluate(make_policy, scenarios=["paper", "sign_flip"], seeds=2,
                              episode_seconds=60, compare=("zero", "ftc"))
     print(res.markdown)          # the summary table, your controller beside ZeroControl and AdaptiveFTC
     res.episodes                 # one dict per episode, the columns of episodes.csv
 
-``riser_gym.evaluate`` is this function, imported on first use (``import riser_gym`` imports
+``agents.evaluate`` is this function, imported on first use (``import riser_gym`` imports
 none of the agents, the benchmark or torch).
 """
 
@@ -75,12 +75,12 @@ class EvaluationResult:
 
     def to_csv(self, path) -> Path:
         """Write ``episodes`` as an ``episodes.csv`` (the benchmark's format)."""
-        from agents.bench.benchmark import _csv_line, _episode_fields, _episode_line
+        from agents.bench.records import csv_line, episode_fields, episode_line
         from riser_gym.files import atomic_write
 
-        names = _episode_fields(self.episodes[0])
+        names = episode_fields(self.episodes[0])
         path = Path(path)
-        atomic_write(path, _csv_line(names) + "".join(_episode_line(names, m) for m in self.episodes))
+        atomic_write(path, csv_line(names) + "".join(episode_line(names, m) for m in self.episodes))
         return path
 
 
@@ -150,18 +150,18 @@ def evaluate(
 
     n_workers = 1 if live else min(workers or min(2, os.cpu_count() or 1), len(jobs))
     done = {}
-    runs = bm._run_jobs(jobs, n_workers, policies=live)
+    runs = bm.run_jobs(jobs, n_workers, policies=live)
     try:
         for i, (job, m, _traj) in enumerate(runs, 1):
-            done[bm._key(job)] = m
+            done[bm.episode_key(job)] = m
             if progress:
                 print(
                     f"evaluate: {i}/{len(jobs)} {job.scenario} {job.controller} seed {job.seed}", flush=True
                 )
     finally:
         runs.close()
-    rows = [done[bm._key(j)] for j in jobs]
-    episodes = [{k: m[k] for k in bm._episode_fields(m)} for m in rows]
+    rows = [done[bm.episode_key(j)] for j in jobs]
+    episodes = [{k: m[k] for k in bm.episode_fields(m)} for m in rows]
     summary = bm.summarize(episodes)
     shown = {c: bm.label(c, labels) for c in names}
     md = (

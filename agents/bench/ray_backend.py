@@ -26,18 +26,13 @@ import tempfile
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
+from riser_gym.errors import require_extra
 from riser_gym.pool import sigint_deferred
-
-RAY_HINT = 'pip install -e ".[ray]"'
 
 
 def require_ray():
-    """The ``ray`` module, or a ValueError saying how to install it."""
-    try:
-        import ray
-    except ImportError as e:
-        raise ValueError(f"--backend ray needs the [ray] extra ({RAY_HINT}): {e}") from None
-    return ray
+    """The ``ray`` module, or :class:`riser_gym.errors.MissingExtra` naming the ``[ray]`` extra."""
+    return require_extra("ray", "ray", "--backend ray")
 
 
 def temp_dir() -> Path:

@@ -1,10 +1,21 @@
-"""The controllers of the benchmark: the default list and the display names."""
+"""The benchmark's controllers: the default list, display names, and the one place that turns a
+controller name into the policy of an episode (:func:`policy_for`), with the nominal plant a
+design sees (:func:`nominal_kwargs`).
+
+A name is a baseline (:data:`BASELINES`), a shipped agent (:data:`agents.policy.agent.SHIPPED`), a
+run folder given as a path, or ``module:attr`` (the user's own controller, imported).
+"""
 
 from __future__ import annotations
 
+import difflib
 import functools
 
-CONTROLLERS = (
+from agents.policy.agent import SHIPPED
+from baselines.controllers import BASELINE_NAMES as BASELINES
+
+#: what ``riser-gym benchmark`` runs by default: the baselines, then the shipped agents
+DEFAULT_CONTROLLERS = (
     "zero",
     "pd",
     "ftc",
@@ -36,8 +47,65 @@ LABELS = {
 }
 
 
+def nominal_kwargs(kw: dict) -> dict:
+    """The env keywords of the plant a design knows for the episode env ``kw``: the scenario without
+    its plant modifiers (``~exact``, ``~morison``, ``~realistic``, ``~rand``) and without the
+    held-out tension ``T``, vessel mass ``M`` and randomisation: held-out physics stays unknown."""
+    from riser_gym.scenarios import split_scenario
+
+    nominal = {k: v for k, v in kw.items() if k not in ("T", "M", "randomize")}
+    nominal["scenario"] = split_scenario(kw["scenario"])[0]
+    return nominal
+
+
+def nominal_plant(kw: dict):
+    """:class:`baselines.controllers.PlantInfo` of :func:`nominal_kwargs` (``kw``)."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401  (registers the env)
+    from baselines.controllers import PlantInfo
+
+    return PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal_kwargs(kw)))
+
+
 @functools.cache
-def _import_label(path: str) -> str:
+def trained_agent(name: str):
+    """A trained agent, loaded once per process (one torch thread: small MLPs only lose by more)."""
+    from agents.policy.loading import limit_torch_threads, load_agent
+
+    limit_torch_threads()
+    return load_agent(name)
+
+
+def policy_for(name: str, env, kw: dict, policy=None):
+    """The policy of one episode of controller ``name`` on ``env`` (made from keywords ``kw``).
+
+    ``policy`` (a controller or a factory, :mod:`riser_gym.policy`) replaces the one ``name``
+    names; a ``module:attr`` name is imported (once per process). A baseline or a factory is built
+    per episode for the nominal plant (:func:`nominal_plant`); a trained agent is loaded once per
+    process."""
+    from baselines.controllers import make_controller
+    from riser_gym.policy import import_object, is_import_path, make_policy
+
+    if policy is None and is_import_path(name):
+        policy = import_object(name)
+    if policy is not None:
+        return make_policy(policy, lambda: nominal_plant(kw), what=repr(name))
+    if name in BASELINES:
+        ctrl = make_controller(name, env)
+        ctrl.plant = nominal_plant(kw)
+        return ctrl
+    return trained_agent(name)
+
+
+def unknown_name_hint(name: str) -> str:
+    """``; did you mean 'x'?`` for a near miss among the baselines and shipped agents, else ''."""
+    close = difflib.get_close_matches(name, [*BASELINES, *SHIPPED], n=1, cutoff=0.75)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+@functools.cache
+def import_label(path: str) -> str:
     """The label of a controller given by import path: its ``name``, else the path."""
     from riser_gym.policy import label_of, load_controller
 
@@ -50,4 +118,4 @@ def label(controller: str, labels: dict | None = None) -> str:
 
     if labels and labels.get(controller):
         return labels[controller]
-    return _import_label(controller) if is_import_path(controller) else LABELS.get(controller, controller)
+    return import_label(controller) if is_import_path(controller) else LABELS.get(controller, controller)

@@ -47,4 +47,3 @@ def main(argv=None):
         print(f"riser-gym: error: {msg}", file=sys.stderr)
         return 2
     return 0
-

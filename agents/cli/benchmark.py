@@ -37,7 +37,7 @@ def run(a):
 
 
 def add(sub) -> None:
-    from agents.bench.registry import CONTROLLERS as BENCHMARK_CONTROLLERS
+    from agents.bench.registry import DEFAULT_CONTROLLERS as BENCHMARK_CONTROLLERS
 
     b = command(sub, "benchmark", "learned vs Nussbaum control over the scenario suite (resumable)")
     b.add_argument(

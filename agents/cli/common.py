@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from agents.policy.agent import SHIPPED
+from baselines.controllers import BASELINE_NAMES
 
 
 def parse_set(items):
@@ -80,7 +81,9 @@ def suite_names() -> list[str]:
 TRAIN_ALGOS = ("ppo", "sac", "ppo_lstm")
 
 CONTROLLER_HELP = (
-    "a baseline (zero, pd, ftc, ftc-table1), a shipped agent ("
+    "a baseline ("
+    + ", ".join(BASELINE_NAMES)
+    + "), a shipped agent ("
     + ", ".join(SHIPPED)
     + "), a run folder given as a path (./run, runs/ppo) or your own controller as module:attr "
     "(imports that module)"

@@ -35,7 +35,7 @@ def _simulate_policy(a, overrides):
     import gymnasium as gym
 
     from agents.policy.loading import SHIPPED, is_path
-    from baselines.controllers import CONTROLLERS, PlantInfo, make_controller
+    from baselines.controllers import BASELINE_NAMES, PlantInfo, make_controller
     from riser_gym.policy import is_import_path, load_controller, refuse_file_path
 
     base = {"scenario": a.scenario, "episode_seconds": a.seconds}
@@ -45,7 +45,7 @@ def _simulate_policy(a, overrides):
             "RiserVessel-v0", **{"include_action": True, **base, **overrides}
         )  # as the benchmark's
         return load_controller(a.controller, PlantInfo.from_env(env)), env
-    if a.controller in CONTROLLERS or a.controller == "ftc-table1":
+    if a.controller in BASELINE_NAMES:
         env = gym.make("RiserVessel-v0", **base, **overrides)
         return make_controller(a.controller, env), env
     if a.controller in SHIPPED or is_path(a.controller):

@@ -1,6 +1,6 @@
-# The teacher of the teacher-student recipe (agents/distill.py): ppo.yml's PPO at the common
+# The teacher of the teacher-student recipe (agents/training/distill.py): ppo.yml's PPO at the common
 # wall-clock budget, whose observation also holds omega, the fault state and the products
-# omega_d * obs (privileged: true, agents/vec_adapter.py::PrivilegedObs; training only).
+# omega_d * obs (privileged: true, agents/policy/vec_env.py::PrivilegedObs; training only).
 RiserVessel-v0:
   n_envs: 16
   n_timesteps: !!float 1e9

@@ -1,6 +1,6 @@
 # agents/configs/student.yml with twice the history and four times the budget (tests/test_learned_recipes.py
 # checks the rest is student.yml's).
-# The student of the teacher-student recipe (agents/distill.py): DAgger on the teacher's actions.
+# The student of the teacher-student recipe (agents/training/distill.py): DAgger on the teacher's actions.
 # history: frames of the plain observation it sees; budget_s: seconds of rollouts and regression
 # (evaluations not counted); grad_steps: Adam steps per round on the aggregated data;
 # eval_episodes: as riser-gym train's evaluations (the same episodes as its teacher's);

@@ -21,7 +21,7 @@ MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 # ppo_known, sac_known: trained with omega = +1 known; ppo_sign, sac_sign: those lifted to any sign
 # by a learned sign estimator (agents/policy/sign_lift.py); sac_sign_sbx: the same lift of a known-direction
 # SAC trained with SBX; ppo_lstm (RecurrentPPO, needs sb3-contrib)
-# and ppo_student (distilled from a privileged teacher, agents/distill.py): end to end; ppo_rma: a
+# and ppo_student (distilled from a privileged teacher, agents/training/distill.py): end to end; ppo_rma: a
 # privileged teacher run on a learned sign estimate in omega's place (RMA's second phase)
 SHIPPED = (
     "ppo",
@@ -51,9 +51,9 @@ def is_path(name_or_path: str | Path) -> bool:
 
 
 def _baselines() -> set[str]:
-    from baselines.controllers import CONTROLLERS
+    from baselines.controllers import BASELINE_NAMES
 
-    return set(CONTROLLERS) | {"ftc-table1"}
+    return set(BASELINE_NAMES)
 
 
 def model_dir(name_or_path: str | Path) -> Path:
@@ -94,7 +94,7 @@ def make_env(env_kwargs: dict, **overrides):
     return gym.make("RiserVessel-v0", **{**env_kwargs, **overrides})
 
 
-def _agent_make_env(self, **overrides):
+def agent_make_env(self, **overrides):
     """The plain env this agent was trained on: ``gym.make("RiserVessel-v0", **{**self.env_kwargs,
     **overrides})`` (e.g. ``scenario="sign_flip"``, ``episode_seconds=30``). The frame stack and
     the frozen observation normalisation are inside the agent, so the env has no wrappers."""
@@ -130,7 +130,7 @@ class TrainedAgent(BatchedPolicy):
         self.recurrent = self.config["algo"] == "ppo_lstm"  # LSTM state per env, reset at episode starts
         self.reset()
 
-    make_env = _agent_make_env
+    make_env = agent_make_env
     obs_dtype = np.float32
 
     def _check(self, batch):

@@ -13,8 +13,8 @@ from agents.policy.agent import (  # noqa: F401  (re-exported: the names callers
     MODELS_DIR,
     SHIPPED,
     TrainedAgent,
-    _agent_make_env,
     _baselines,
+    agent_make_env,
     is_path,
     limit_torch_threads,
     make_env,
@@ -37,7 +37,7 @@ def load_agent(name_or_path: str | Path, trust_pickle: bool = False):
     config = ser.read_config(model_dir(name_or_path))
     if "base" in config:
         agent = SignAdaptiveAgent(name_or_path, trust_pickle=trust_pickle)
-        agent.make_env = _agent_make_env.__get__(agent)  # its env_kwargs: any control direction
+        agent.make_env = agent_make_env.__get__(agent)  # its env_kwargs: any control direction
         return agent
     return TrainedAgent(name_or_path, trust_pickle=trust_pickle)
 

@@ -32,17 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from riser_gym.errors import require_extra
+
 #: candidates for ref_max_score (the best mean return among them is taken)
 REFERENCE_CONTROLLERS = ("pd", "ftc", "ppo", "sac", "ppo_sign", "sac_sign")
-DATASET_HINT = 'pip install -e ".[dataset]"'
-
-
-def require_minari():
-    try:
-        import minari
-    except ImportError as e:
-        raise ValueError(f"riser-gym dataset needs the [dataset] extra ({DATASET_HINT}): {e}") from None
-    return minari
 
 
 def default_id(controller: str, scenario: str, noise: float = 0.0) -> str:
@@ -58,30 +51,17 @@ def default_id(controller: str, scenario: str, noise: float = 0.0) -> str:
 
 
 def _env_and_policy(controller: str, scenario: str, episode_seconds: float):
-    """The benchmark's env for ``scenario`` and the controller as :func:`agents.bench.benchmark.run_job`
-    builds it."""
+    """The benchmark's env for ``scenario`` and the controller as a benchmark episode builds it
+    (:func:`agents.bench.registry.policy_for`)."""
     import gymnasium as gym
 
     import riser_gym  # noqa: F401
-    from agents.bench.jobs import SCENARIO_SUITE, _make_policy
-    from agents.policy.loading import is_agent
-    from baselines.controllers import PlantInfo
-    from riser_gym.policy import import_object, is_import_path, make_policy
+    from agents.bench.jobs import SCENARIO_SUITE
+    from agents.bench.registry import policy_for
 
     kw = dict(SCENARIO_SUITE[scenario], include_action=True, episode_seconds=episode_seconds)
     env = gym.make("RiserVessel-v0", **kw)
-    nominal = {k: v for k, v in kw.items() if k not in ("T", "M")}
-
-    def nominal_plant():
-        return PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal))
-
-    if is_import_path(controller):
-        policy = make_policy(import_object(controller), nominal_plant, what=repr(controller))
-    else:
-        policy = _make_policy(controller, env)
-        if hasattr(policy, "plant") and not is_agent(controller):
-            policy.plant = nominal_plant()
-    return env, policy
+    return env, policy_for(controller, env, kw)
 
 
 def _info_arrays(info: dict) -> dict:
@@ -176,7 +156,7 @@ def make_dataset(
         out = Path(out).expanduser().resolve()
         out.mkdir(parents=True, exist_ok=True)
         os.environ["MINARI_DATASETS_PATH"] = str(out)
-    minari = require_minari()
+    minari = require_extra("minari", "dataset", "riser-gym dataset")
     dataset_id = dataset_id or default_id(controller, scenario, noise)
     if dataset_id in minari.list_local_datasets():
         if not force:

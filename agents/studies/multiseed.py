@@ -228,32 +228,33 @@ def episode_rows(jobs, workers: int = 1, progress=None, journal: str | Path | No
     order, on ``workers`` processes (the benchmark's runner); ``progress(row)`` as each one ends.
     With ``journal`` (a CSV file), the jobs found there are read back instead of run, and each
     finished one is appended to it at once, so an interrupted call loses no finished episode."""
-    from agents.bench.benchmark import _csv_line, _key, _parse_line, _run_jobs
+    from agents.bench.benchmark import run_jobs
+    from agents.bench.records import csv_line, episode_key, parse_line
 
     header, lines = _check_journal(journal) if journal else (None, {})
-    rows = {k: _parse_line(list(JOURNAL_KEYS), ln) for k, ln in lines.items()}
+    rows = {k: parse_line(list(JOURNAL_KEYS), ln) for k, ln in lines.items()}
     for j in jobs:
-        if _key(j) in rows and rows[_key(j)]["episode_seconds"] != j.episode_seconds:
+        if episode_key(j) in rows and rows[episode_key(j)]["episode_seconds"] != j.episode_seconds:
             raise ValueError(
-                f"{journal} holds {_key(j)} of {rows[_key(j)]['episode_seconds']} s, not "
+                f"{journal} holds {episode_key(j)} of {rows[episode_key(j)]['episode_seconds']} s, not "
                 f"{j.episode_seconds} s; allowed: a journal of episodes of that length"
             )
     if journal:  # drop a partial last line before appending to the file
-        atomic_write(journal, (header or _csv_line(JOURNAL_KEYS)) + "".join(lines.values()))
-    todo = list({_key(j): j for j in jobs if _key(j) not in rows}.values())
-    runs = _run_jobs(todo, workers)
+        atomic_write(journal, (header or csv_line(JOURNAL_KEYS)) + "".join(lines.values()))
+    todo = list({episode_key(j): j for j in jobs if episode_key(j) not in rows}.values())
+    runs = run_jobs(todo, workers)
     try:
         for job, m, _ in runs:
-            line = _csv_line([*(m[k] for k in SUITE_KEYS), float(job.episode_seconds)])
-            rows[_key(job)] = _parse_line(list(JOURNAL_KEYS), line)  # the types of a row read back
+            line = csv_line([*(m[k] for k in SUITE_KEYS), float(job.episode_seconds)])
+            rows[episode_key(job)] = parse_line(list(JOURNAL_KEYS), line)  # the types of a row read back
             if journal:
                 append_line(journal, line)
             if progress:
-                progress(_suite_row(rows[_key(job)]))
+                progress(_suite_row(rows[episode_key(job)]))
     finally:
         with sigint_ignored():
             runs.close()
-    return [_suite_row(rows[_key(j)]) for j in jobs]
+    return [_suite_row(rows[episode_key(j)]) for j in jobs]
 
 
 def _suite_row(row: dict) -> dict:
@@ -262,7 +263,7 @@ def _suite_row(row: dict) -> dict:
 
 def _check_journal(path: str | Path) -> tuple[str | None, dict]:
     """:func:`agents.bench.benchmark.read_episodes` of a journal; other columns are a ValueError."""
-    from agents.bench.benchmark import read_episodes
+    from agents.bench.records import read_episodes
 
     header, lines = read_episodes(Path(path))
     if header is not None and next(csv.reader([header])) != list(JOURNAL_KEYS):
@@ -507,7 +508,7 @@ def run(a) -> None:
     try:
         _report(a, out, groups, report, settings)
     except KeyboardInterrupt:
-        from agents.bench.benchmark import read_episodes
+        from agents.bench.records import read_episodes
 
         print(
             f"interrupted: kept {len(read_episodes(out / JOURNAL)[1])} finished episodes in "

@@ -2,7 +2,7 @@
 
 riser-gym benchmark --controllers docs.snippets.byo_controller:make_policy,zero,ftc --seconds 60 --seeds 2
 riser-gym simulate --controller docs.snippets.byo_controller:make_policy
-riser_gym.evaluate(make_policy, scenarios=["paper"], seeds=2, compare=("zero", "ftc"))
+agents.evaluate(make_policy, scenarios=["paper"], seeds=2, compare=("zero", "ftc"))
 """
 
 import numpy as np
