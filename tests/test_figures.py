@@ -186,7 +186,7 @@ def test_episode_figure_and_heatmap(tmp_path):
 
 def _curve_axes(folder, returns, evaluations):
     """The axes of plot_curve for a run with these monitor returns and evaluation means."""
-    import agents.training.train as train_mod
+    import agents.training.curve as train_mod
 
     with open(folder / "monitor.csv", "w", newline="") as f:
         f.write('#{"t_start": 0, "env_id": "None"}\n')

@@ -127,6 +127,16 @@ def checked_budget(budget_s) -> float | None:
     return budget_s
 
 
+def check_stack(hp_raw: dict) -> str:
+    """The YAML's ``stack`` (:data:`agents.policy.stack.STACKS`; ``sb3`` unless given)."""
+    from agents.policy.stack import STACKS
+
+    stack = hp_raw.get("stack", "sb3")
+    if stack not in STACKS:
+        raise ValueError(f"stack={stack!r}; allowed: {', '.join(map(repr, STACKS))}")
+    return stack
+
+
 def check_hyperparams(algo: str, hp_raw: dict, path) -> None:
     """Refuse a YAML key that ``algo``'s constructor does not take (a SAC YAML run as PPO, a typo)."""
 

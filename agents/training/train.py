@@ -31,6 +31,10 @@ direction by construction; ``policy: 'AsymmetricActorCriticPolicy'`` (PPO, not p
 :class:`agents.policy.asymmetric.AsymmetricActorCriticPolicy`, whose critic alone sees the privileged
 observation (an agent for the plain env). ``library: 'sbx'`` (SAC, no gSDE; optional extra
 ``sbx``) trains with SBX's JAX SAC and saves the SB3 torch policy (:mod:`agents.training.sbx`).
+``stack: 'array'`` runs the training envs on :class:`agents.policy.array_stack.ArrayStack` (the
+same observations and rewards as SB3's wrappers, on whole arrays): the massively parallel recipes
+(``agents/configs/*_fast.yml``: about a thousand envs, short rollouts, large minibatches, few
+epochs) use it.
 """
 
 from __future__ import annotations
@@ -72,6 +76,7 @@ from agents.training.config import (
     check_init_log_std,
     check_omega_curriculum,
     check_own_policy,
+    check_stack,
     checked_budget,
     curriculum_prob,
     load_env_kwargs,
@@ -228,8 +233,9 @@ class Run:
         elif self.init_from is not None and self.norm is not None:
             norm_state = json.loads((Path(self.init_from) / ser.NORM_FILE).read_text())
         common = dict(
-            energy_shaping=self.energy_shaping, privileged=self.wrapped, privileged_layout=self.layout
-        )
+            energy_shaping=self.energy_shaping, privileged=self.wrapped, privileged_layout=self.layout,
+            stack=self.hp_raw.get("stack", "sb3"),
+        )  # fmt: skip
         self.venv = make_vec_env(
             self.n_envs, self.env_kwargs, self.frame_stack, self.norm, run_seed,
             monitor_file=self.out / "monitor.csv", norm_state=norm_state, gamma=gamma, **common,
@@ -441,6 +447,7 @@ def _fresh(out: Path, algo, timesteps, seed, config, env_kwargs, n_envs, eval_fr
         )
     ekw = load_env_kwargs() if env_kwargs is None else dict(env_kwargs)
     check_own_policy(hp_raw, ekw)
+    check_stack(hp_raw)
     curriculum = check_omega_curriculum(hp_raw, ekw)
     budget_s = checked_budget(hp_raw.get("wall_budget_s") if budget_s is None else budget_s)
     check_init_log_std(algo, hp_raw, init_from)
