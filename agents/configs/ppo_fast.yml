@@ -1,6 +1,6 @@
 # ppo.yml's end-to-end PPO (no privileged input, the direction drawn per episode) on the
 # massively parallel recipe of ppo_teacher_fast.yml (issue 31): 1024 envs in one batched simulator
-# (stack: array), 16-step rollouts, 4 minibatches of 4096, 4 epochs, ReLU.
+# (stack: array), 16-step rollouts, 4 minibatches of 4096, 4 epochs, ReLU, [64, 64] networks.
 RiserVessel-v0:
   stack: array
   n_envs: 1024
@@ -19,4 +19,4 @@ RiserVessel-v0:
   target_kl: 0.03
   ent_coef: 0.0
   max_grad_norm: 1.0
-  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.ReLU, log_std_init=-1.0)"
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.ReLU, log_std_init=-1.0)"

@@ -279,6 +279,7 @@ class Run:
         self.t_prev = float(self.prev.get("wall_time_s", 0.0))
         self.t_prev_train = float(self.prev.get("train_time_s", self.prev.get("wall_time_s", 0.0)))
         self.t0 = time.time()
+        self.c_prev, self.c0 = float(self.prev.get("cpu_time_s", 0.0)), time.process_time()
 
     def train_time(self) -> float:
         """Training seconds of the run so far (resumes summed; periodic evaluations not counted)."""
@@ -307,6 +308,7 @@ class Run:
             "stopped_by": self.clock["stopped_by"],
             "wall_time_s": round(self.t_prev + time.time() - self.t0, 1),
             "train_time_s": round(self.train_time(), 1),
+            "cpu_time_s": round(self.c_prev + time.process_time() - self.c0, 1),  # this process's, evaluations too
             "machine": machine_info(),
             **extra,
         }
