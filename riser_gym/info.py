@@ -45,6 +45,7 @@ KEYS = (
     Key("reward_riser", "reward_riser", None, "float", "standard"),
     Key("reward_top", "reward_top", None, "float", "standard"),
     Key("reward_effort", "reward_effort", None, "float", "standard"),
+    Key("dp_force", "dp_force", None, "array", "standard"),
     Key("diverged", "status", None, "status", "standard", Y.DIVERGED),
     Key("unsafe", "status", None, "status", "standard", Y.UNSAFE),
     Key("u_saturated", "last", _row(Y.LAST.saturated), "array", "full"),

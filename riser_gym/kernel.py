@@ -19,6 +19,7 @@ from riser_gym.physics.forces import internal_forces, substeps_for
 from riser_gym.physics.hydro import stability_w2
 from riser_gym.physics.integrator import advance, check_state
 from riser_gym.physics.loads import distributed_loads
+from riser_gym.physics.station import dp_start, dp_update
 from riser_gym.task import end_of_step, observe, summarize
 
 
@@ -42,6 +43,7 @@ def refresh(S, params, obs, b):
     info[I.load_t] = info[I.t]
     for d in range(3):
         fault_state(info[I.t], p, d, info)
+    dp_start(x, v, p, info)
     zero = np.zeros(3)
     observe(x, v, zero, p, obs[b])
     info[I.energy] = summarize(x, v, zero, p, info) + V
@@ -69,6 +71,9 @@ def step_env(S, params, commands, obs, b, scratch):
         actuate(commands[b, 1], t, p, 1, info),
         actuate(commands[b, 2], t, p, 2, info),
     )
+    if p[P.dp_period] > 0.0:  # station keeping: the DP thrusters act on top of the controller
+        dpf, dpg = dp_update(x, v, p, info)
+        force = (force[0] + dpf, force[1] + dpg, force[2])
     backup[:] = S[b, : 3 * L]
     if info[I.load_t] != t:  # cache invalid (NaN) or stale
         distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1])

@@ -39,7 +39,18 @@ from riser_gym.params import (
 SCALAR_RECORDS = (RiserParams, NumericsParams, LoadParams, TaskSettings)
 _NOT_COLUMNS = {"n_cells"}
 #: columns computed from the records (and the env) when a row is packed
-DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps", "m_a")
+DERIVED = (
+    "dz",
+    "cos_alpha0",
+    "sin_alpha0",
+    "cos_beta0",
+    "sin_beta0",
+    "episode_steps",
+    "m_a",
+    "dp_kp",  # station keeping: K_p [N/m], K_d [N s/m], thruster lag factor exp(-period / lag)
+    "dp_kd",
+    "dp_decay",
+)
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
 ACTUATOR_FIELDS = (
     "u_M",
@@ -78,6 +89,7 @@ INFO_FIELDS = (
     ("qcode", 3),
     ("fault_u_h", 3),
     ("fault_u_f", 3),  # effectiveness u_h(t) (1: healthy), bias u_f(t) [N]
+    ("dp_force", 2),  # station-keeping thruster force (f, g) [N] during the last step
 )
 #: the leading scalar entries
 N_SCALARS = 10
@@ -196,6 +208,8 @@ def pack_params(
     row[P.cos_alpha0], row[P.sin_alpha0] = math.cos(loads.alpha0), math.sin(loads.alpha0)
     row[P.cos_beta0], row[P.sin_beta0] = math.cos(loads.beta0), math.sin(loads.beta0)
     row[P.episode_steps] = episode_steps
+    row[P.dp_kp], row[P.dp_kd] = riser.dp_gains()
+    row[P.dp_decay] = math.exp(-numerics.control_period / riser.dp_lag) if riser.dp_lag > 0 else 0.0
     pack_actuators(actuators, omega, action_scale, row)
 
 

@@ -171,6 +171,17 @@ class RiserParams(Record):
             e = h' + (f'^2 + g'^2)/2 (the paper's model). ``"exact"``: T (lambda - 1 - h') +
             EA/2 (lambda - 1)^2 with the stretch lambda = sqrt((1 + h')^2 + f'^2 + g'^2) (a
             chord force T + EA (lambda - 1), the tension a dead load at the top).
+        dp_period: natural period [s] of the vessel's dynamic-positioning (station-keeping) loop;
+            0 (default, the paper's plant) switches it off. The loop is a PD on the vessel's
+            transverse offset (f_l, g_l) towards the well (0), with gains from the vessel mass M:
+            K_p = M (2 pi / dp_period)^2, K_d = 2 dp_damping M (2 pi / dp_period); the thrusters
+            follow the PD command through a first-order lag ``dp_lag`` and are limited to
+            +-``dp_force_max`` per direction. It acts in f and g on top of the controller's force.
+        dp_damping: damping ratio of the DP loop [-].
+        dp_lag: time constant of the thrusters' first-order lag [s]; 0: none.
+        dp_force_max: thruster force limit per direction (f, g) [N].
+        E: Young's modulus of the pipe [Pa], used only for the stresses of the engineering limits
+            (steel area EA / E, bending stress E kappa D / 2).
     """
 
     l: float = 1000.0
@@ -182,6 +193,11 @@ class RiserParams(Record):
     c: float = 1.0
     w_s: float = 0.0
     strain: str = "paper"
+    dp_period: float = 0.0
+    dp_damping: float = 0.7
+    dp_lag: float = 0.0
+    dp_force_max: float = 1.0e6
+    E: float = 2.07e11
 
     #: model choices: field -> allowed values (packed as their index)
     CHOICES = {"strain": ("paper", "exact")}
@@ -189,6 +205,11 @@ class RiserParams(Record):
     def __post_init__(self):
         _bounds(self, self.LIMITS)
         _set(self, "strain", choice("strain", self.strain, self.CHOICES["strain"]))
+        if 0.0 < self.dp_period < 1.0:
+            raise InvalidArgument(
+                f"dp_period={self.dp_period!r} is invalid; allowed: 0 (no station keeping) or a "
+                "period in [1, 1e5] s"
+            )
         if not self.T - self.w_s * self.l > 0:
             raise InvalidArgument(
                 f"w_s={self.w_s!r} is invalid with T={self.T:g}, l={self.l:g}; allowed: a submerged "
@@ -206,7 +227,19 @@ class RiserParams(Record):
         "EA": (1e-3, 1e13),
         "c": (0.0, 1e8),
         "w_s": (0.0, 1e7),
+        "dp_period": (0.0, 1e5),
+        "dp_damping": (0.0, 10.0),
+        "dp_lag": (0.0, 1e4),
+        "dp_force_max": (0.0, 1e12, True, False),
+        "E": (1e3, 1e13),
     }
+
+    def dp_gains(self) -> tuple[float, float]:
+        """(K_p [N/m], K_d [N s/m]) of the station-keeping loop (0, 0 when it is off)."""
+        if self.dp_period == 0.0:
+            return 0.0, 0.0
+        w = 2.0 * math.pi / self.dp_period
+        return self.M * w * w, 2.0 * self.dp_damping * self.M * w
 
     def tension(self, z):
         """Effective tension T(z) = T - w_s (l - z) [N] at height z [m] above the clamp."""

@@ -21,10 +21,19 @@ STEEL = {
     "l": 1000.0,  # length [m] (the paper's)
 }
 
+#: station keeping of the realistic preset (docs/MODEL.md, "Station keeping")
+STATION_KEEPING = {
+    "dp_period": 100.0,  # natural period of the DP loop [s]
+    "dp_damping": 0.7,  # damping ratio [-]
+    "dp_lag": 5.0,  # thruster time constant [s]
+    "dp_force_max": 8.0e5,  # thrust per direction (f, g) [N]
+}
 
-def realistic(q: dict = STEEL) -> dict:
+
+def realistic(q: dict = STEEL, station: dict = STATION_KEEPING) -> dict:
     """Parameter overrides of a flooded steel pipe (sea water inside and out) under a top tension of
-    ``top_tension_factor`` times its submerged weight; Morison loads and the exact stretch energy."""
+    ``top_tension_factor`` times its submerged weight; Morison loads, the exact stretch energy and
+    the vessel's station keeping (``station``)."""
     D, d = q["D"], q["D"] - 2.0 * q["wall"]
     area = math.pi / 4.0 * (D**2 - d**2)  # steel cross-section [m^2]
     inertia = math.pi / 64.0 * (D**4 - d**4)  # second moment of area [m^4]
@@ -41,4 +50,6 @@ def realistic(q: dict = STEEL) -> dict:
         "C_a": 1.0,
         "strain": "exact",
         "hydro": "morison",
+        "E": q["E"],
+        **station,
     }

@@ -123,6 +123,7 @@ STANDARD_INFO = {
     "reward_riser",
     "reward_top",
     "reward_effort",
+    "dp_force",
     "diverged",
     "unsafe",
 }
