@@ -86,7 +86,9 @@ def draw_episode(cfg: EnvConfig, rng: np.random.Generator) -> dict:
     saved = rng.bit_generator.state
     try:
         riser, loads, act, omega = sample_episode(cfg, rng)
-        x0, v0 = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, riser.l)
+        x0, v0 = initial_state(
+            cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, riser.l, riser, loads
+        )
         check_integrable(cfg, riser, loads, act, omega, x0)
     except BaseException:
         rng.bit_generator.state = saved
@@ -217,7 +219,7 @@ class RiserVesselEnv(gym.Env):
         scenario: str = "paper",
         n_cells: int = 20,
         control_period: float = 0.06,
-        episode_seconds: float = 200.0,
+        episode_seconds: float | None = None,
         observation: str = "boundary",
         render_mode: str | None = None,
         **kwargs,
@@ -243,7 +245,9 @@ class RiserVesselEnv(gym.Env):
         self._renderer = None
         self._bind_rows()
         # refuse a nominal plant too stiff to integrate now rather than at reset
-        x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
+        x0, _ = initial_state(
+            cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l, cfg.riser, cfg.loads
+        )
         check_integrable(cfg, cfg.riser, cfg.loads, cfg.actuators, (1.0, 1.0, 1.0), x0)
 
     def _bind_rows(self):

@@ -39,7 +39,7 @@ def refresh(S, params, obs, b):
     N = x.shape[1] - 1
     V, w2 = internal_forces(x, N, p, F, True)
     info[I.w2] = stability_w2(w2, x, v, info[I.t], p, np.empty_like(x), True)
-    distributed_loads(info[I.t], p, N, p[P.dz], p[P.l], G[0], G[1])
+    distributed_loads(info[I.t], p, N, p[P.dz], p[P.l], G[0], G[1], x)
     info[I.load_t] = info[I.t]
     for d in range(3):
         fault_state(info[I.t], p, d, info)
@@ -76,7 +76,7 @@ def step_env(S, params, commands, obs, b, scratch):
         force = (force[0] + dpf, force[1] + dpg, force[2])
     backup[:] = S[b, : 3 * L]
     if info[I.load_t] != t:  # cache invalid (NaN) or stale
-        distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1])
+        distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1], x)
     ns = substeps_for(math.sqrt(info[I.w2]), p)  # bound of the current state (end of last step)
     info[I.substeps] = max(ns, 0)
     g1 = scratch[1, :n1]

@@ -50,6 +50,14 @@ DERIVED = (
     "dp_kp",  # station keeping: K_p [N/m], K_d [N s/m], thruster lag factor exp(-period / lag)
     "dp_kd",
     "dp_decay",
+    "load_general",  # 1: current profile or consistent shedding (loads.general_loads), else 0
+    "k_ff",  # directions of the two load rows (LoadParams.load_directions)
+    "k_gf",
+    "k_fh",
+    "k_gh",
+    "k_hh",
+    "cos_heading",
+    "sin_heading",
 )
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
 ACTUATOR_FIELDS = (
@@ -99,6 +107,8 @@ OK, DIVERGED, UNSAFE = 0, 1, 2
 #: packed values of the model choices (a choice column holds the index in the record's CHOICES)
 STRAIN_EXACT = float(RiserParams.CHOICES["strain"].index("exact"))
 HYDRO_MORISON = float(LoadParams.CHOICES["hydro"].index("morison"))
+CURRENT_PAPER = float(LoadParams.CHOICES["current"].index("paper"))
+SHEDDING_CONSISTENT = float(LoadParams.CHOICES["shedding"].index("consistent"))
 
 
 def _column_value(rec, name: str) -> float:
@@ -208,6 +218,10 @@ def pack_params(
     row[P.cos_alpha0], row[P.sin_alpha0] = math.cos(loads.alpha0), math.sin(loads.alpha0)
     row[P.cos_beta0], row[P.sin_beta0] = math.cos(loads.beta0), math.sin(loads.beta0)
     row[P.episode_steps] = episode_steps
+    row[P.load_general] = float(loads.current != "paper" or loads.shedding != "paper")
+    row[P.k_ff], row[P.k_gf], row[P.k_fh], row[P.k_gh], row[P.k_hh] = loads.load_directions()
+    th = math.radians(loads.current_heading)
+    row[P.cos_heading], row[P.sin_heading] = math.cos(th), math.sin(th)
     row[P.dp_kp], row[P.dp_kd] = riser.dp_gains()
     row[P.dp_decay] = math.exp(-numerics.control_period / riser.dp_lag) if riser.dp_lag > 0 else 0.0
     pack_actuators(actuators, omega, action_scale, row)

@@ -282,6 +282,19 @@ class LoadParams(Record):
             transverse mass per length gains the added mass C_a rho_s pi D^2 / 4; the
             vortex-shedding terms (A_D, C_L) stay as above.
         C_a: added-mass coefficient [-] (used by ``hydro="morison"``).
+        current: the current's profile. ``"paper"``: U(z, t) = U0(t) z / l at the undisplaced
+            height, equally in f and in g (the paper's). ``"uniform"`` and ``"surface"``: a depth
+            table (:data:`riser_gym.physics.loads.CURRENT_PROFILES`; "surface" is surface-intensified)
+            times U0(t) = U_bar + U_amp sin(omega_c t), in the horizontal direction
+            ``current_heading``, evaluated at the displaced height z + h of each node.
+        current_heading: direction of the current [deg] from the f axis towards g (not used by
+            ``current="paper"``, whose flow is at 45 deg with U in each axis).
+        shedding: vortex shedding. ``"paper"``: the phases 2 pi f_q(t) t of the paper's formula
+            (the lift along the riser axis, h). ``"consistent"``: the phase of each section is
+            phi = int 2 pi f_q dt = 2 pi St s(z) I(t) / D with I(t) = int U0 dt (s(z): the
+            profile's factor at the section's undisplaced height), so that the shedding frequency is
+            always St U / D; the lift C_L acts cross-flow (horizontal, normal to the current) at
+            phi and the oscillating drag A_D in-line at 2 phi.
     """
 
     rho_s: float = 1024.0
@@ -305,15 +318,23 @@ class LoadParams(Record):
     vessel: bool = True
     hydro: str = "paper"
     C_a: float = 1.0
+    current: str = "paper"
+    current_heading: float = 0.0
+    shedding: str = "paper"
 
     #: model choices: field -> allowed values (packed as their index)
-    CHOICES = {"hydro": ("paper", "morison")}
+    CHOICES = {
+        "hydro": ("paper", "morison"),
+        "current": ("paper", "uniform", "surface"),
+        "shedding": ("paper", "consistent"),
+    }
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
         for name in ("distributed", "vessel"):
             _set(self, name, flag(name, getattr(self, name)))
-        _set(self, "hydro", choice("hydro", self.hydro, self.CHOICES["hydro"]))
+        for name in self.CHOICES:
+            _set(self, name, choice(name, getattr(self, name), self.CHOICES[name]))
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]) [SI units]
     LIMITS = {
@@ -335,7 +356,23 @@ class LoadParams(Record):
         "Theta_h_amp": (-1e12, 1e12),
         "Theta_h_freq": (-1e4, 1e4),
         "C_a": (0.0, 10.0),
+        "current_heading": (-360.0, 360.0),
     }
+
+    def load_directions(self) -> tuple[float, float, float, float, float]:
+        """(k_ff, k_gf, k_fh, k_gh, k_hh): the nodal loads in f, g, h from the two load rows
+        (row 0: drag, in-line; row 1: lift): f = k_ff row0 + k_fh row1, g = k_gf row0 + k_gh row1,
+        h = k_hh row1. The paper's: (1, 1, 0, 0, 1)."""
+        if self.current == "paper":
+            cf, sf = 1.0, 1.0  # U in each axis
+            nf, ng = -math.sqrt(0.5), math.sqrt(0.5)  # cross-flow of the 45-degree flow
+        else:
+            th = math.radians(self.current_heading)
+            cf, sf = math.cos(th), math.sin(th)
+            nf, ng = -sf, cf
+        if self.shedding == "paper":
+            return cf, sf, 0.0, 0.0, 1.0
+        return cf, sf, nf, ng, 0.0
 
     @property
     def added_mass(self) -> float:

@@ -21,6 +21,10 @@ STEEL = {
     "l": 1000.0,  # length [m] (the paper's)
 }
 
+#: episode length of the realistic preset [s]: four periods of its slowest motion, the vessel's
+#: sway under station keeping (dp_period 100 s; 2 pi sqrt((M + m l / 3) / (K_p + k_riser)) = 100.6 s)
+REALISTIC_EPISODE_SECONDS = 400.0
+
 #: station keeping of the realistic preset (docs/MODEL.md, "Station keeping")
 STATION_KEEPING = {
     "dp_period": 100.0,  # natural period of the DP loop [s]
@@ -51,5 +55,15 @@ def realistic(q: dict = STEEL, station: dict = STATION_KEEPING) -> dict:
         "strain": "exact",
         "hydro": "morison",
         "E": q["E"],
+        "shedding": "consistent",
         **station,
     }
+
+
+#: the current cases of the deepwater task (scenario modifiers ``~operating`` and ``~stress``):
+#: a uniform 0.8 m/s current (an operating case), and a surface-intensified 1.8 m/s one (a
+#: Loop-Current-like stress case), both at 30 deg from f towards g, with a slow fluctuation
+CURRENT_CASES = {
+    "operating": {"current": "uniform", "U_bar": 0.8, "U_amp": 0.1, "current_heading": 30.0},
+    "stress": {"current": "surface", "U_bar": 1.8, "U_amp": 0.2, "current_heading": 30.0},
+}

@@ -31,7 +31,7 @@ from riser_gym.params import (
     record_fields,
     triple,
 )
-from riser_gym.presets import realistic
+from riser_gym.presets import CURRENT_CASES, REALISTIC_EPISODE_SECONDS, realistic
 from riser_gym.simulator import TaskSettings
 
 __all__ = ["SCENARIOS", "Scenario", "EnvConfig", "build_config", "sample_episode", "DEFAULT_RANDOMIZATION"]
@@ -44,6 +44,9 @@ class Scenario:
     name: str
     description: str
     overrides: dict = field(default_factory=dict)
+    #: env options the scenario sets unless the caller gives them (``episode_seconds``,
+    #: ``initial_shape``, ``initial_amplitude``)
+    env_options: dict = field(default_factory=dict)
 
 
 _NO_FAULT = dict(u_h=1.0, u_f=0.0, u_h_schedule=FaultSchedule.never(), u_f_schedule=FaultSchedule.never())
@@ -130,9 +133,23 @@ MODIFIERS: dict[str, Scenario] = {
         Scenario(
             "realistic",
             "A flooded steel pipe of the paper's diameter (25 mm wall): EA, EI, m, submerged weight and "
-            "a depth-varying tension from riser_gym.presets.realistic; Morison loads and the exact "
-            "stretch energy.",
+            "a depth-varying tension from riser_gym.presets.realistic; Morison loads, the exact "
+            "stretch energy, the consistent vortex-shedding phase with a cross-flow lift, station "
+            "keeping (DP, 100 s), a start from the static equilibrium and 400 s episodes.",
             realistic(),
+            dict(initial_shape="static", episode_seconds=REALISTIC_EPISODE_SECONDS),
+        ),
+        Scenario(
+            "operating",
+            "Operating current: uniform 0.8 m/s (+-0.1 m/s) over the depth, heading 30 deg "
+            "(riser_gym.presets.CURRENT_CASES).",
+            CURRENT_CASES["operating"],
+        ),
+        Scenario(
+            "stress",
+            "Stress current: surface-intensified (Loop-Current-like) profile, 1.8 m/s (+-0.2 m/s) at "
+            "the surface, heading 30 deg (riser_gym.presets.CURRENT_CASES).",
+            CURRENT_CASES["stress"],
         ),
     ]
 }
@@ -298,15 +315,24 @@ def build_config(
     *,
     observation: str = "boundary",
     info: str = "standard",
-    episode_seconds: float = 200.0,
-    initial_shape: str = "paper",
-    initial_amplitude=4.0,
+    episode_seconds: float | None = None,
+    initial_shape: str | None = None,
+    initial_amplitude=None,
     randomize=False,
     action_scale=None,
     **overrides,
 ) -> EnvConfig:
-    """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input)."""
+    """Resolve a scenario plus keyword overrides into validated records (ValueError on bad input).
+
+    ``episode_seconds``, ``initial_shape`` and ``initial_amplitude`` left None take the scenario's
+    (its modifiers') value, else 200 s, ``"paper"`` and 4 m."""
     base, modifiers = split_scenario(scenario)
+    own = {}
+    for m in [base, *[m for m in modifiers if m != RANDOM_MODIFIER]]:
+        own.update((SCENARIOS[m] if m == base else MODIFIERS[m]).env_options)
+    episode_seconds = own.get("episode_seconds", 200.0) if episode_seconds is None else episode_seconds
+    initial_shape = own.get("initial_shape", "paper") if initial_shape is None else initial_shape
+    initial_amplitude = own.get("initial_amplitude", 4.0) if initial_amplitude is None else initial_amplitude
     choice("observation", observation, ["boundary", "full"])
     choice("info", info, list(INFO_LEVELS))
     choice("initial_shape", initial_shape, list(INITIAL_SHAPES))

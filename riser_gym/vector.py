@@ -56,7 +56,7 @@ class RiserVesselVectorEnv(VectorEnv):
         scenario: str = "paper",
         n_cells: int = 20,
         control_period: float = 0.06,
-        episode_seconds: float = 200.0,
+        episode_seconds: float | None = None,
         observation: str = "boundary",
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
@@ -88,7 +88,9 @@ class RiserVesselVectorEnv(VectorEnv):
         )
         if max_episode_steps is not None:
             max_episode_steps = integer("max_episode_steps", max_episode_steps, 1, 10**12)
-        x0, _ = initial_state(cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l)
+        x0, _ = initial_state(
+            cfg.initial_shape, cfg.initial_amplitude, cfg.numerics.n_cells, cfg.riser.l, cfg.riser, cfg.loads
+        )
         check_integrable(cfg, cfg.riser, cfg.loads, cfg.actuators, (1.0, 1.0, 1.0), x0)
         self.num_envs = num_envs
         self.render_mode = render_mode

@@ -111,3 +111,176 @@ def test_station_keeping_force_limit_and_lag():
     assert np.all(info["dp_force"] == 0.0)
     _, _, _, _, info = env.step(np.ones(3, np.float32))
     assert np.all(info["dp_force"] == 0.0)
+
+
+def _row(riser=None, **loads):
+    from riser_gym import layout as Y
+    from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, TaskSettings
+
+    row = np.zeros(Y.N_PARAM)
+    Y.pack_params(
+        row,
+        riser or RiserParams(),
+        LoadParams(**loads),
+        NumericsParams(),
+        TaskSettings(),
+        ActuatorParams(),
+        (1.0, 1.0, 1.0),
+        (1.0, 1.0, 1.0),
+    )
+    return row
+
+
+def _lift_frequency(row, a, b, node=20):
+    """Shedding frequency [Hz] of the lift load at ``node`` over [a, b], from its zero crossings."""
+    from riser_gym.physics.loads import distributed_loads
+
+    x = np.zeros((3, 21))
+    g0, g1 = np.zeros(21), np.zeros(21)
+    lift = []
+    for t in np.arange(a, b, 0.005):
+        distributed_loads(t, row, 20, 50.0, 1000.0, g0, g1, x)
+        lift.append(g1[node])
+    lift = np.asarray(lift)
+    return np.count_nonzero(np.sign(lift[1:]) != np.sign(lift[:-1])) / 2.0 / (b - a)
+
+
+@pytest.mark.parametrize("window", [(190.0, 210.0), (600.0, 620.0)])
+def test_consistent_shedding_frequency_is_the_strouhal_frequency(window):
+    # f_q = St U(t) / D: its mean over the window by quadrature of U0(t) = 2 + 0.2 sin(0.1 t)
+    a, b = window
+    t = np.linspace(a, b, 20001)
+    strouhal = np.trapezoid(0.2 * (2.0 + 0.2 * np.sin(0.1 * t)) / 0.5, t) / (b - a)
+    for current in ("uniform", "paper"):  # the top node: s = 1 in both
+        f = _lift_frequency(_row(current=current, shedding="consistent"), a, b)
+        assert f == pytest.approx(strouhal, abs=0.05)  # 0.05 Hz: one crossing in 20 s
+    # the paper's formula f_q(t) t drifts (issue 34: 1.375 Hz and 2.2 Hz against about 0.8 Hz)
+    paper = _lift_frequency(_row(current="uniform"), a, b)
+    assert paper > strouhal + 0.4
+
+
+def test_consistent_lift_is_cross_flow_and_the_drag_in_line():
+    # a load in a fixed horizontal direction moves the isotropic riser in that direction only; the
+    # lift cross-flow (heading + 90 deg) and no axial load; the in-line A_D term along the heading
+    th = math.radians(30.0)
+    base = dict(
+        scenario="free",
+        initial_shape="rest",
+        current="uniform",
+        current_heading=30.0,
+        shedding="consistent",
+        distributed=True,
+        U_amp=0.0,
+        episode_seconds=20.0,
+    )
+    env = gym.make("RiserVessel-v0", C_D=0.0, **base)
+    env.reset(seed=0)
+    run(env, 10.0)
+    x = env.unwrapped.sim.x[0]
+    assert np.abs(x[0]).max() > 1e-4
+    np.testing.assert_allclose(x[1], -x[0] / math.tan(th), rtol=1e-9, atol=1e-12)
+    # no axial load: reversing the lift (beta0 + pi) reverses f and g and leaves h (the geometric
+    # coupling, even in f and g) as it was
+    env = gym.make("RiserVessel-v0", C_D=0.0, beta0=math.pi, **base)
+    env.reset(seed=0)
+    run(env, 10.0)
+    x2 = env.unwrapped.sim.x[0]
+    np.testing.assert_allclose(x2[:2], -x[:2], rtol=1e-6, atol=1e-9 * np.abs(x).max())
+    np.testing.assert_allclose(x2[2], x[2], rtol=1e-6, atol=1e-9 * np.abs(x).max())
+    env = gym.make("RiserVessel-v0", C_L=0.0, **base)
+    env.reset(seed=0)
+    run(env, 10.0)
+    x = env.unwrapped.sim.x[0]
+    np.testing.assert_allclose(x[1], x[0] * math.tan(th), rtol=1e-9, atol=1e-12)
+
+
+def test_profile_tables_and_displaced_height():
+    from riser_gym.physics.hydro import morison_drag
+    from riser_gym.physics.loads import CURRENT_PROFILES, profile_factor
+
+    row = _row(current="surface")
+    depth, factor = CURRENT_PROFILES["surface"]
+    for z in (0.0, 17.0, 500.0, 777.7, 950.0, 999.0, 1000.0, 1003.0):
+        assert profile_factor(row, z) == pytest.approx(np.interp(1000.0 - z, depth, factor), rel=1e-14)
+    assert profile_factor(_row(current="uniform"), 123.0) == 1.0
+    # Morison drag of a node lifted by h = 60 m uses the current at z + h (heading 30 deg)
+    row = _row(current="surface", current_heading=30.0, hydro="morison", U_bar=1.5, U_amp=0.0)
+    x = np.zeros((3, 21))
+    v = np.zeros((3, 21))
+    x[2, 10:] = 60.0  # node 10 at 560 m (its axis stays vertical: nodes 9 and 11 bracket it)
+    x[2, 9] = 30.0
+    D = np.zeros((3, 21))
+    morison_drag(x, v, 0.0, row, D)
+    u = 1.5 * np.interp(1000.0 - 560.0, depth, factor)
+    kappa = 0.5 * 1024.0 * 1.0 * 0.5 * 50.0
+    np.testing.assert_allclose(
+        D[:2, 10], kappa * u * u * np.array([math.cos(math.radians(30)), 0.5]), rtol=1e-12
+    )
+
+
+def test_uniform_current_static_offset_matches_the_string_with_a_dp_spring():
+    # station keeping under a uniform current (Morison drag at rest, heading 0): the top offset of
+    # the tensioned string with the DP spring (closed form), EI made negligible
+    U = 0.8
+    env = gym.make(
+        "RiserVessel-v0",
+        scenario="nominal~realistic",
+        initial_shape="rest",
+        current="uniform",
+        U_bar=U,
+        U_amp=0.0,
+        A_D_ratio=0.0,
+        C_L=0.0,
+        vessel=False,
+        EI=1e3,
+        episode_seconds=900.0,
+    )
+    env.reset(seed=0)
+    info = run(env, 900.0)
+    K = RiserParams(dp_period=PRESET["dp_period"]).dp_gains()[0]
+    q = 0.5 * 1024.0 * 1.0 * 0.5 * U * U
+    f_l, _ = string_top_offset(0.0, q, K, PRESET["T"], PRESET["w_s"], 1000.0)
+    assert f_l == pytest.approx(2.5568, abs=1e-4)
+    assert info["top"][0] == pytest.approx(f_l, rel=3e-3)
+    assert abs(info["top"][1]) < 1e-9
+
+
+def test_static_start_matches_the_string_and_stays_still():
+    from riser_gym.scenarios import build_config
+    from riser_gym.statics import static_state
+
+    # the solver against the closed form: uniform current, DP spring, vessel force, EI negligible
+    U, F = 0.8, 1.0e5
+    cfg = build_config(
+        "nominal~realistic", current="uniform", U_bar=U, Theta_fg_mean=F, Theta_h_mean=0.0, EI=1e3
+    )
+    x = static_state(cfg.riser, cfg.loads, 20)
+    K = cfg.riser.dp_gains()[0]
+    f_l, C = string_top_offset(F, 0.5 * 1024.0 * 0.5 * U * U, K, PRESET["T"], PRESET["w_s"], 1000.0)
+    assert x[0, -1] == pytest.approx(f_l, rel=2e-3)
+    # the bottom (flex-joint) angle: T_b f'(0) = C at the bottom of the string; cell 0's slope is
+    # C / T at its midpoint to first order
+    T_mid = PRESET["T"] - PRESET["w_s"] * (1000.0 - 25.0)
+    assert x[0, 1] / 50.0 == pytest.approx((C - 0.5 * 1024 * 0.5 * U * U * 25.0) / T_mid, rel=0.02)
+    # no load at all: the straight riser, which stays exactly still
+    env = gym.make("RiserVessel-v0", scenario="nominal~realistic", distributed=False, vessel=False)
+    _, info = env.reset(seed=0)
+    assert env.unwrapped.config.initial_shape == "static"
+    assert np.all(env.unwrapped.sim.x == 0.0)
+    info = run(env, 30.0)
+    assert np.all(env.unwrapped.sim.x == 0.0) and np.all(info["dp_force"] == 0.0)
+    # the mean loads alone (no fluctuation, shedding or wave force): the static start stays still
+    env = gym.make(
+        "RiserVessel-v0",
+        scenario="nominal~realistic~stress",
+        U_amp=0.0,
+        A_D_ratio=0.0,
+        C_L=0.0,
+        Theta_fg_amp=0.0,
+        Theta_h_amp=0.0,
+    )
+    env.reset(seed=0)
+    x0 = env.unwrapped.sim.x[0].copy()
+    assert np.abs(x0[:2]).max() > 5.0
+    run(env, 60.0)
+    assert np.abs(env.unwrapped.sim.x[0] - x0).max() < 1e-4

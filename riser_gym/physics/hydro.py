@@ -11,22 +11,35 @@ from __future__ import annotations
 import math
 
 from riser_gym._jit import njit
-from riser_gym.layout import HYDRO_MORISON, P
-from riser_gym.physics.loads import surface_current
+from riser_gym.layout import CURRENT_PAPER, HYDRO_MORISON, P
+from riser_gym.physics.loads import profile_factor, surface_current
 
 
 @njit(inline="always")
 def current_per_node(t, p, N):
-    """U0(t) / N [m/s]: the current at node j is j times this (0 when the distributed loads are off)."""
-    return surface_current(t, p) / N if p[P.distributed] != 0.0 else 0.0
+    """The paper's current: U0(t) / N [m/s], the current at node j is j times this; a profile:
+    U0(t) (0 when the distributed loads are off)."""
+    if p[P.distributed] == 0.0:
+        return 0.0
+    return surface_current(t, p) / N if p[P.current] == CURRENT_PAPER else surface_current(t, p)
 
 
 @njit(inline="always")
-def drag(tf, tg, th, vf, vg, vh, u, kappa):
+def node_current(x, j, u, p):
+    """(f, g) current [m/s] at node j from ``u`` (:func:`current_per_node`): the paper's u j in
+    each axis, or U0 s(z_j + h_j) in the heading."""
+    if p[P.current] == CURRENT_PAPER:
+        return u * j, u * j
+    us = u * profile_factor(p, j * p[P.dz] + x[2, j])
+    return us * p[P.cos_heading], us * p[P.sin_heading]
+
+
+@njit(inline="always")
+def drag(tf, tg, th, vf, vg, vh, uf, ug, kappa):
     """(f, g, h) drag [N] on a node with axis direction t (any length), velocity v, in a current
-    ``u`` [m/s] (f and g), with coefficient ``kappa``."""
-    wf = u - vf
-    wg = u - vg
+    (``uf``, ``ug``) [m/s], with coefficient ``kappa``."""
+    wf = uf - vf
+    wg = ug - vg
     wh = -vh
     c = (wf * tf + wg * tg + wh * th) / (tf * tf + tg * tg + th * th)
     wf -= c * tf
@@ -37,8 +50,9 @@ def drag(tf, tg, th, vf, vg, vh, u, kappa):
 
 
 @njit(inline="always")
-def node_drag(x, v, j, dz, u, kappa):
-    """Drag of interior node j, its axis from its two neighbours; ``u``: current per node."""
+def node_drag(x, v, j, dz, u, kappa, p):
+    """Drag of interior node j, its axis from its two neighbours; ``u``: :func:`current_per_node`."""
+    uf, ug = node_current(x, j, u, p)
     return drag(
         x[0, j + 1] - x[0, j - 1],
         x[1, j + 1] - x[1, j - 1],
@@ -46,14 +60,16 @@ def node_drag(x, v, j, dz, u, kappa):
         v[0, j],
         v[1, j],
         v[2, j],
-        u * j,
+        uf,
+        ug,
         kappa,
     )
 
 
 @njit(inline="always")
-def top_drag(x, v, N, dz, u, kappa):
+def top_drag(x, v, N, dz, u, kappa, p):
     """Drag of the top node, its axis from the last cell, over half a cell (``kappa``: a full cell's)."""
+    uf, ug = node_current(x, N, u, p)
     return drag(
         x[0, N] - x[0, N - 1],
         x[1, N] - x[1, N - 1],
@@ -61,7 +77,8 @@ def top_drag(x, v, N, dz, u, kappa):
         v[0, N],
         v[1, N],
         v[2, N],
-        u * N,
+        uf,
+        ug,
         0.5 * kappa,
     )
 
@@ -81,8 +98,8 @@ def morison_drag(x, v, t, p, D):
     u = current_per_node(t, p, N)
     D[0, 0] = D[1, 0] = D[2, 0] = 0.0
     for j in range(1, N):
-        D[0, j], D[1, j], D[2, j] = node_drag(x, v, j, dz, u, kappa)
-    D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa)
+        D[0, j], D[1, j], D[2, j] = node_drag(x, v, j, dz, u, kappa, p)
+    D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa, p)
 
 
 @njit

@@ -37,9 +37,10 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     c = phys[P.c]
     period = phys[P.control_period]
     morison = phys[P.hydro] == HYDRO_MORISON
+    mix = phys[P.load_general] != 0.0 and phys[P.distributed] != 0.0  # two load rows in f, g, h
     h = period / nsub
     kappa = drag_coefficient(phys)
-    distributed_loads(t + period, phys, N, dz, phys[P.l], g1, gh1)
+    distributed_loads(t + period, phys, N, dz, phys[P.l], g1, gh1, x)
     th_fg, th_h = vessel_disturbance(t, phys)
     # half-kick factor k, implicit damping divisor d, explicit damping fraction c: transverse and
     # axial, interior and top node
@@ -50,16 +51,18 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
     u = current_per_node(t, phys, N) if morison else 0.0
     # first half kick of substep 0 (damping implicit)
     for j in range(1, N):
-        a0, a1, a2 = F[0, j] + g0[j], F[1, j] + g0[j], F[2, j] + gh0[j]
+        lf, lg, lh = _directions(g0[j], gh0[j], mix, phys)
+        a0, a1, a2 = F[0, j] + lf, F[1, j] + lg, F[2, j] + lh
         if morison:
-            d0, d1, d2 = node_drag(x, v, j, dz, u, kappa)
+            d0, d1, d2 = node_drag(x, v, j, dz, u, kappa, phys)
             a0, a1, a2 = a0 + d0, a1 + d1, a2 + d2
         v[0, j] = (v[0, j] + kt * a0) * dt
         v[1, j] = (v[1, j] + kt * a1) * dt
         v[2, j] = (v[2, j] + ka * a2) * da
-    a0, a1, a2 = F[0, N] + g0[N], F[1, N] + g0[N], F[2, N] + gh0[N]
+    lf, lg, lh = _directions(g0[N], gh0[N], mix, phys)
+    a0, a1, a2 = F[0, N] + lf, F[1, N] + lg, F[2, N] + lh
     if morison:
-        d0, d1, d2 = top_drag(x, v, N, dz, u, kappa)
+        d0, d1, d2 = top_drag(x, v, N, dz, u, kappa, phys)
         a0, a1, a2 = a0 + d0, a1 + d1, a2 + d2
     v[0, N] = (v[0, N] + Kt * (a0 + th_fg + top_force[0])) * Dt
     v[1, N] = (v[1, N] + Kt * (a1 + th_fg + top_force[1])) * Dt
@@ -81,25 +84,37 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
             for j in range(1, N):
                 gf = g0[j] + w1 * (g1[j] - g0[j])
                 gh = gh0[j] + w1 * (gh1[j] - gh0[j])
-                d0, d1, d2 = node_drag(x, v, j, dz, u, kappa)  # fused: one pass over the nodes
+                d0, d1, d2 = node_drag(x, v, j, dz, u, kappa, phys)  # fused: one pass over the nodes
                 D[0, j], D[1, j], D[2, j] = d0, d1, d2
-                a0, a1, a2 = F[0, j] + gf + d0, F[1, j] + gf + d1, F[2, j] + gh + d2
+                lf, lg, lh = _directions(gf, gh, mix, phys)
+                a0, a1, a2 = F[0, j] + lf + d0, F[1, j] + lg + d1, F[2, j] + lh + d2
                 _second_kick(v, j, a0, a1, a2, kt, ct, dt, ka, ca, da, last)
-            D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa)
+            D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa, phys)
         else:
             for j in range(1, N):
                 gf = g0[j] + w1 * (g1[j] - g0[j])
                 gh = gh0[j] + w1 * (gh1[j] - gh0[j])
-                _second_kick(v, j, F[0, j] + gf, F[1, j] + gf, F[2, j] + gh, kt, ct, dt, ka, ca, da, last)
+                lf, lg, lh = _directions(gf, gh, mix, phys)
+                _second_kick(v, j, F[0, j] + lf, F[1, j] + lg, F[2, j] + lh, kt, ct, dt, ka, ca, da, last)
         gf = g0[N] + w1 * (g1[N] - g0[N])
         gh = gh0[N] + w1 * (gh1[N] - gh0[N])
-        a0 = F[0, N] + gf + th_fg + top_force[0]
-        a1 = F[1, N] + gf + th_fg + top_force[1]
-        a2 = F[2, N] + gh + th_h + top_force[2]
+        lf, lg, lh = _directions(gf, gh, mix, phys)
+        a0 = F[0, N] + lf + th_fg + top_force[0]
+        a1 = F[1, N] + lg + th_fg + top_force[1]
+        a2 = F[2, N] + lh + th_h + top_force[2]
         if morison:  # D[:, N] from the interior pass
             a0, a1, a2 = a0 + D[0, N], a1 + D[1, N], a2 + D[2, N]
         _second_kick(v, N, a0, a1, a2, Kt, Ct, Dt, Ka, Ca, Da, last)
     return V, w2
+
+
+@njit(inline="always")
+def _directions(g_a, g_b, mix, p):
+    """The nodal loads (f, g, h) from the two load rows: the paper's (g_a, g_a, g_b), or with a
+    current profile or the consistent shedding (in-line g_a, lift g_b) along the columns ``k_*``."""
+    if mix:
+        return p[P.k_ff] * g_a + p[P.k_fh] * g_b, p[P.k_gf] * g_a + p[P.k_gh] * g_b, p[P.k_hh] * g_b
+    return g_a, g_a, g_b
 
 
 @njit(inline="always")
