@@ -15,6 +15,7 @@ from numba import get_thread_id, prange
 from riser_gym._jit import njit
 from riser_gym.actuators import actuate, fault_state
 from riser_gym.layout import DIVERGED, N_INFO, OK, A, I, P
+from riser_gym.limits import engineering
 from riser_gym.physics.forces import internal_forces, substeps_for
 from riser_gym.physics.hydro import stability_w2
 from riser_gym.physics.integrator import advance, check_state
@@ -47,6 +48,8 @@ def refresh(S, params, obs, b):
     zero = np.zeros(3)
     observe(x, v, zero, p, obs[b])
     info[I.energy] = summarize(x, v, zero, p, info) + V
+    if p[P.limits] != 0.0:
+        engineering(x, p, info)
 
 
 @njit
@@ -101,6 +104,8 @@ def step_env(S, params, commands, obs, b, scratch):
         info[I.load_t] = info[I.t]
     observe(x, v, commands[b], p, obs[b])
     info[I.energy] = summarize(x, v, commands[b], p, info) + V
+    if p[P.limits] != 0.0:
+        engineering(x, p, info)
     end_of_step(p, info, st, amax)
 
 

@@ -58,6 +58,7 @@ DERIVED = (
     "k_hh",
     "cos_heading",
     "sin_heading",
+    "L_b",  # engineering limits: the bending length sqrt(EI / T_b) at the clamp [m]
 )
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
 ACTUATOR_FIELDS = (
@@ -86,6 +87,16 @@ INFO_FIELDS = (
     ("steps", 1),  # control steps since the reset
     ("status", 1),
     ("substeps", 1),
+    # engineering limits (TaskSettings.limits; 0 otherwise)
+    ("angle_top", 1),  # flex-joint angles [deg]
+    ("angle_bottom", 1),
+    ("tension_min", 1),  # smallest effective tension [N]
+    ("stress_ratio", 1),  # largest von Mises stress / yield stress
+    ("stroke", 1),  # tensioner stroke |h_l| [m]
+    ("offset_pct", 1),  # vessel offset [% of l]
+    ("limit", 1),  # the limit that ended the episode (LIMIT_NAMES index; 0: none)
+    ("reward_angle_mean", 1),
+    ("reward_angle_peak", 1),
     ("load_t", 1),  # time of the cached loads G (NaN: recompute)
     ("w2", 1),  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
     ("last", 15),  # 5 x 3, rows LAST: commanded, saturated, quantized, applied, force [N]
@@ -100,7 +111,9 @@ INFO_FIELDS = (
     ("dp_force", 2),  # station-keeping thruster force (f, g) [N] during the last step
 )
 #: the leading scalar entries
-N_SCALARS = 10
+N_SCALARS = 19
+#: the engineering limits, in the order of the ``limit`` code (0: none exceeded)
+LIMIT_NAMES = ("none", "angle_top", "angle_bottom", "tension", "stress", "stroke", "offset")
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2
@@ -222,6 +235,8 @@ def pack_params(
     row[P.k_ff], row[P.k_gf], row[P.k_fh], row[P.k_gh], row[P.k_hh] = loads.load_directions()
     th = math.radians(loads.current_heading)
     row[P.cos_heading], row[P.sin_heading] = math.cos(th), math.sin(th)
+    T_b = riser.T - riser.w_s * riser.l
+    row[P.L_b] = math.sqrt(riser.EI / T_b)  # tensioned beam: bending boundary layer at the clamp
     row[P.dp_kp], row[P.dp_kd] = riser.dp_gains()
     row[P.dp_decay] = math.exp(-numerics.control_period / riser.dp_lag) if riser.dp_lag > 0 else 0.0
     pack_actuators(actuators, omega, action_scale, row)

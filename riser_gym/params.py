@@ -619,6 +619,17 @@ class TaskSettings(Record):
         include_action: append the last (clipped) action, 3 values, to the observation (a
             controller's own past command; lets a memoryless policy with frame stacking infer
             the sign of the control gain).
+        limits: the engineering task (docs/MODEL.md, "Engineering limits"): the episode ends when a
+            limit below is exceeded (not at ``max_displacement``), and the reward penalises the
+            flex-joint angles: -(w_angle_mean (mean angle / angle_mean_ref)^2 + w_angle_peak
+            (larger angle / angle_peak_ref)^2 + w_effort E), the mean over the top and bottom joints.
+        max_angle_top, max_angle_bottom: flex-joint angle limits, top and bottom [deg].
+        max_stress_ratio: von Mises stress limit as a fraction of ``yield_stress`` [-].
+        yield_stress: yield stress of the pipe [Pa].
+        max_stroke: tensioner stroke limit: |h_l| [m].
+        max_offset_pct: vessel offset limit in % of the water depth l [%].
+        angle_mean_ref, angle_peak_ref: the reward's angle scales [deg].
+        w_angle_mean, w_angle_peak: the reward's angle weights.
     """
 
     x_scale: float = 5.0
@@ -630,10 +641,21 @@ class TaskSettings(Record):
     obs_bound: float = 100.0
     full: bool = False
     include_action: bool = False
+    limits: bool = False
+    max_angle_top: float = 9.0
+    max_angle_bottom: float = 9.0
+    max_stress_ratio: float = 0.8
+    yield_stress: float = 5.52e8
+    max_stroke: float = 7.5
+    max_offset_pct: float = 5.0
+    angle_mean_ref: float = 2.0
+    angle_peak_ref: float = 4.0
+    w_angle_mean: float = 1.0
+    w_angle_peak: float = 1.0
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
-        for name in ("full", "include_action"):
+        for name in ("full", "include_action", "limits"):
             _set(self, name, flag(name, getattr(self, name)))
 
     #: accepted ranges (lo, hi): with them every reward and termination cost is finite
@@ -645,4 +667,14 @@ class TaskSettings(Record):
         "w_effort": (0.0, 1e6),
         "max_displacement": (1e-3, 1e6),
         "obs_bound": (1e-3, 1e6),
+        "max_angle_top": (0.0, 90.0, True, False),
+        "max_angle_bottom": (0.0, 90.0, True, False),
+        "max_stress_ratio": (0.0, 10.0, True, False),
+        "yield_stress": (1e3, 1e12),
+        "max_stroke": (0.0, 1e4, True, False),
+        "max_offset_pct": (0.0, 100.0, True, False),
+        "angle_mean_ref": (1e-3, 90.0),
+        "angle_peak_ref": (1e-3, 90.0),
+        "w_angle_mean": (0.0, 1e6),
+        "w_angle_peak": (0.0, 1e6),
     }

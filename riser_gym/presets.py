@@ -56,6 +56,7 @@ def realistic(q: dict = STEEL, station: dict = STATION_KEEPING) -> dict:
         "hydro": "morison",
         "E": q["E"],
         "shedding": "consistent",
+        "limits": True,
         **station,
     }
 

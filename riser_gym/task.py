@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from riser_gym._jit import njit
 from riser_gym.layout import OK, UNSAFE, A, I, P
+from riser_gym.limits import termination_cost
 from riser_gym.observation import O
 
 
@@ -96,13 +97,18 @@ def observe(x, v, u_cmd, p, obs):
 
 @njit
 def end_of_step(p, info, status, amax):
-    """Status of the step (a state beyond ``max_displacement`` is UNSAFE), the step count and the
-    termination cost of an early end, into ``info``."""
-    if status == OK and amax > p[P.max_displacement]:
+    """Status of the step (a state beyond ``max_displacement`` is UNSAFE; in the engineering task
+    one beyond an engineering limit instead), the step count and the termination cost of an early
+    end, into ``info``."""
+    limits = p[P.limits] != 0.0
+    if status == OK and (info[I.limit] != 0.0 if limits else amax > p[P.max_displacement]):
         status = UNSAFE
     info[I.status] = status
     info[I.steps] += 1.0
     if status != OK:
-        ratio = p[P.max_displacement] / p[P.x_scale]
-        cost = (p[P.w_riser] + p[P.w_top]) * ratio * ratio
+        if limits:
+            cost = termination_cost(p)
+        else:
+            ratio = p[P.max_displacement] / p[P.x_scale]
+            cost = (p[P.w_riser] + p[P.w_top]) * ratio * ratio
         info[I.reward] -= cost * max(0.0, p[P.episode_steps] - info[I.steps])

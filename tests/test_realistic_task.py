@@ -68,6 +68,7 @@ def test_station_keeping_static_offset_matches_the_string_with_a_dp_spring():
         dp_lag=5.0,
         dp_force_max=1e6,
         EI=1e3,
+        limits=False,  # the statics alone (the clamp of a near-string has no stress meaning)
         episode_seconds=900.0,
     )
     env.reset(seed=0)
@@ -233,6 +234,7 @@ def test_uniform_current_static_offset_matches_the_string_with_a_dp_spring():
         C_L=0.0,
         vessel=False,
         EI=1e3,
+        limits=False,  # the statics alone (the clamp of a near-string has no stress meaning)
         episode_seconds=900.0,
     )
     env.reset(seed=0)
@@ -284,3 +286,56 @@ def test_static_start_matches_the_string_and_stays_still():
     assert np.abs(x0[:2]).max() > 5.0
     run(env, 60.0)
     assert np.abs(env.unwrapped.sim.x[0] - x0).max() < 1e-4
+
+
+@pytest.mark.parametrize("n_cells, tol", [(20, 0.2), (100, 0.2)])
+def test_flex_joint_angles_match_the_string(n_cells, tol):
+    # static start under a uniform current with DP, the preset's bending stiffness: the bottom
+    # angle is atan(C / T_b) and the top angle atan(|C - q l| / T_top) of the string (closed form)
+    U = 0.8
+    env = gym.make(
+        "RiserVessel-v0",
+        scenario="nominal~realistic",
+        n_cells=n_cells,
+        current="uniform",
+        U_bar=U,
+        vessel=False,
+    )
+    _, info = env.reset(seed=0)
+    K = RiserParams(dp_period=PRESET["dp_period"]).dp_gains()[0]
+    q = 0.5 * 1024.0 * 0.5 * U * U
+    # the global balance: the bottom carries the current's load less the DP force (the string's
+    # offset is not used: bending changes it)
+    C = q * 1000.0 - K * np.hypot(*info["top"][:2])
+    T_b = PRESET["T"] - PRESET["w_s"] * 1000.0
+    # the kernel's estimate from the cell above the clamp's bending layer is low by up to 20 %
+    assert info["angle_bottom"] == pytest.approx(math.degrees(math.atan(C / T_b)), rel=tol)
+    assert info["angle_bottom"] < math.degrees(math.atan(C / T_b))
+    assert info["angle_top"] == pytest.approx(
+        math.degrees(math.atan(abs(C - q * 1000.0) / PRESET["T"])), rel=tol
+    )
+    assert info["limit"] == 0  # the lowest cell, at its midpoint dz / 2 (with the setdown strain)
+    assert info["tension_min"] == pytest.approx(T_b + PRESET["w_s"] * 500.0 / n_cells, rel=0.01)
+    assert info["offset_pct"] == pytest.approx(100 * np.hypot(*info["top"][:2]) / 1000.0, rel=1e-12)
+
+
+def test_engineering_limits_end_the_episode():
+    # the paper's 2 m/s current in f and g on the steel riser: beyond the bottom angle at once
+    env = gym.make("RiserVessel-v0", scenario="nominal~realistic")
+    _, info = env.reset(seed=0)
+    assert info["angle_bottom"] > 9.0
+    _, r, te, _, info = env.step(np.zeros(3, np.float32))
+    assert te and info["unsafe"] and info["limit"] == 2  # layout.LIMIT_NAMES[2] == "angle_bottom"
+    # a 2e6 N downward axial command compresses the bottom (effective tension <= 0)
+    env = gym.make("RiserVessel-v0", scenario="nominal~realistic~operating")
+    env.reset(seed=0)
+    for _ in range(100):
+        _, _, te, _, info = env.step(np.array([0.0, 0.0, -1.0], np.float32))
+        if te:
+            break
+    assert te and info["limit"] == 3 and info["tension_min"] <= 0.0
+    # an offset limit of 0.1 % of the depth ends the station-kept episode
+    env = gym.make("RiserVessel-v0", scenario="nominal~realistic~operating", max_offset_pct=0.1)
+    _, info = env.reset(seed=0)
+    _, _, te, _, info = env.step(np.zeros(3, np.float32))
+    assert te and info["limit"] == 6
