@@ -199,7 +199,7 @@ def test_modifiers_compose_and_keywords_still_come_last():
         build_config("paper~exact~exact")
     # the benchmark's randomised suite names are scenarios too
     assert build_config("paper~rand").randomize == build_config("paper", randomize=True).randomize
-    assert set(MODIFIERS) == {"exact", "morison", "realistic"}
+    assert set(MODIFIERS) == {"exact", "morison", "realistic", "operating", "stress"}
 
 
 @pytest.mark.parametrize("scenario", ["paper~exact", "paper~morison", "paper~realistic"])
