@@ -90,12 +90,17 @@ def advance(x, v, F, t, phys, top_force, g0, g1, gh0, gh1, nsub, D):
                 a0, a1, a2 = F[0, j] + lf + d0, F[1, j] + lg + d1, F[2, j] + lh + d2
                 _second_kick(v, j, a0, a1, a2, kt, ct, dt, ka, ca, da, last)
             D[0, N], D[1, N], D[2, N] = top_drag(x, v, N, dz, u, kappa, phys)
-        else:
+        elif mix:
             for j in range(1, N):
                 gf = g0[j] + w1 * (g1[j] - g0[j])
                 gh = gh0[j] + w1 * (gh1[j] - gh0[j])
                 lf, lg, lh = _directions(gf, gh, mix, phys)
                 _second_kick(v, j, F[0, j] + lf, F[1, j] + lg, F[2, j] + lh, kt, ct, dt, ka, ca, da, last)
+        else:  # the paper's loads (the default path)
+            for j in range(1, N):
+                gf = g0[j] + w1 * (g1[j] - g0[j])
+                gh = gh0[j] + w1 * (gh1[j] - gh0[j])
+                _second_kick(v, j, F[0, j] + gf, F[1, j] + gf, F[2, j] + gh, kt, ct, dt, ka, ca, da, last)
         gf = g0[N] + w1 * (g1[N] - g0[N])
         gh = gh0[N] + w1 * (gh1[N] - gh0[N])
         lf, lg, lh = _directions(gf, gh, mix, phys)
