@@ -15,10 +15,12 @@ from numba import get_thread_id, prange
 from riser_gym._jit import njit
 from riser_gym.actuators import actuate, fault_state
 from riser_gym.layout import DIVERGED, N_INFO, OK, A, I, P
+from riser_gym.limits import engineering
 from riser_gym.physics.forces import internal_forces, substeps_for
 from riser_gym.physics.hydro import stability_w2
 from riser_gym.physics.integrator import advance, check_state
 from riser_gym.physics.loads import distributed_loads
+from riser_gym.physics.station import dp_start, dp_update
 from riser_gym.task import end_of_step, observe, summarize
 
 
@@ -38,13 +40,16 @@ def refresh(S, params, obs, b):
     N = x.shape[1] - 1
     V, w2 = internal_forces(x, N, p, F, True)
     info[I.w2] = stability_w2(w2, x, v, info[I.t], p, np.empty_like(x), True)
-    distributed_loads(info[I.t], p, N, p[P.dz], p[P.l], G[0], G[1])
+    distributed_loads(info[I.t], p, N, p[P.dz], p[P.l], G[0], G[1], x)
     info[I.load_t] = info[I.t]
     for d in range(3):
         fault_state(info[I.t], p, d, info)
+    dp_start(x, v, p, info)
     zero = np.zeros(3)
     observe(x, v, zero, p, obs[b])
     info[I.energy] = summarize(x, v, zero, p, info) + V
+    if p[P.limits] != 0.0:
+        engineering(x, p, info)
 
 
 @njit
@@ -69,9 +74,12 @@ def step_env(S, params, commands, obs, b, scratch):
         actuate(commands[b, 1], t, p, 1, info),
         actuate(commands[b, 2], t, p, 2, info),
     )
+    if p[P.dp_period] > 0.0:  # station keeping: the DP thrusters act on top of the controller
+        dpf, dpg = dp_update(x, v, p, info)
+        force = (force[0] + dpf, force[1] + dpg, force[2])
     backup[:] = S[b, : 3 * L]
     if info[I.load_t] != t:  # cache invalid (NaN) or stale
-        distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1])
+        distributed_loads(t, p, N, p[P.dz], p[P.l], G[0], G[1], x)
     ns = substeps_for(math.sqrt(info[I.w2]), p)  # bound of the current state (end of last step)
     info[I.substeps] = max(ns, 0)
     g1 = scratch[1, :n1]
@@ -96,6 +104,8 @@ def step_env(S, params, commands, obs, b, scratch):
         info[I.load_t] = info[I.t]
     observe(x, v, commands[b], p, obs[b])
     info[I.energy] = summarize(x, v, commands[b], p, info) + V
+    if p[P.limits] != 0.0:
+        engineering(x, p, info)
     end_of_step(p, info, st, amax)
 
 

@@ -39,7 +39,27 @@ from riser_gym.params import (
 SCALAR_RECORDS = (RiserParams, NumericsParams, LoadParams, TaskSettings)
 _NOT_COLUMNS = {"n_cells"}
 #: columns computed from the records (and the env) when a row is packed
-DERIVED = ("dz", "cos_alpha0", "sin_alpha0", "cos_beta0", "sin_beta0", "episode_steps", "m_a")
+DERIVED = (
+    "dz",
+    "cos_alpha0",
+    "sin_alpha0",
+    "cos_beta0",
+    "sin_beta0",
+    "episode_steps",
+    "m_a",
+    "dp_kp",  # station keeping: K_p [N/m], K_d [N s/m], thruster lag factor exp(-period / lag)
+    "dp_kd",
+    "dp_decay",
+    "load_general",  # 1: current profile or consistent shedding (loads.general_loads), else 0
+    "k_ff",  # directions of the two load rows (LoadParams.load_directions)
+    "k_gf",
+    "k_fh",
+    "k_gh",
+    "k_hh",
+    "cos_heading",
+    "sin_heading",
+    "L_b",  # engineering limits: the bending length sqrt(EI / T_b) at the clamp [m]
+)
 #: per-direction actuator columns (ActuatorParams fields, the drawn omega, the action scale)
 ACTUATOR_FIELDS = (
     "u_M",
@@ -67,6 +87,16 @@ INFO_FIELDS = (
     ("steps", 1),  # control steps since the reset
     ("status", 1),
     ("substeps", 1),
+    # engineering limits (TaskSettings.limits; 0 otherwise)
+    ("angle_top", 1),  # flex-joint angles [deg]
+    ("angle_bottom", 1),
+    ("tension_min", 1),  # smallest effective tension [N]
+    ("stress_ratio", 1),  # largest von Mises stress / yield stress
+    ("stroke", 1),  # tensioner stroke |h_l| [m]
+    ("offset_pct", 1),  # vessel offset [% of l]
+    ("limit", 1),  # the limit that ended the episode (LIMIT_NAMES index; 0: none)
+    ("reward_angle_mean", 1),
+    ("reward_angle_peak", 1),
     ("load_t", 1),  # time of the cached loads G (NaN: recompute)
     ("w2", 1),  # Gershgorin bound on omega_max^2 of the current state [1/s^2]
     ("last", 15),  # 5 x 3, rows LAST: commanded, saturated, quantized, applied, force [N]
@@ -78,15 +108,20 @@ INFO_FIELDS = (
     ("qcode", 3),
     ("fault_u_h", 3),
     ("fault_u_f", 3),  # effectiveness u_h(t) (1: healthy), bias u_f(t) [N]
+    ("dp_force", 2),  # station-keeping thruster force (f, g) [N] during the last step
 )
 #: the leading scalar entries
-N_SCALARS = 10
+N_SCALARS = 19
+#: the engineering limits, in the order of the ``limit`` code (0: none exceeded)
+LIMIT_NAMES = ("none", "angle_top", "angle_bottom", "tension", "stress", "stroke", "offset")
 
 # status codes
 OK, DIVERGED, UNSAFE = 0, 1, 2
 #: packed values of the model choices (a choice column holds the index in the record's CHOICES)
 STRAIN_EXACT = float(RiserParams.CHOICES["strain"].index("exact"))
 HYDRO_MORISON = float(LoadParams.CHOICES["hydro"].index("morison"))
+CURRENT_PAPER = float(LoadParams.CHOICES["current"].index("paper"))
+SHEDDING_CONSISTENT = float(LoadParams.CHOICES["shedding"].index("consistent"))
 
 
 def _column_value(rec, name: str) -> float:
@@ -196,6 +231,14 @@ def pack_params(
     row[P.cos_alpha0], row[P.sin_alpha0] = math.cos(loads.alpha0), math.sin(loads.alpha0)
     row[P.cos_beta0], row[P.sin_beta0] = math.cos(loads.beta0), math.sin(loads.beta0)
     row[P.episode_steps] = episode_steps
+    row[P.load_general] = float(loads.current != "paper" or loads.shedding != "paper")
+    row[P.k_ff], row[P.k_gf], row[P.k_fh], row[P.k_gh], row[P.k_hh] = loads.load_directions()
+    th = math.radians(loads.current_heading)
+    row[P.cos_heading], row[P.sin_heading] = math.cos(th), math.sin(th)
+    T_b = riser.T - riser.w_s * riser.l
+    row[P.L_b] = math.sqrt(riser.EI / T_b)  # tensioned beam: bending boundary layer at the clamp
+    row[P.dp_kp], row[P.dp_kd] = riser.dp_gains()
+    row[P.dp_decay] = math.exp(-numerics.control_period / riser.dp_lag) if riser.dp_lag > 0 else 0.0
     pack_actuators(actuators, omega, action_scale, row)
 
 

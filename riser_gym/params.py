@@ -160,6 +160,17 @@ class RiserParams(Record):
             e = h' + (f'^2 + g'^2)/2 (the paper's model). ``"exact"``: T (lambda - 1 - h') +
             EA/2 (lambda - 1)^2 with the stretch lambda = sqrt((1 + h')^2 + f'^2 + g'^2) (a
             chord force T + EA (lambda - 1), the tension a dead load at the top).
+        dp_period: natural period [s] of the vessel's dynamic-positioning (station-keeping) loop;
+            0 (default, the paper's plant) switches it off. The loop is a PD on the vessel's
+            transverse offset (f_l, g_l) towards the well (0), with gains from the vessel mass M:
+            K_p = M (2 pi / dp_period)^2, K_d = 2 dp_damping M (2 pi / dp_period); the thrusters
+            follow the PD command through a first-order lag ``dp_lag`` and are limited to
+            +-``dp_force_max`` per direction. It acts in f and g on top of the controller's force.
+        dp_damping: damping ratio of the DP loop [-].
+        dp_lag: time constant of the thrusters' first-order lag [s]; 0: none.
+        dp_force_max: thruster force limit per direction (f, g) [N].
+        E: Young's modulus of the pipe [Pa], used only for the stresses of the engineering limits
+            (steel area EA / E, bending stress E kappa D / 2).
     """
 
     l: float = 1000.0
@@ -171,6 +182,11 @@ class RiserParams(Record):
     c: float = 1.0
     w_s: float = 0.0
     strain: str = "paper"
+    dp_period: float = 0.0
+    dp_damping: float = 0.7
+    dp_lag: float = 0.0
+    dp_force_max: float = 1.0e6
+    E: float = 2.07e11
 
     #: model choices: field -> allowed values (packed as their index)
     CHOICES = {"strain": ("paper", "exact")}
@@ -178,6 +194,11 @@ class RiserParams(Record):
     def __post_init__(self):
         _bounds(self, self.LIMITS)
         _set(self, "strain", choice("strain", self.strain, self.CHOICES["strain"]))
+        if 0.0 < self.dp_period < 1.0:
+            raise InvalidArgument(
+                f"dp_period={self.dp_period!r} is invalid; allowed: 0 (no station keeping) or a "
+                "period in [1, 1e5] s"
+            )
         if not self.T - self.w_s * self.l > 0:
             raise InvalidArgument(
                 f"w_s={self.w_s!r} is invalid with T={self.T:g}, l={self.l:g}; allowed: a submerged "
@@ -195,7 +216,19 @@ class RiserParams(Record):
         "EA": (1e-3, 1e13),
         "c": (0.0, 1e8),
         "w_s": (0.0, 1e7),
+        "dp_period": (0.0, 1e5),
+        "dp_damping": (0.0, 10.0),
+        "dp_lag": (0.0, 1e4),
+        "dp_force_max": (0.0, 1e12, True, False),
+        "E": (1e3, 1e13),
     }
+
+    def dp_gains(self) -> tuple[float, float]:
+        """(K_p [N/m], K_d [N s/m]) of the station-keeping loop (0, 0 when it is off)."""
+        if self.dp_period == 0.0:
+            return 0.0, 0.0
+        w = 2.0 * math.pi / self.dp_period
+        return self.M * w * w, 2.0 * self.dp_damping * self.M * w
 
     def tension(self, z):
         """Effective tension T(z) = T - w_s (l - z) [N] at height z [m] above the clamp."""
@@ -238,6 +271,19 @@ class LoadParams(Record):
             transverse mass per length gains the added mass C_a rho_s pi D^2 / 4; the
             vortex-shedding terms (A_D, C_L) stay as above.
         C_a: added-mass coefficient [-] (used by ``hydro="morison"``).
+        current: the current's profile. ``"paper"``: U(z, t) = U0(t) z / l at the undisplaced
+            height, equally in f and in g (the paper's). ``"uniform"`` and ``"surface"``: a depth
+            table (:data:`riser_gym.physics.loads.CURRENT_PROFILES`; "surface" is surface-intensified)
+            times U0(t) = U_bar + U_amp sin(omega_c t), in the horizontal direction
+            ``current_heading``, evaluated at the displaced height z + h of each node.
+        current_heading: direction of the current [deg] from the f axis towards g (not used by
+            ``current="paper"``, whose flow is at 45 deg with U in each axis).
+        shedding: vortex shedding. ``"paper"``: the phases 2 pi f_q(t) t of the paper's formula
+            (the lift along the riser axis, h). ``"consistent"``: the phase of each section is
+            phi = int 2 pi f_q dt = 2 pi St s(z) I(t) / D with I(t) = int U0 dt (s(z): the
+            profile's factor at the section's undisplaced height), so that the shedding frequency is
+            always St U / D; the lift C_L acts cross-flow (horizontal, normal to the current) at
+            phi and the oscillating drag A_D in-line at 2 phi.
     """
 
     rho_s: float = 1024.0
@@ -261,15 +307,23 @@ class LoadParams(Record):
     vessel: bool = True
     hydro: str = "paper"
     C_a: float = 1.0
+    current: str = "paper"
+    current_heading: float = 0.0
+    shedding: str = "paper"
 
     #: model choices: field -> allowed values (packed as their index)
-    CHOICES = {"hydro": ("paper", "morison")}
+    CHOICES = {
+        "hydro": ("paper", "morison"),
+        "current": ("paper", "uniform", "surface"),
+        "shedding": ("paper", "consistent"),
+    }
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
         for name in ("distributed", "vessel"):
             _set(self, name, flag(name, getattr(self, name)))
-        _set(self, "hydro", choice("hydro", self.hydro, self.CHOICES["hydro"]))
+        for name in self.CHOICES:
+            _set(self, name, choice(name, getattr(self, name), self.CHOICES[name]))
 
     #: accepted ranges (lo, hi[, lo_open, hi_open]) [SI units]
     LIMITS = {
@@ -291,7 +345,23 @@ class LoadParams(Record):
         "Theta_h_amp": (-1e12, 1e12),
         "Theta_h_freq": (-1e4, 1e4),
         "C_a": (0.0, 10.0),
+        "current_heading": (-360.0, 360.0),
     }
+
+    def load_directions(self) -> tuple[float, float, float, float, float]:
+        """(k_ff, k_gf, k_fh, k_gh, k_hh): the nodal loads in f, g, h from the two load rows
+        (row 0: drag, in-line; row 1: lift): f = k_ff row0 + k_fh row1, g = k_gf row0 + k_gh row1,
+        h = k_hh row1. The paper's: (1, 1, 0, 0, 1)."""
+        if self.current == "paper":
+            cf, sf = 1.0, 1.0  # U in each axis
+            nf, ng = -math.sqrt(0.5), math.sqrt(0.5)  # cross-flow of the 45-degree flow
+        else:
+            th = math.radians(self.current_heading)
+            cf, sf = math.cos(th), math.sin(th)
+            nf, ng = -sf, cf
+        if self.shedding == "paper":
+            return cf, sf, 0.0, 0.0, 1.0
+        return cf, sf, nf, ng, 0.0
 
     @property
     def added_mass(self) -> float:
@@ -538,6 +608,17 @@ class TaskSettings(Record):
         include_action: append the last (clipped) action, 3 values, to the observation (a
             controller's own past command; lets a memoryless policy with frame stacking infer
             the sign of the control gain).
+        limits: the engineering task (docs/MODEL.md, "Engineering limits"): the episode ends when a
+            limit below is exceeded (not at ``max_displacement``), and the reward penalises the
+            flex-joint angles: -(w_angle_mean (mean angle / angle_mean_ref)^2 + w_angle_peak
+            (larger angle / angle_peak_ref)^2 + w_effort E), the mean over the top and bottom joints.
+        max_angle_top, max_angle_bottom: flex-joint angle limits, top and bottom [deg].
+        max_stress_ratio: von Mises stress limit as a fraction of ``yield_stress`` [-].
+        yield_stress: yield stress of the pipe [Pa].
+        max_stroke: tensioner stroke limit: |h_l| [m].
+        max_offset_pct: vessel offset limit in % of the water depth l [%].
+        angle_mean_ref, angle_peak_ref: the reward's angle scales [deg].
+        w_angle_mean, w_angle_peak: the reward's angle weights.
     """
 
     x_scale: float = 5.0
@@ -549,10 +630,21 @@ class TaskSettings(Record):
     obs_bound: float = 100.0
     full: bool = False
     include_action: bool = False
+    limits: bool = False
+    max_angle_top: float = 9.0
+    max_angle_bottom: float = 9.0
+    max_stress_ratio: float = 0.8
+    yield_stress: float = 5.52e8
+    max_stroke: float = 7.5
+    max_offset_pct: float = 5.0
+    angle_mean_ref: float = 2.0
+    angle_peak_ref: float = 4.0
+    w_angle_mean: float = 1.0
+    w_angle_peak: float = 1.0
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
-        for name in ("full", "include_action"):
+        for name in ("full", "include_action", "limits"):
             _set(self, name, flag(name, getattr(self, name)))
 
     #: accepted ranges (lo, hi): with them every reward and termination cost is finite
@@ -564,4 +656,14 @@ class TaskSettings(Record):
         "w_effort": (0.0, 1e6),
         "max_displacement": (1e-3, 1e6),
         "obs_bound": (1e-3, 1e6),
+        "max_angle_top": (0.0, 90.0, True, False),
+        "max_angle_bottom": (0.0, 90.0, True, False),
+        "max_stress_ratio": (0.0, 10.0, True, False),
+        "yield_stress": (1e3, 1e12),
+        "max_stroke": (0.0, 1e4, True, False),
+        "max_offset_pct": (0.0, 100.0, True, False),
+        "angle_mean_ref": (1e-3, 90.0),
+        "angle_peak_ref": (1e-3, 90.0),
+        "w_angle_mean": (0.0, 1e6),
+        "w_angle_peak": (0.0, 1e6),
     }
