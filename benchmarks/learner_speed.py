@@ -1,6 +1,13 @@
-"""Learner throughput in one run: SB3 (torch) against SBX (JAX) on the batched ``RiserVessel-v0``.
+"""Learner throughput in one run: today's recipes against the massively parallel ones, and SB3
+(torch) against SBX (JAX), on the batched ``RiserVessel-v0``.
 
-Each learner trains on the training stack of ``riser-gym train`` (batched env, VecMonitor, energy
+Default: the recipes of ``agents/configs`` side by side, each built as ``riser-gym train`` builds it
+(its ``stack``, ``library``, ``n_envs``): ``ppo.yml`` (16 envs, SB3's wrappers) against
+``ppo_fast.yml`` (1024 envs, ``stack: array``), ``ppo_teacher_fast.yml``, and ``sac.yml`` (4
+envs) against ``sac_fast.yml`` (SBX, 256 envs). ``--libraries``: the SB3 / SBX pairs below.
+``--cores 2``: no pinning, two threads per library (the default: one pinned core, one thread).
+
+With ``--libraries``, each learner trains on the training stack of ``riser-gym train`` (batched env, VecMonitor, energy
 shaping, 8-frame stack, VecNormalize) with the hyperparameters of ``agents/configs/{ppo,sac}.yml``
 for ``--warmup`` seconds (JIT compilation, SAC's ``learning_starts``), then for ``--seconds``
 more; it prints the env steps per second of the second part and the SBX / SB3 ratios. SBX's SAC
@@ -17,15 +24,30 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
+CORES = 2 if "--cores" in sys.argv and sys.argv[sys.argv.index("--cores") + 1 :][:1] == ["2"] else 1
 for _k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_k] = "1"
+    os.environ[_k] = str(CORES)
 from agents.training.sbx import EIGEN_ONE_THREAD  # noqa: E402  (numpy only: before jax and torch)
 
-os.environ["XLA_FLAGS"] = EIGEN_ONE_THREAD
-os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, whatever threads a library starts
+if CORES == 1:
+    os.environ["XLA_FLAGS"] = EIGEN_ONE_THREAD
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, whatever threads a library starts
 
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+CONFIGS = Path(__file__).resolve().parent.parent / "agents" / "configs"
+#: (label, config) of the default run: today's recipe, then the massively parallel one
+RECIPES = (
+    ("PPO today", "ppo.yml"),
+    ("PPO fast", "ppo_fast.yml"),
+    ("PPO teacher fast", "ppo_teacher_fast.yml"),
+    ("SAC today (SB3, gSDE)", "sac.yml"),
+    ("SAC today (SBX)", "sac_sbx.yml"),
+    ("SAC fast (SBX)", "sac_fast.yml"),
+)
 
 # hyperparameters of the YAMLs left out to make the pair the same update ("SAC": SBX has no gSDE;
 # "PPO": SBX's target_kl adapts the learning rate, SB3's stops the epochs)
@@ -66,10 +88,34 @@ def build(lib: str, algo: str, drop: tuple[str, ...] = ()):
     return cls("MlpPolicy", venv, seed=0, device="cpu", **hp), n_envs
 
 
-def measure(lib: str, algo: str, warmup: float, seconds: float, drop: tuple[str, ...] = ()) -> dict:
+def build_recipe(config: str):
+    """(model, n_envs): the learner of ``agents/configs/<config>`` as ``riser-gym train`` builds it."""
+    from agents.policy.config import algo_class, library_of, privileged_input, split_hyperparams
+    from agents.policy.stack import make_vec_env
+    from agents.training import sbx as sbx_sac
+    from agents.training.config import algo_of, load_env_kwargs, load_hyperparams, load_training_options
+
+    hp_raw = load_hyperparams("ppo", CONFIGS / config)
+    algo = algo_of(None if "sac" not in config else "sac", hp_raw)
+    hp, n_envs, _, norm, frame_stack = split_hyperparams(hp_raw)
+    if algo == "sac":
+        hp["learning_starts"] = min(int(hp.get("learning_starts", 100)), 1000 * max(1, n_envs // 4))
+    venv = make_vec_env(
+        n_envs, load_env_kwargs(), frame_stack, norm, seed=0,
+        energy_shaping=float(load_training_options().get("energy_shaping", 0.0)),
+        privileged=privileged_input(hp_raw), stack=hp_raw.get("stack", "sb3"),
+    )  # fmt: skip
+    if library_of(hp_raw) == "sbx":
+        return sbx_sac.make_model(venv, 0, 0, None, **hp), n_envs
+    return algo_class(algo)("MlpPolicy", venv, seed=0, device="cpu", **hp), n_envs
+
+
+def measure(
+    lib: str, algo: str, warmup: float, seconds: float, drop: tuple[str, ...] = (), config=None
+) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
 
-    model, n_envs = build(lib, algo, drop)
+    model, n_envs = build_recipe(config) if config else build(lib, algo, drop)
     marks = {}
 
     class Clock(BaseCallback):
@@ -93,12 +139,16 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--seconds", type=float, default=20.0, help="measured seconds per learner")
     ap.add_argument("--warmup", type=float, default=15.0, help="seconds before the measurement")
+    ap.add_argument(
+        "--cores", type=int, choices=(1, 2), default=1, help="1: one pinned core and thread; 2: two"
+    )
+    ap.add_argument("--libraries", action="store_true", help="the SB3 / SBX pairs instead of the recipes")
     a = ap.parse_args(argv)
     if a.seconds <= 0 or a.warmup < 0:
         ap.error(f"--seconds {a.seconds} / --warmup {a.warmup}: allowed: seconds > 0, warmup >= 0")
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(CORES)
     import jax
     import sbx
     import stable_baselines3
@@ -106,9 +156,23 @@ def main(argv=None) -> None:
     print(
         f"torch {torch.__version__} (threads {torch.get_num_threads()}), SB3 {stable_baselines3.__version__}, "
         f"jax {jax.__version__} ({jax.default_backend()}), SBX {sbx.__version__}; "
-        f"{a.warmup:g} s warm-up, then {a.seconds:g} s measured per learner",
+        f"{a.warmup:g} s warm-up, then {a.seconds:g} s measured per learner; {CORES} core(s)",
         flush=True,
     )
+    if not a.libraries:
+        res = {}
+        print(
+            "| recipe | config | n_envs | env steps/s | steps measured |\n|---|---|---|---|---|", flush=True
+        )
+        for name, config in RECIPES:
+            r = measure("", "", a.warmup, a.seconds, config=config)
+            res[name] = r["rate"]
+            print(f"| {name} | {config} | {r['n_envs']} | {r['rate']:.0f} | {r['steps']} |", flush=True)
+        print(f"\nPPO fast / PPO today = {res['PPO fast'] / res['PPO today']:.1f}x")
+        print(
+            f"SAC fast (SBX) / SAC today (SB3) = {res['SAC fast (SBX)'] / res['SAC today (SB3, gSDE)']:.1f}x"
+        )
+        return
     from agents.training.config import load_hyperparams
 
     kl = f"PPO (target_kl {load_hyperparams('ppo')['target_kl']})"

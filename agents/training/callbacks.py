@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import time
+import warnings
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
@@ -97,7 +98,9 @@ class Evaluation(EvalCallback):
         run.clock["at_eval"] = round(t_train, 2)  # SaveBest's, called in super()._on_step()
         path, self.log_path = self.log_path, io.BytesIO()  # EvalCallback's np.savez: discarded
         try:
-            cont = super()._on_step()
+            with warnings.catch_warnings():  # ArrayStack keeps the episode log itself, without VecMonitor
+                warnings.filterwarnings("ignore", "Evaluation environment is not wrapped with a ``Monitor``")
+                cont = super()._on_step()
         finally:
             self.log_path = path
         if len(self.evaluations_timesteps) > n:
