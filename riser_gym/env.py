@@ -51,6 +51,34 @@ def not_finite(action) -> ValueError:
     )
 
 
+def check_time_limit(env) -> None:
+    """InvalidArgument at an env's first reset if a Gymnasium ``TimeLimit`` around it (what
+    ``gym.make(..., max_episode_steps=K)`` adds) allows more steps than the env's own episode: the
+    env truncates first, so K would be ignored silently. The wrapper is found among the callers of
+    ``reset`` (Gymnasium tells the env nothing of it: the env's spec has max_episode_steps=None)."""
+    import sys
+
+    from gymnasium.wrappers import TimeLimit
+
+    frame = sys._getframe(2)
+    for _ in range(32):
+        if frame is None:
+            return
+        obj = frame.f_locals.get("self")
+        if isinstance(obj, TimeLimit) and obj.unwrapped is env:
+            k, limit = obj._max_episode_steps, env._limit
+            if k is not None and k > limit:
+                dt = env.config.numerics.control_period
+                raise InvalidArgument(
+                    f"max_episode_steps={k} is longer than the env's episode (episode_seconds="
+                    f"{env.config.episode_seconds:g} s = {limit} steps of {dt:g} s), which "
+                    f"would end it first; allowed: episode_seconds={k * dt:g} for {k} steps, or "
+                    f"max_episode_steps <= {limit}"
+                )
+            return
+        frame = frame.f_back
+
+
 def checked_seed(seed, name: str = "seed"):
     """``seed`` if it is None or an int >= 0 (Python or numpy, not bool); InvalidArgument otherwise."""
     if seed is None:
@@ -165,7 +193,8 @@ class RiserVesselEnv(gym.Env):
 
     * ``truncated``: the time limit, ``episode_seconds / control_period`` steps (200 s = 3333
       steps), applied by the env itself (``env.spec.max_episode_steps`` reports it; a
-      ``max_episode_steps`` given to ``gym.make`` adds a ``TimeLimit`` that can only shorten it).
+      ``max_episode_steps`` given to ``gym.make`` adds a ``TimeLimit`` that can only shorten it:
+      a longer one is refused at the first reset, naming the ``episode_seconds`` to pass).
     * ``terminated``: any |displacement| beyond ``max_displacement`` (50 m; ``info["unsafe"]``) or a
       numerical divergence (``info["diverged"]``; the state is then the last finite one).
 
@@ -257,6 +286,9 @@ class RiserVesselEnv(gym.Env):
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         checked_seed(seed)
+        if not self.__dict__.get("_time_limit_checked"):
+            check_time_limit(self)
+            self._time_limit_checked = True
         before = (self._np_random, self._np_random_seed)
         super().reset(seed=seed)
         try:

@@ -114,8 +114,8 @@ def prepare_out_dir(
         return out
     if any(out.iterdir()):
         raise OutputExists(
-            f"{what} {out} already holds files; pass --resume to continue that run or "
-            "--force to replace its results"
+            f"{what} {out} already holds files; pass --resume to continue that run, --force to "
+            f"replace its results, or {what} NEWDIR (a new or empty folder) for a new run"
         )
     return out
 

@@ -123,3 +123,38 @@ def test_distill_is_a_cli_command(tmp_path):
     r = run("distill", "--teacher", missing, "--out", str(tmp_path / "s"))
     assert _one_line_error(r) and "no_teacher" in r.stderr and "is missing" in r.stderr, r.stderr
     assert not (tmp_path / "s").exists()
+
+
+def test_misspelt_controller_gets_a_did_you_mean():
+    r = run("simulate", "--controller", "ppo_sgn", "--out", "")
+    assert _one_line_error(r) and "did you mean 'ppo_sign'?" in r.stderr
+    r = run("benchmark", "--controllers", "zero,ppo_sgn", "--no-progress")
+    assert _one_line_error(r) and "did you mean 'ppo_sign'?" in r.stderr
+
+
+def test_a_used_out_folder_suggests_a_new_one(tmp_path):
+    (tmp_path / "notes.txt").write_text("earlier results\n")
+    r = run("benchmark", "--quick", "--controllers", "zero", "--out", str(tmp_path), "--no-progress")
+    assert _one_line_error(r) and "already holds files" in r.stderr
+    assert "--resume" in r.stderr and "--force" in r.stderr and "--out NEWDIR" in r.stderr
+    assert (tmp_path / "notes.txt").read_text() == "earlier results\n"  # nothing touched
+
+
+def test_help_lines_fit_100_characters_on_any_terminal():
+    """Every verb's --help (its description too, which argparse prints as written) in lines of at
+    most 100 characters, even on a 250-column terminal."""
+    import os
+
+    from agents.cli import VERBS
+
+    env = dict(os.environ, COLUMNS="250")
+    for verb in ("", *VERBS):
+        args = [sys.executable, "-m", "agents.cli", *([verb] if verb else []), "--help"]
+        r = subprocess.run(args, capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        long = [ln for ln in r.stdout.splitlines() if len(ln) > 100]
+        assert not long, f"riser-gym {verb} --help: {long}"
+    r = subprocess.run(
+        [sys.executable, "-m", "agents.cli", "train", "--help"], capture_output=True, text=True
+    )
+    assert "--budget-seconds SECONDS" in r.stdout and "wall-clock budget" in r.stdout

@@ -29,6 +29,28 @@ def test_registered_with_time_limit():
     assert short.spec.max_episode_steps == 50
 
 
+def test_a_longer_time_limit_is_refused_at_the_first_reset_a_shorter_one_honoured():
+    """gym.make(..., max_episode_steps=K) adds a TimeLimit the env would outrun silently if K were
+    longer than its own episode; the first reset refuses it, naming the episode_seconds to pass."""
+    from riser_gym.errors import InvalidArgument
+
+    env = gym.make("RiserVessel-v0", max_episode_steps=5000)
+    with pytest.raises(InvalidArgument, match=r"max_episode_steps=5000 .*episode_seconds=300 for 5000"):
+        env.reset(seed=0)
+    with pytest.raises(InvalidArgument, match="max_episode_steps=5000"):  # every reset, until fixed
+        env.reset(seed=0)
+    env = gym.make("RiserVessel-v0", max_episode_steps=50, episode_seconds=60.0)
+    env.reset(seed=0)
+    n, trunc = 0, False
+    while not trunc:
+        *_, trunc, _ = env.step(np.zeros(3, np.float32))
+        n += 1
+    assert n == 50  # the shorter limit is Gymnasium's TimeLimit, honoured
+    env = gym.make("RiserVessel-v0", max_episode_steps=5000, episode_seconds=300.0)
+    env.reset(seed=0)  # the env's own episode is as long: accepted
+    assert env.spec.max_episode_steps == 5000
+
+
 def test_make_without_import_in_fresh_process():
     code = (
         "import gymnasium as gym, sys; env = gym.make('riser_gym:RiserVessel-v0'); env.reset(seed=0);"

@@ -18,9 +18,9 @@ VERBS = (
 
 DESCRIPTION = """riser-gym: boundary vibration control of a 3-D marine riser (Gymnasium env RiserVessel-v0).
 
-simulate and figures need only the core install; benchmark, train, train-sign, distill and convert-run
-need the [rl] extra (pip install -e ".[rl]"); benchmark --backend ray and sweep the [ray] extra,
-dataset the [dataset] extra."""
+simulate and figures need only the core install; benchmark, train, train-sign, distill and
+convert-run need the [rl] extra (pip install -e ".[rl]"); benchmark --backend ray and sweep the
+[ray] extra, dataset the [dataset] extra. A first run: riser-gym benchmark --quick (about a minute)."""
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -36,8 +36,19 @@ def writable_parent(path: Path, what: str) -> None:
         raise ValueError(f"{what} {path}: folder {parent} is not writable")
 
 
+#: the widest line of ``--help`` (a wider terminal does not widen it)
+HELP_WIDTH = 100
+
+
 class Formatter(argparse.RawDescriptionHelpFormatter):
-    """Help with each option's default (unless the help states it or there is none)."""
+    """Help with each option's default (unless the help states it or there is none), in lines of at
+    most :data:`HELP_WIDTH` characters."""
+
+    def __init__(self, prog, indent_increment=2, max_help_position=24, width=None):
+        import shutil
+
+        width = min(width or shutil.get_terminal_size().columns - 2, HELP_WIDTH)
+        super().__init__(prog, indent_increment, max_help_position, width)
 
     def _get_help_string(self, action):
         text = action.help or ""
@@ -91,7 +102,11 @@ CONTROLLER_HELP = (
 
 
 def command(sub, name: str, help_: str, **kw) -> argparse.ArgumentParser:
-    """A verb's parser: its help as description, defaults shown, no abbreviated options."""
+    """A verb's parser: its help as description (in lines of at most :data:`HELP_WIDTH`), defaults
+    shown, no abbreviated options."""
+    import textwrap
+
+    description = "\n".join(textwrap.fill(line, HELP_WIDTH) for line in help_.splitlines())
     return sub.add_parser(
-        name, help=help_, description=help_, formatter_class=Formatter, allow_abbrev=False, **kw
+        name, help=help_, description=description, formatter_class=Formatter, allow_abbrev=False, **kw
     )

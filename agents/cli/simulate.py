@@ -54,7 +54,10 @@ def _simulate_policy(a, overrides):
         limit_torch_threads()  # as in the benchmark's workers
         policy = load_agent(a.controller)
         return policy, gym.make("RiserVessel-v0", **{**policy.env_kwargs, **base, **overrides})
-    raise ValueError(f"--controller {a.controller!r} is unknown; allowed: {CONTROLLER_HELP}")
+    from agents.bench.registry import unknown_name_hint
+
+    hint = unknown_name_hint(a.controller)
+    raise ValueError(f"--controller {a.controller!r} is unknown{hint}; allowed: {CONTROLLER_HELP}")
 
 
 def run(a):

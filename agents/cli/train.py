@@ -58,8 +58,8 @@ def add(sub) -> None:
         sub,
         "train",
         "train PPO, SAC (Stable-Baselines3; SAC also on SBX's JAX learner: library: sbx in the config) or "
-        "RecurrentPPO (sb3-contrib, ppo_lstm) on the batched env; "
-        "Ctrl-C saves a resumable run",
+        "RecurrentPPO (sb3-contrib, ppo_lstm) on the batched env; --budget-seconds S stops after S "
+        "seconds of training (a wall-clock budget); Ctrl-C saves a resumable run",
     )
     t.add_argument(
         "--algo", choices=TRAIN_ALGOS, default=None, help="algorithm (default ppo; a resumed run: its own)"
@@ -81,8 +81,10 @@ def add(sub) -> None:
         "--budget-seconds",
         type=float,
         default=None,
-        help="stop once the run has trained this many seconds (default: wall_budget_s of the YAML, else "
-        "none); the run stays resumable with a larger budget",
+        metavar="SECONDS",
+        help="wall-clock budget: stop once the run has trained this many seconds, periodic evaluations "
+        "not counted, and save it (default: wall_budget_s of the YAML, else none; whichever of it and "
+        "--timesteps comes first ends the run); the run stays resumable with a larger budget",
     )
     t.add_argument("--config", default=None, help="rl-zoo3 YAML (default agents/configs/<algo>.yml)")
     t.add_argument("--n-envs", type=int, default=None, help="parallel envs (default: n_envs of the YAML)")
