@@ -110,6 +110,7 @@ def fault_text(act, t_end: float = math.inf) -> list[str]:
                 f"{what} from "
                 + ", ".join(f"{a:g}" + ("" if math.isinf(b) else f"-{b:g}") for a, b in s.windows)
                 + " s"
+                + (f", after the plotted {t_end:g} s" if all(a >= t_end for a, _ in s.windows) else "")
             )
         else:
             continue
@@ -125,39 +126,65 @@ def fault_text(act, t_end: float = math.inf) -> list[str]:
 
 
 def plot_episode(traj, path, title=""):
-    """Top displacements, applied forces and the final riser shape of one episode."""
-    fig, ax = subplots(2, 2, figsize=(10, 6.4))
+    """One episode: top displacements, the transverse RMS and the final riser shape (left), the
+    applied force per direction (right, one panel each: min-max band and mean over 2 s, so that a
+    chattering force stays readable, with ±u_M)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 7.6))
+    gs = fig.add_gridspec(3, 2)
+    ax_top, ax_rms, ax_shape = (fig.add_subplot(gs[i, 0]) for i in range(3))
+    ax_u = [fig.add_subplot(gs[d, 1]) for d in range(3)]
+    styles = ("-", (0, (5, 2)), "-")  # g dashed: f and g often coincide
+    n = max(1, int(round(2.0 / traj.control_period))) if len(traj.t) else 1
+    uM = np.asarray(traj.u_M, float)
     for d in range(3):
         c = DIR_COLORS[d]
-        ax[0, 0].plot(traj.t, traj.x[:, d, -1], lw=0.8, color=c, label=f"{DIRS[d]}(l, t)")
-        ax[0, 1].plot(traj.t, traj.u_applied[:, d] / 1e6, lw=0.6, color=c, alpha=0.8, label=f"u_{DIRS[d]}")
-        ax[1, 0].plot(traj.x[-1, d], traj.z, color=c, label=f"{DIRS[d]}(z, t_end)")
-    uM = np.asarray(traj.u_M, float)
-    if np.isfinite(uM[0]):
-        for s in (1, -1):
-            ax[0, 1].axhline(
-                s * uM[0] / 1e6,
-                color="k",
-                ls="--",
-                lw=0.7,
-                label=f"±u_M = ±{uM[0] / 1e6:g} MN" if s > 0 else None,
-            )
+        ax_top.plot(traj.t, traj.x[:, d, -1], lw=1.0, color=c, ls=styles[d], label=f"{DIRS[d]}(l, t)")
+        ax_shape.plot(traj.x[-1, d], traj.z, color=c, ls=styles[d], label=f"{DIRS[d]}(z, t_end)")
+        ax = ax_u[d]
+        lo, hi, mean = moving_min_max_mean(traj.u_applied[:, d] / 1e6, n)
+        ax.fill_between(traj.t, lo, hi, color=c, alpha=0.3, lw=0, label="min-max over 2 s")
+        ax.plot(traj.t, mean, color=c, lw=1.0, label="mean over 2 s")
+        if np.isfinite(uM[d]):
+            for s in (1, -1):
+                ax.axhline(s * uM[d] / 1e6, color="k", ls="--", lw=0.7, label="±u_M" if s > 0 else None)
+            ax.set_ylim(-1.25 * uM[d] / 1e6, 1.25 * uM[d] / 1e6)
+        ax.set_ylabel(f"u_{DIRS[d]} [MN]")
+        ax.set_title(f"applied force u_{DIRS[d]}" + (f" (u_M = {uM[d] / 1e6:g} MN)" if np.isfinite(uM[d]) else ""),
+                     fontsize=9, loc="left")  # fmt: skip
+    ax_u[-1].set_xlabel("t [s]")
     rms = np.sqrt((traj.x[:, :2] ** 2).mean(axis=(1, 2)))
-    ax[1, 1].semilogy(traj.t, rms + 1e-9, color="k", lw=0.8)
-    ax[0, 0].set(xlabel="t [s]", ylabel="top displacement [m]", title="top of the riser (vessel end)")
-    ax[0, 1].set(xlabel="t [s]", ylabel="applied force [MN]", title="applied boundary forces")
-    ax[1, 0].set(
-        xlabel="displacement [m]",
-        ylabel="z [m] (0: sea floor, l: vessel)",
-        title=f"riser shape at t = {traj.t[-1]:.0f} s" if len(traj.t) else "riser shape",
-    )
-    ax[1, 1].set(xlabel="t [s]", ylabel="RMS of f, g over the riser [m]", title="transverse deflection")
-    for a in ax.flat[:3]:
-        a.legend(fontsize=7)
+    ax_rms.semilogy(traj.t, rms + 1e-9, color="k", lw=0.8)
+    ax_top.set(xlabel="t [s]", ylabel="top displacement [m]")
+    ax_top.set_title("top of the riser (vessel end)", fontsize=9, loc="left")
+    ax_top.legend(fontsize=7, ncol=3, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    ax_rms.set(xlabel="t [s]", ylabel="RMS of f, g [m]")
+    ax_rms.set_title("transverse deflection over the riser", fontsize=9, loc="left")
+    ax_shape.set(xlabel="displacement [m]", ylabel="z [m] (0: sea floor)")
+    ax_shape.set_title(f"riser shape at t = {traj.t[-1]:.0f} s" if len(traj.t) else "riser shape", fontsize=9,
+                       loc="left")  # fmt: skip
+    ax_shape.legend(fontsize=7, ncol=3, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False)
+    t_end = float(traj.t[-1]) if len(traj.t) else 1.0
+    flips = sorted({float(t) for t in np.ravel(traj.omega_flip_time) if t < t_end})
+    for ax in (ax_top, ax_rms, *ax_u):
+        ax.set_xlim(0, t_end)
+        for t in flips:  # only the flips inside the episode
+            ax.axvline(t, color="k", ls="-.", lw=0.9, gid="event:flip")
+    handles, labels = ax_u[0].get_legend_handles_labels()
+    if flips:
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="k", ls="-.", lw=0.9))
+        labels.append("sign flip of ω")
+    fig.legend(handles, [f"force: {lab}" if "2 s" in lab else lab for lab in labels], loc="lower right",
+               ncol=len(labels), fontsize=8, frameon=False)  # fmt: skip
     end = f"terminated at {traj.t[-1]:.1f} s" if traj.terminated else "ran to the end"
-    om = omega_text(traj.omega, traj.omega_flip_time)
+    om = omega_text(traj.omega, [t if t < t_end else math.inf for t in np.ravel(traj.omega_flip_time)])
     fig.suptitle(f"{title}: ω = {om}, {end}" if title else f"ω = {om}, {end}")
-    return _save(fig, path)
+    fig.tight_layout(rect=(0, 0.035, 1, 1))
+    save_figure(fig, path, dpi=110)
+    return Path(path)
 
 
 def moving_min_max_mean(y, n: int):

@@ -29,7 +29,21 @@ from riser_gym.simulator import Simulator
 MAX_ENVS = 1 << 20
 
 
-class RiserVesselVectorEnv(VectorEnv):
+class _VectorEnvType(type):
+    """The class of the batched env, written for the one message that shows it: Stable-Baselines3
+    given ``gym.make_vec(...)`` says "The environment is of type {type(env)}, not a Gymnasium
+    environment ... OpenAI Gym", which reads wrong; ``str`` of the class names the adapter to use
+    (``repr`` stays Python's)."""
+
+    def __str__(cls):
+        return (
+            f"{type.__repr__(cls)} (a Gymnasium VectorEnv, which Stable-Baselines3 does not take: "
+            "pass agents.policy.vec_env.RiserSB3VecEnv(num_envs, **env_kwargs), the same batched "
+            "env as an SB3 VecEnv)"
+        )
+
+
+class RiserVesselVectorEnv(VectorEnv, metaclass=_VectorEnvType):
     """``num_envs`` copies of :class:`~riser_gym.env.RiserVesselEnv` in one simulator.
 
     Same keyword arguments as the single env. Env i reset with ``seed=s`` behaves exactly like a

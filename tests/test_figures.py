@@ -99,19 +99,70 @@ def test_bars_png_and_failed_cells_are_marked(tmp_path):
     texts = _texts(fig)
     assert sum("failed 2/2" in t for t in texts) == 3  # f, g and h panels
     assert sum("1/2 failed" in t for t in texts) == 3
-    assert len(fig.axes) == 3 and [a.get_ylabel() for a in fig.axes] == [
+    # one panel per scenario and direction; the first column names the rows
+    assert len(fig.axes) == 6 and [
+        fig.panels["paper", k].get_ylabel() for k in ("rms_f", "rms_g", "rms_h")
+    ] == [
         "RMS f [m]",
         "RMS g [m]",
         "RMS h [m]",
     ]
     hatched = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "failed" and p.get_hatch()]
-    assert len(hatched) == 6  # one all-failed and one partly failed bar per panel
+    assert len(hatched) == 6  # one all-failed bar per sign_flip panel, one partly failed per paper panel
     assert all(ax.get_yscale() == "linear" for ax in fig.axes)
     plt.close(fig)
     _png(plot_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"], tmp_path / "bars.png", rows=rows))
     # from the summary alone (no per-episode rows) the failures are still marked
     fig = draw_bars(summary, ["paper", "sign_flip"], ["zero", "pd", "ftc"])
     assert ("sign_flip", "pd", 2, 2) in fig.failed_cells
+    plt.close(fig)
+
+
+def test_bars_one_scenario_does_not_flatten_the_others():
+    """A scenario at 20-35 m (paper~realistic) gets its own scale; 0.2-1.5 m stay readable."""
+    import matplotlib.pyplot as plt
+
+    from agents.bench.benchmark import summarize
+    from agents.bench.figures import draw_bars
+    from agents.bench.tables import METRICS
+
+    rows = []
+    for scen, base in (("paper", 0.2), ("paper~realistic", 30.0)):
+        for i, c in enumerate(("zero", "ftc")):
+            r = dict(scenario=scen, controller=c, seed=0, terminated=False, diverged=False)
+            r.update({k: 0.0 for k in METRICS}, rms_f=base * (1 + i), rms_g=base, rms_h=base)
+            rows.append(r)
+    scen = ["paper", "paper~realistic"]
+    fig = draw_bars(summarize(rows), scen, ["zero", "ftc"], rows=rows, seconds=200)
+    assert (
+        fig.panels["paper", "rms_f"].get_ylim()[1]
+        < 1.0
+        < 60
+        < fig.panels["paper~realistic", "rms_f"].get_ylim()[1]
+    )
+    labels = [t for t in fig.panels["paper", "rms_f"].texts if t.get_text() == "0.4"]
+    assert labels and labels[0].get_fontsize() >= 7.5 and labels[0].get_rotation() == 0
+    plt.close(fig)
+    many = draw_bars(summarize(rows), scen * 4, ["zero", "ftc"], max_cols=3)  # rows of 3 scenarios
+    assert many.panels["paper", "rms_h"].get_subplotspec().colspan.start == 0
+    plt.close(many)
+
+
+def test_timeseries_marks_only_the_events_inside_the_plotted_time():
+    """A 60 s run of sign_flip (the flip at 100 s) or stuck_actuator (stuck from 50 s, plotted 40 s)
+    draws no flip or onset and does not announce the flip as if it happened."""
+    import matplotlib.pyplot as plt
+
+    from agents.bench.figures import draw_timeseries
+
+    fig = draw_timeseries({"zero": _traj(t_end=60.0), "ftc": _traj(t_end=60.0)}, "sign_flip")
+    texts = _texts(fig)
+    assert not _vlines(fig, "event:flip") and not any("→" in t for t in texts)
+    assert any("ω flips at 100 s, after the plotted 60 s" in t for t in texts)
+    assert not [h for h in fig.legends[0].get_texts() if "sign flip" in h.get_text()]
+    plt.close(fig)
+    fig = draw_timeseries({"ftc": _traj(t_end=40.0)}, "stuck_actuator")
+    assert not _vlines(fig, "event:onset") and any("after the plotted 40 s" in t for t in _texts(fig))
     plt.close(fig)
 
 
@@ -179,6 +230,28 @@ def test_episode_figure_and_heatmap(tmp_path):
     from baselines.figures import draw_heatmap, plot_episode
 
     _png(plot_episode(_traj(), tmp_path / "ep.png", title="paper / ftc"))
+    # one force panel per direction, each with its ±u_M (not u_h's chatter drawn over u_f and u_g)
+    import matplotlib.figure
+
+    captured = {}
+    orig = matplotlib.figure.Figure.savefig
+
+    def keep(fig, *a, **k):
+        captured["fig"] = fig
+        return orig(fig, *a, **k)
+
+    matplotlib.figure.Figure.savefig = keep
+    try:
+        tr = _traj(t_end=200.0)
+        tr.omega_flip_time = np.array([100.0, 100.0, 100.0])
+        plot_episode(tr, tmp_path / "ep2.png", title="sign_flip / ftc")
+    finally:
+        matplotlib.figure.Figure.savefig = orig
+    fig = captured["fig"]
+    forces = [a for a in fig.axes if a.get_ylabel().startswith("u_")]
+    assert [a.get_ylabel() for a in forces] == ["u_f [MN]", "u_g [MN]", "u_h [MN]"]
+    assert all(a.collections for a in forces)  # the min-max band
+    assert _vlines(fig, "event:flip").count(100.0) == 5  # every time panel, not the riser shape
     fig = draw_heatmap(_traj(n_nodes=21), 0, "f(z, t)")
     assert fig.axes[0].images  # an image, not a 3-D surface
     plt.close(fig)

@@ -331,7 +331,7 @@ def benchmark(
     ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
     local Ray, or the cluster at ``address``; :mod:`agents.bench.ray_backend`).
     """
-    from tqdm import tqdm
+    from agents.bench.progress import EpisodeProgress
 
     if resume and force:
         raise ValueError("resume=True and force=True; allowed: at most one of them")
@@ -407,7 +407,7 @@ def benchmark(
     t0 = time.time()
     runs = run_jobs(todo, workers, backend=backend, address=address)
     plotted = timeseries_scenarios(s["scenarios"], s.get("quick"))
-    bar = tqdm(total=len(jobs), initial=len(done), desc="benchmark", disable=not progress)
+    bar = EpisodeProgress(jobs, done, episode_key, disable=not progress)  # weighted by expected cost
     try:
         for job, m, traj in runs:
             if traj is not None and job.scenario in plotted:
@@ -424,7 +424,7 @@ def benchmark(
             line = episode_line(names, m)
             append_line(csv_path, line)  # the "\r\n" ending survives: append_line strips only "\n"
             done[episode_key(job)] = line
-            bar.update()
+            bar.update(job)
         bar.close()
         return _write_results(out, header_line, [done[episode_key(j)] for j in jobs], s, time.time() - t0)
     except KeyboardInterrupt:

@@ -27,7 +27,7 @@ on ``PYTHONPATH``, or in the current folder). The
 summary labels it by the controller's ``name`` attribute, if it has one, else by the import
 path. From Python, :func:`evaluate` takes the object, the factory or the import path itself::
 
-    import riser_gym
+    import agents
     res = agents.evaluate(make_policy, scenarios=["paper", "sign_flip"], seeds=2,
                              episode_seconds=60, compare=("zero", "ftc"))
     print(res.markdown)          # the summary table, your controller beside ZeroControl and AdaptiveFTC
@@ -42,6 +42,8 @@ from __future__ import annotations
 import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from riser_gym.metrics import rms_start
 from riser_gym.policy import import_object, is_import_path, label_of, make_policy  # noqa: F401
@@ -84,6 +86,133 @@ class EvaluationResult:
         return path
 
 
+# ---- your policy on the benchmark's observation ---------------------------------------------------
+
+#: the observation keywords a policy may ask for (the rest of the env is the benchmark's)
+OBSERVATION_KWARGS = ("include_action", "observation")
+
+
+def yours(key: str, compared) -> str:
+    """``key``, or ``"<key> (yours)"`` when it reads as a shipped controller's name or label or as
+    one of ``compared`` (an SB3 ``PPO`` beside the shipped ``ppo``, labelled "PPO")."""
+    from agents.bench.registry import LABELS, label
+
+    taken = {n.casefold() for n in (*LABELS, *LABELS.values(), *compared)}
+    taken |= {label(c).casefold() for c in compared}
+    return f"{key} (yours)" if key.casefold() in taken else key
+
+
+def _observation_sizes() -> tuple[int, int]:
+    """(values of the benchmark's observation, of the boundary observation without the action)."""
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401
+
+    full = gym.make("RiserVessel-v0", include_action=True, episode_seconds=1.0)
+    plain = gym.make("RiserVessel-v0", include_action=False, episode_seconds=1.0)
+    return full.observation_space.shape[0], plain.observation_space.shape[0]
+
+
+def _wanted(policy, built, env_kwargs, n_bench: int, n_plain: int) -> bool:
+    """Whether the policy takes the last action (``include_action``): given, else the policy's
+    ``env_kwargs``, else its observation space's size, else True (the benchmark's)."""
+    given = dict(env_kwargs or {})
+    bad = sorted(set(given) - set(OBSERVATION_KWARGS))
+    if bad:
+        raise ValueError(
+            f"env_kwargs has {bad}: the benchmark's plant, episode and scenarios are the same for "
+            f"every controller (episode_seconds= and scenarios= choose them); allowed keys: "
+            f"{list(OBSERVATION_KWARGS)}"
+        )
+    if not given:
+        for obj in (built, policy):
+            kw = getattr(obj, "env_kwargs", None)
+            if isinstance(kw, dict):
+                given = {k: kw[k] for k in OBSERVATION_KWARGS if k in kw}
+                break
+    if given.get("observation", "boundary") != "boundary":
+        raise ValueError(
+            f"env_kwargs observation={given['observation']!r}: the benchmark's controllers see the "
+            "boundary (what the paper's law measures); allowed: 'boundary' (train on it)"
+        )
+    if "include_action" in given:
+        return bool(given["include_action"])
+    shape = getattr(getattr(built, "observation_space", None), "shape", None)
+    return not (shape is not None and tuple(shape) == (n_plain,))
+
+
+def _shape_error(key, got, n_policy: int, n_bench: int, n_plain: int, why: str = "") -> ValueError:
+    stack = ""
+    if got and got[0] > n_bench and got[0] % n_bench == 0:
+        stack = (
+            f" ({got[0]} = {got[0] // n_bench} frames of {n_bench}: a frame stack, which a controller "
+            "has to keep itself; agents.load does it for a riser-gym train run)"
+        )
+    return ValueError(
+        f"policy {key!r} takes observations of shape {tuple(got) if got else '?'}{why}{stack}; the "
+        f"benchmark gives it ({n_policy},): gym.make('RiserVessel-v0', include_action=True) has "
+        f"{n_bench} values, the {n_plain} boundary values then the last action. Fix: train on that "
+        "env (RiserSB3VecEnv(n, include_action=True) for SB3), or pass "
+        "env_kwargs={'include_action': False} if the policy was trained on the 12 boundary values"
+    )
+
+
+class ObservationView:
+    """A policy trained without the last action, on the benchmark's observation: it gets the first
+    ``n`` values (the boundary's); ``name``, ``reset`` and ``predict`` are the policy's."""
+
+    def __init__(self, policy, n: int):
+        self.policy, self.n = policy, int(n)
+        name = getattr(policy, "name", None)
+        if isinstance(name, str):
+            self.name = name
+
+    def reset(self):
+        reset = getattr(self.policy, "reset", None)
+        if callable(reset):
+            reset()
+
+    def predict(self, obs, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(obs)[..., : self.n]
+        return self.policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
+
+
+def fit_observation(policy, built, key: str, env_kwargs=None):
+    """``policy`` (an object or a factory) fitted to the benchmark's observation and checked
+    before any episode: the first 12 values for a policy without the last action; a policy whose
+    ``observation_space`` or first ``predict`` (on zeros; ``built``, the instance made for the
+    check) does not fit is a ValueError naming the fix."""
+    from riser_gym.policy import is_factory, make_policy
+
+    n_bench, n_plain = _observation_sizes()
+    n_policy = n_bench if _wanted(policy, built, env_kwargs, n_bench, n_plain) else n_plain
+    shape = getattr(getattr(built, "observation_space", None), "shape", None)
+    if shape is not None and tuple(shape) != (n_policy,):
+        raise _shape_error(key, tuple(shape), n_policy, n_bench, n_plain)
+    factory = is_factory(policy)
+    if factory or callable(getattr(built, "reset", None)) or shape is not None:
+        # a fresh instance, or one that forgets the probe at the first episode's reset
+        try:
+            action, _ = built.predict(np.zeros(n_policy, np.float32), deterministic=True)
+        except Exception as e:
+            msg = str(e).splitlines()[0] if str(e) else ""
+            raise _shape_error(
+                key, shape, n_policy, n_bench, n_plain, f" (predict failed: {type(e).__name__}: {msg})"
+            ) from None
+        if np.shape(action) != (3,):
+            raise ValueError(
+                f"policy {key!r}: predict on one observation returned an action of shape "
+                f"{np.shape(action)}; allowed: (3,), the force per direction f, g, h in [-1, 1]"
+            )
+        if not factory and callable(getattr(built, "reset", None)):
+            built.reset()
+    if n_policy == n_bench:
+        return policy
+    if factory:
+        return lambda plant: ObservationView(make_policy(policy, plant, what=repr(key)), n_policy)
+    return ObservationView(policy, n_policy)
+
+
 def evaluate(
     policy,
     scenarios=("paper",),
@@ -92,8 +221,16 @@ def evaluate(
     compare=("zero", "ftc"),
     workers: int | None = None,
     progress: bool = False,
+    env_kwargs: dict | None = None,
 ) -> EvaluationResult:
     """Run ``policy`` and the ``compare`` controllers on the same scenarios and seeds.
+
+    Every controller sees the benchmark's env, ``gym.make("RiserVessel-v0", **scenario,
+    include_action=True)``: 15 observation values, the 12 boundary values then the last action. A
+    policy trained without the last action (``include_action=False``: 12 values) gets the first 12:
+    say so with ``env_kwargs={"include_action": False}``, or let it be read from the policy (an
+    ``env_kwargs`` attribute, as :func:`agents.load`'s policies have, or the ``observation_space``
+    of an SB3 model). The observation shape is checked before the first episode.
 
     Args:
         policy: a controller (anything with ``predict``), a factory (a callable taking the
@@ -106,9 +243,14 @@ def evaluate(
         compare: controller names run beside it (shipped ones: zero, pd, ftc, ppo, sac, ppo_sign, ...).
         workers: processes. A live object or factory runs in this process (it need not pickle),
             so with one of those everything runs here; a name may use up to 2 processes.
+        env_kwargs: the observation keywords ``policy`` was trained with: ``include_action``
+            (default: read from the policy, else True) and ``observation`` (only ``"boundary"``:
+            the benchmark's plant and observation are the same for every controller).
 
     Returns an :class:`EvaluationResult` (per-episode metrics and the summary table). Unknown
-    names and objects without ``predict`` are a :class:`ValueError` before any episode runs.
+    names, objects without ``predict`` and a policy whose observation shape does not fit are a
+    :class:`ValueError` before any episode runs. A policy whose name is a shipped controller's
+    (an SB3 ``PPO`` beside the shipped ``ppo``) is labelled ``"<name> (yours)"``.
     """
     from agents.bench import benchmark as bm
 
@@ -127,14 +269,14 @@ def evaluate(
         key = str(policy)
         names = bm.check_controllers([key] + compare)
     else:
+        if env_kwargs is not None and not isinstance(env_kwargs, dict):
+            raise ValueError(f"env_kwargs={env_kwargs!r}; allowed: a dict, e.g. {{'include_action': False}}")
         built = make_policy(policy, what=type(policy).__name__)  # validates (a factory: with PlantInfo())
         key = label_of(built, label_of(policy, getattr(policy, "__qualname__", type(policy).__name__)))
-        if key in compare:
-            raise ValueError(
-                f"policy is named {key!r}, as a controller in compare={compare}; allowed: "
-                "another name (set its `name` attribute)"
-            )
-        names = [key] + bm.check_controllers(compare) if compare else [key]
+        compared = bm.check_controllers(compare) if compare else []
+        key = yours(key, compared)
+        policy = fit_observation(policy, built, key, env_kwargs)
+        names = [key] + compared
         labels[key] = key
         live[key] = policy
     # the shipped settings checks (scenario names, episode length)

@@ -80,7 +80,10 @@ def scenario_events(scenario: str | dict, t_end: float = 200.0) -> Events:
     keep = {k: v for k, v in kw.items() if k not in ("include_action",)}
     act = build_config(**keep).actuators
     ev = Events(omega=act.omega, u_M=tuple(act.u_M))
-    ev.flips = [float(t) for t in act.omega_flip_time]
+    # only what happens inside the plotted time is marked; a later flip is a note
+    flips = [float(t) for t in act.omega_flip_time]
+    ev.flips = [t if t < t_end else math.inf for t in flips]
+    late = sorted({t for t in flips if math.isfinite(t) and t >= t_end})
     for d in range(3):
         s, uh = act.u_h_schedule[d], act.u_h[d]
         if uh >= 1.0:
@@ -99,11 +102,18 @@ def scenario_events(scenario: str | dict, t_end: float = 200.0) -> Events:
         for k, v in keep.items()
         if k != "scenario" and isinstance(v, (int, float))
     ] + fault_text(act, t_end)
+    ev.notes += [f"ω flips at {t:g} s, after the plotted {t_end:g} s" for t in late]
     return ev
 
 
-def mark_events(ax, ev: Events, d: int, text: bool = False) -> None:
-    """Shade direction ``d``'s fault windows and draw its flip/onset lines on ``ax`` (gid "event:...")."""
+def mark_events(ax, ev: Events, d: int, text: bool = False, t_end: float | None = None) -> None:
+    """Shade direction ``d``'s fault windows and draw its flip/onset lines on ``ax`` (gid "event:...");
+    a label near the end of the axis (``t_end``) is written to the left of its line."""
+
+    def side(t):
+        left = t_end is not None and t > 0.6 * t_end
+        return dict(xytext=(-3, -3), ha="right") if left else dict(xytext=(3, -3), ha="left")
+
     for a, b, _ in ev.windows[d]:
         ax.axvspan(a, b, color="0.55", alpha=0.18, lw=0, zorder=0, gid="event:fault")
     for t, lab in ev.onsets[d]:
@@ -113,11 +123,11 @@ def mark_events(ax, ev: Events, d: int, text: bool = False) -> None:
                 lab,
                 (t, 1.0),
                 xycoords=("data", "axes fraction"),
-                xytext=(3, -3),
                 textcoords="offset points",
                 va="top",
                 fontsize=7,
                 color="#882255",
+                **side(t),
             )
     t = ev.flips[d]
     if math.isfinite(t):
@@ -127,10 +137,10 @@ def mark_events(ax, ev: Events, d: int, text: bool = False) -> None:
                 f"ω flips at {t:g} s",
                 (t, 1.0),
                 xycoords=("data", "axes fraction"),
-                xytext=(3, -3),
                 textcoords="offset points",
                 va="top",
                 fontsize=7,
+                **side(t),
             )
 
 
@@ -186,131 +196,111 @@ def _truthy(v) -> bool:
     return bool(v)
 
 
-def draw_bars(summary, scenarios, controllers, rows=None, seconds=None):
-    """Figure of bars.png: one panel per direction (f, g, h), scenarios on x, one bar per controller.
+def draw_bars(summary, scenarios, controllers, rows=None, seconds=None, max_cols=6):
+    """Figure of bars.png: one panel per scenario and direction (rows f, g, h; at most ``max_cols``
+    scenarios a row of panels), one bar per controller, each panel on its own scale, so that a
+    scenario of 20-35 m does not flatten one of 0.2-1.5 m.
 
-    Bar: mean RMS over the episodes that did not fail (dots: each episode, when ``rows`` are given);
-    a failed cell (every episode terminated) is a hatched bar to the top marked "failed n/n", a cell
-    with some failures is marked "k/n failed" above its bar. Returns the figure; ``fig.failed_cells``
-    lists (scenario, controller, k, n) for every cell with a failure.
+    Bar: mean RMS over the episodes that did not fail, its value written above it (dots: each
+    episode, when ``rows`` are given); a failed cell (every episode terminated) is a hatched bar to
+    the top marked "failed n/n", a cell with some failures is hatched and marked "k/n failed".
+    Returns the figure; ``fig.failed_cells`` lists (scenario, controller, k, n) for every cell with
+    a failure, ``fig.panels`` maps (scenario, metric) to its axes.
     """
     from matplotlib.patches import Patch
 
     scenarios, controllers = list(scenarios), list(controllers)
-    nc = len(controllers)
-    fig, axes = subplots(
-        3, 1, figsize=(min(24.0, max(9.0, 0.42 * nc * len(scenarios) + 2.5)), 10.5), sharex=True
-    )
-    w = 0.8 / nc
-    x = np.arange(len(scenarios))
-    failed_cells = []
-    for ax, (key, ylab) in zip(axes, BAR_METRICS):
-        cells = _cells(summary, rows, scenarios, controllers, key)
-        tops = [max(v[0]) for v in cells.values() if v[0]]
-        top = 1.3 * max(tops) if tops else 1.0
-        for i, c in enumerate(controllers):
-            col = controller_color(c, controllers)
-            xs = x + (i - nc / 2 + 0.5) * w
-            for xi, s in zip(xs, scenarios):
-                if (s, c) not in cells:
+    nc, ns = len(controllers), len(scenarios)
+    ncols = max(1, min(ns, max_cols))
+    blocks = math.ceil(ns / ncols)
+    panel_w = max(2.2, 0.24 * nc + 0.7)
+    # legend entries of about 0.09 in a character at 8.5 pt, in as many columns (<= 5) as fit
+    entry_w = 0.6 + 0.075 * max(len(_label(c)) for c in [*controllers, "some failed: mean of the others"])
+    legend_cols = max(1, min(5, int((panel_w * ncols + 1.0) / entry_w)))
+    legend_rows = math.ceil((nc + 2) / legend_cols)
+    head = 1.3 + 0.25 * legend_rows  # inches above the panels: title, note, legend
+    height = 2.3 * 3 * blocks + head + 0.3
+    fig, axes = subplots(3 * blocks, ncols, figsize=(panel_w * ncols + 1.0, height), squeeze=False)
+    cells = {key: _cells(summary, rows, scenarios, controllers, key) for key, _ in BAR_METRICS}
+    failed_cells, panels = [], {}
+    label_size = 8 if nc <= 8 else 7.5
+    rotation = 0 if nc <= 6 else 90  # value labels across a wide bar, along a narrow one
+    for j, s in enumerate(scenarios):
+        block, col = divmod(j, ncols)
+        for d, (key, ylab) in enumerate(BAR_METRICS):
+            ax = axes[3 * block + d, col]
+            panels[s, key] = ax
+            here = {c: cells[key][s, c] for c in controllers if (s, c) in cells[key]}
+            tops = [max(v[0]) for v in here.values() if v[0]]
+            top = max(tops) if tops else 1.0
+            for i, c in enumerate(controllers):
+                if c not in here:
                     continue
-                vals, k, n = cells[s, c]
-                if key == BAR_METRICS[0][0] and k:
+                col_c = controller_color(c, controllers)
+                vals, k, n = here[c]
+                if d == 0 and k:
                     failed_cells.append((s, c, k, n))
                 if not vals:  # every episode failed: no number to draw
-                    ax.bar(
-                        xi,
-                        1.25 * top,
-                        w,
-                        color="white",
-                        edgecolor=col,
-                        hatch=FAILED_HATCH,
-                        lw=1.0,
-                        gid="failed",
-                    )
-                    ax.text(
-                        xi,
-                        top * 0.62,
-                        f"failed {k}/{n}",
-                        rotation=90,
-                        ha="center",
-                        va="center",
-                        fontsize=7,
-                        color="k",
-                        gid="failed",
-                        bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.9),
-                    )
+                    ax.bar(i, 1.35 * top, 0.8, color="white", edgecolor=col_c, hatch=FAILED_HATCH, lw=1.0,
+                           gid="failed")  # fmt: skip
+                    ax.text(i, 0.6 * top, f"failed {k}/{n}", rotation=90, ha="center", va="center",
+                            fontsize=label_size, color="k", gid="failed",
+                            bbox=dict(boxstyle="square,pad=0.15", fc="white", ec="none", alpha=0.9))  # fmt: skip
                     continue
                 m = float(np.mean(vals))
-                ax.bar(
-                    xi,
-                    m,
-                    w,
-                    color=col,
-                    edgecolor="white",
-                    lw=0.5,
-                    hatch=PARTIAL_HATCH if k else None,
-                    gid="failed" if k else None,
-                )
+                ax.bar(i, m, 0.8, color=col_c, edgecolor="white", lw=0.5, hatch=PARTIAL_HATCH if k else None,
+                       gid="failed" if k else None)  # fmt: skip
                 if rows is not None and len(vals) > 1:
-                    ax.plot(
-                        np.full(len(vals), xi), vals, "o", ms=2.5, mfc="white", mec="k", mew=0.6, zorder=4
-                    )
-                lab = f"{m:.2g}" + (f"  {k}/{n} failed" if k else "")
-                ax.text(
-                    xi,
-                    max(m, max(vals)) + 0.035 * top,
-                    lab,
-                    rotation=90,
-                    ha="center",
-                    va="bottom",
-                    fontsize=6.5,
-                    color="k" if not k else "#882255",
-                    gid="failed" if k else None,
-                )
-        ax.set_ylim(0, top * 1.25)
-        ax.set_ylabel(ylab)
-        ax.grid(axis="y", color="0.9", lw=0.6)
-        ax.set_axisbelow(True)
-        for xi in x[1:]:
-            ax.axvline(xi - 0.5, color="0.8", lw=0.6)
-    axes[0].set_title(f"{DIRS_LONG[0]}", fontsize=9, loc="left")
-    axes[1].set_title(f"{DIRS_LONG[1]}", fontsize=9, loc="left")
-    axes[2].set_title(f"{DIRS_LONG[2]}", fontsize=9, loc="left")
-    axes[-1].set_xticks(x, scenarios, rotation=25, ha="right")
-    axes[-1].set_xlim(-0.5, len(scenarios) - 0.5)
+                    ax.plot(np.full(len(vals), i), vals, "o", ms=2.5, mfc="white", mec="k", mew=0.6, zorder=4)
+                lab = f"{m:.2g}" + (f"\n{k}/{n} failed" if k else "")
+                ax.text(i, max(m, max(vals)) + 0.05 * top, lab, rotation=rotation, ha="center", va="bottom",
+                        fontsize=label_size, color="k" if not k else "#882255",
+                        gid="failed" if k else None)  # fmt: skip
+            ax.set_ylim(0, top * (1.75 if any(v[1] for v in here.values()) else 1.45))
+            ax.set_xlim(-0.6, nc - 0.4)
+            ax.set_xticks([])
+            ax.tick_params(labelsize=8)
+            ax.grid(axis="y", color="0.9", lw=0.6)
+            ax.set_axisbelow(True)
+            if col == 0:
+                ax.set_ylabel(ylab)
+            if d == 0:
+                ax.set_title(s, fontsize=10, fontweight="bold")
+    for j in range(ns, blocks * ncols):  # empty places of the last row of panels
+        block, col = divmod(j, ncols)
+        for d in range(3):
+            axes[3 * block + d, col].remove()
     handles = [Patch(color=controller_color(c, controllers), label=_label(c)) for c in controllers]
     handles.append(Patch(fc="white", ec="0.3", hatch=FAILED_HATCH, label="every episode failed (no RMS)"))
     handles.append(Patch(fc="0.55", ec="white", hatch=PARTIAL_HATCH, label="some failed: mean of the others"))
-    n_ep = sorted({v[2] for v in _cells(summary, rows, scenarios, controllers, "rms_f").values()})
+    n_ep = sorted({v[2] for v in cells["rms_f"].values()})
     seeds = (
         f"{n_ep[0]} seed{'s' if n_ep[0] != 1 else ''}" if len(n_ep) == 1 else f"{n_ep[0]}-{n_ep[-1]} seeds"
     )
     secs = f"{seconds:g} s episodes, " if seconds else ""
     start = rms_start(seconds) if seconds else RMS_START
     note = (
-        f"({secs}{seeds}; bar: mean over the episodes that did not fail"
-        + (", dots: each episode" if rows is not None else "")
+        f"({secs}{seeds}; each panel on its own scale; bar: mean over the episodes that did not fail"
+        + (", dots: each episode" if any(len(v[0]) > 1 for v in cells["rms_f"].values()) else "")
         + "; failed = terminated beyond the 50 m safety bound)"
     )
     width = max(60, int(fig.get_figwidth() * 11))  # characters of 10 pt text across the figure
+    title_lines = 2 + len(textwrap.wrap(note, width)) - 1
     fig.suptitle(
-        f"RMS deflection over the whole riser and t ≥ {start:g} s, per scenario and controller\n"
-        + textwrap.fill(note, width),
+        f"RMS deflection over the whole riser and t ≥ {start:g} s, per scenario and controller "
+        "(rows: f, g transverse, h axial)\n" + textwrap.fill(note, width),
         fontsize=10,
+        y=1 - 0.1 / height,
+        va="top",
     )
-    fig.legend(
-        handles=handles,
-        loc="upper center",
-        ncol=min(5, len(handles)),
-        fontsize=8,
-        bbox_to_anchor=(0.5, 0.945),
-        frameon=False,
-    )
-    top = 0.945 - 0.022 * math.ceil(len(handles) / 5) - 0.005
-    fig.tight_layout(rect=(0, 0, 1, top))
-    fig.subplots_adjust(top=top - 0.025)  # tight_layout leaves room for the suptitle only
+    legend_top = 1 - (0.25 + 0.19 * title_lines) / height
+    fig.legend(handles=handles, loc="upper center", ncol=legend_cols, fontsize=8.5,
+               bbox_to_anchor=(0.5, legend_top), frameon=False)  # fmt: skip
+    panels_top = legend_top - (0.2 * legend_rows + 0.1) / height
+    fig.tight_layout(rect=(0, 0, 1, panels_top), h_pad=0.6)
+    fig.subplots_adjust(top=panels_top - 0.3 / height)  # tight_layout leaves room for the suptitle
     fig.failed_cells = failed_cells
+    fig.panels = panels
     return fig
 
 
@@ -363,7 +353,7 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
             ax.plot(tr.t, tr.x[:, d, -1], color=col, lw=0.9, zorder=2)
             ax.set_ylim(-lim[d], lim[d])
             ax.axhline(0, color="0.85", lw=0.5, zorder=0)
-            mark_events(ax, ev, d, text=(r == 0))
+            mark_events(ax, ev, d, text=(r == 0), t_end=t_end)
             if tr.terminated:
                 te = float(tr.t[-1])
                 ax.axvline(te, color="#882255", lw=1.5, gid="failed")

@@ -106,10 +106,13 @@ def unknown_name_hint(name: str) -> str:
 
 @functools.cache
 def import_label(path: str) -> str:
-    """The label of a controller given by import path: its ``name``, else the path."""
+    """The label of a controller given by import path: its ``name``, else the path; a name that
+    reads as a shipped controller's (``PPO``) gets the path too (``PPO (mypkg.mod:model)``)."""
     from riser_gym.policy import label_of, load_controller
 
-    return label_of(load_controller(path), path)
+    name = label_of(load_controller(path), path)
+    taken = {n.casefold() for n in (*LABELS, *LABELS.values())}
+    return f"{name} ({path})" if name != path and name.casefold() in taken else name
 
 
 def label(controller: str, labels: dict | None = None) -> str:

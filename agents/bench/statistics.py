@@ -364,7 +364,8 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     """summary.md's sections after the compact table: the randomised table, the rliable
     statistics (nominal and randomised suites; profiles.png, aggregates.png in ``out``) and the
     event table. Returns (markdown, numbers for results.json)."""
-    from agents.bench import events, labels, tables
+    from agents.bench import events, tables
+    from agents.bench import registry as labels
     from riser_gym import scenarios as sc
 
     label = label or labels.label
