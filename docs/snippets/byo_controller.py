@@ -1,6 +1,6 @@
 """Bring your own controller: a saturated boundary damper with a guessed control direction.
 
-riser-gym benchmark --controllers docs.snippets.byo_controller:make_policy,zero,ftc --seconds 60 --seeds 2
+riser-gym benchmark --controllers docs.snippets.byo_controller:make_policy,zero,ftc --seeds 2
 riser-gym simulate --controller docs.snippets.byo_controller:make_policy
 agents.evaluate(make_policy, scenarios=["paper"], seeds=2, compare=("zero", "ftc"))
 """

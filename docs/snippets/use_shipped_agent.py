@@ -5,7 +5,7 @@ import agents
 # 1. One line: the policy keeps the 8-frame stack and the frozen normalisation of training;
 #    make_env builds the plain env it was trained on (scenario="paper", include_action=True).
 policy = agents.load("ppo_sign")
-env = policy.make_env(episode_seconds=30.0)  # any env keyword overrides it, e.g. scenario="sign_flip"
+env = policy.make_env(episode_seconds=30.0)  # any env keyword overrides, e.g. scenario="sign_flip"
 obs, info = env.reset(seed=0)
 terminated = truncated = False
 while not (terminated or truncated):
