@@ -211,8 +211,8 @@ def draw_bars(summary, scenarios, controllers, rows=None, seconds=None, max_cols
 
     scenarios, controllers = list(scenarios), list(controllers)
     nc, ns = len(controllers), len(scenarios)
-    ncols = max(1, min(ns, max_cols))
-    blocks = math.ceil(ns / ncols)
+    blocks = math.ceil(ns / max(1, max_cols))
+    ncols = max(1, math.ceil(ns / blocks))  # rows of panels as even as they can be (7: 4 + 3)
     panel_w = max(2.2, 0.24 * nc + 0.7)
     # legend entries of about 0.09 in a character at 8.5 pt, in as many columns (<= 5) as fit
     entry_w = 0.6 + 0.075 * max(len(_label(c)) for c in [*controllers, "some failed: mean of the others"])
