@@ -308,7 +308,7 @@ class Run:
             "stopped_by": self.clock["stopped_by"],
             "wall_time_s": round(self.t_prev + time.time() - self.t0, 1),
             "train_time_s": round(self.train_time(), 1),
-            "cpu_time_s": round(self.c_prev + time.process_time() - self.c0, 1),  # this process's, evaluations too
+            "cpu_time_s": round(self.c_prev + time.process_time() - self.c0, 1),  # evaluations too
             "machine": machine_info(),
             **extra,
         }
