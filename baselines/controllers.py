@@ -99,6 +99,9 @@ class FTCGains:
         use_tanh: command u_M tanh(u_d / u_M) (the paper's saturation design) instead of u_d.
         k0: initial Nussbaum argument k(0), scalar or per direction (the paper leaves it open;
             N(k0) is the initial gain).
+        u_M: the design's bound of the tanh, per direction [N]; None: the plant's u_M (the
+            paper's design). A bound below the plant's keeps the commands inside what the
+            riser bears (the axial one below its bottom tension).
     """
 
     beta: float = 4.9e-4
@@ -111,6 +114,7 @@ class FTCGains:
     k_cap: float = math.inf
     use_tanh: bool = True
     k0: float | tuple = 0.0
+    u_M: tuple | None = None
     notes: str = field(default="", compare=False)
 
 
@@ -128,6 +132,19 @@ FTC_PARAMS = {
         k0=(-1.5, -1.5, 2.0),
         notes="python -m baselines.tune (randomised paper scenario, seeds 100-105, "
         "omega = +-1): f, g from the best score, h from the best score_h",
+    ),
+    # the deepwater task's realistic riser (issue 34): the paper-plant set compresses it within 2 s
+    "realistic": FTCGains(
+        beta=4.9e-4,
+        k1=(2.0e6, 2.0e6, 2.0e6),
+        k2=(1.0e5, 1.0e5, 1.0e5),
+        kappa=(1.0, 1.0, 1.0),
+        gamma=(2.0e-6, 2.0e-6, 2.0e-6),
+        k_cap=12.0,
+        k0=-1.5,
+        u_M=(8.0e5, 8.0e5, 3.0e4),
+        notes="python -m baselines.tune --plant realistic (randomised realistic riser under the "
+        "operating and the stress current, seeds 10000-10003, omega = +-1, 200 s): the best score",
     ),
 }
 
@@ -198,7 +215,7 @@ class AdaptiveFTC(Controller):
                 f"at t = {self.t.max():.2f} s: e^k overflows float64"
             )
         u_d = -nussbaum(self.k, g.k_cap) * Pi
-        uM = np.asarray(p.u_M)
+        uM = np.asarray(p.u_M if g.u_M is None else g.u_M)
         u = uM * np.tanh(u_d / uM) if g.use_tanh else u_d
         # adaptation over the period
         self.k = self.k + dt * np.asarray(g.gamma) * s * Pi
@@ -211,15 +228,19 @@ class AdaptiveFTC(Controller):
 
 
 CONTROLLERS = {"zero": ZeroControl, "pd": BoundaryPD, "ftc": AdaptiveFTC}
-#: every name :func:`make_controller` builds (``ftc-table1``: AdaptiveFTC with the paper's Table 1 gains)
-BASELINE_NAMES = (*CONTROLLERS, "ftc-table1")
+#: AdaptiveFTC with other gains, by baseline name: ``ftc-table1`` the paper's Table 1,
+#: ``ftc-realistic`` re-tuned for the deepwater task's realistic riser (``ftc`` stays the design on
+#: the paper's plant, ``FTC_PARAMS["tuned"]``)
+FTC_VARIANTS = {"ftc-table1": "table1", "ftc-realistic": "realistic"}
+#: every name :func:`make_controller` builds
+BASELINE_NAMES = (*CONTROLLERS, *FTC_VARIANTS)
 
 
 def make_controller(name: str, env=None, **kwargs) -> Controller:
-    """Build a named baseline (``zero``, ``pd``, ``ftc``, ``ftc-table1``) for ``env``."""
+    """Build a named baseline (``zero``, ``pd``, ``ftc``, ``ftc-table1``, ``ftc-realistic``) for ``env``."""
     plant = PlantInfo.from_env(env) if env is not None else PlantInfo()
-    if name == "ftc-table1":
-        return AdaptiveFTC(plant, "table1")
+    if name in FTC_VARIANTS:
+        return AdaptiveFTC(plant, FTC_VARIANTS[name])
     if name not in CONTROLLERS:
         raise ValueError(f"controller={name!r} is unknown; allowed: {sorted(BASELINE_NAMES)}")
     return CONTROLLERS[name](plant, **kwargs)

@@ -40,6 +40,7 @@ CONTROLLER_COLORS = {
     "pd": OKABE_ITO["orange"],
     "ftc": OKABE_ITO["blue"],
     "ftc-table1": OKABE_ITO["sky"],
+    "ftc-realistic": "#882255",
     "ppo": OKABE_ITO["vermillion"],
     "sac": OKABE_ITO["purple"],
     "ppo_sign": OKABE_ITO["green"],

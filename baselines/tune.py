@@ -12,6 +12,12 @@ direction gets its own pick by the same score on rms_h (``score_h``).
 
     python -m baselines.tune [--quick] [--out tune_results.json] [--resume | --force]
 
+``--plant realistic`` runs the search of the deepwater task instead (issue 34; the gains
+``FTC_PARAMS["realistic"]``, the baseline ``ftc-realistic``): :data:`REALISTIC_GRID` on the
+randomised realistic riser under both current cases (:data:`REALISTIC_CASES`, seeds 10000-10003,
+disjoint from the benchmark's 0-9), 200 s episodes from the static start, scored by
+:func:`task_score` on the flex-joint angles relative to station keeping only (ZeroControl).
+
 Each finished episode is appended at once to ``OUT.episodes.jsonl``; ``--resume`` runs only the
 episodes not in it (the same results file as an uninterrupted run: the metrics round-trip
 exactly through JSON), ``--force`` starts again.
@@ -75,10 +81,43 @@ def gains_of(c: dict) -> FTCGains:
         gamma=(c["gamma"],) * 3,
         k_cap=c["k_cap"],
         k0=c.get("k0", 0.0),
+        u_M=(c["u_M_fg"], c["u_M_fg"], c["u_M_h"]) if "u_M_fg" in c else None,
     )
 
 
 CASES = [(seed, om) for seed in TUNING_SEEDS for om in OMEGAS]
+
+# The deepwater task (issue 34): the paper-plant gains drive the axial command to u_M = 2e6 N, 60 %
+# of this riser's top tension, and compress it within 2 s. The design bound u_M of the tanh is
+# therefore part of the search: per transverse direction a quarter of the DP thrusters' 8e5 N or
+# all of it; axially 3e4 N, 4 % of the bottom tension 7.5e5 N (a bang-bang axial command near the
+# 7 s axial period of vessel and riser builds up a tension swing several times its amplitude).
+# This grid (adopted: the "realistic" gains, its best score, 0.9998) leaves every combination
+# within +-1 % of station keeping only, none fails. A second pass made the slope weight of the
+# static command -N(k) beta l (k1 - 2 k2) x'_l BoundaryPD-like (k1 = 1e5, k2 3e6/1e7/3e7, gamma
+# 2e-7/2e-6, k0 -1.5/0, u_M 8e5/2e6 in f, g and 1e4 in h): best 1.0032, k0 = 0 up to 1.085 with
+# omega = -1 (the sign search too slow to turn), so it was not adopted.
+REALISTIC_GRID = {
+    "k1": [2e6, 2e7],
+    "k2": [1e5, 1e6, 1e7],
+    "beta": [4.9e-4],
+    "gamma": [2e-6],
+    "kappa": [1.0],
+    "k_cap": [12.0],
+    "k0": [-1.5, 0.0],
+    "u_M_fg": [2e5, 8e5],
+    "u_M_h": [3e4],
+}
+REALISTIC_QUICK_GRID = {**{k: v[:1] for k, v in REALISTIC_GRID.items()}, "k0": [-1.5, 0.0]}
+#: (scenario, seed, omega): both current cases and both signs of omega, each on its own randomised
+#: plant (``~rand``: T, M, m, EA, c, the current, the vessel loads, u_h), seeds from 10000
+REALISTIC_CASES = (
+    ("nominal~realistic~operating~rand", 10000, (1.0, 1.0, 1.0)),
+    ("nominal~realistic~operating~rand", 10001, (-1.0, -1.0, -1.0)),
+    ("nominal~realistic~stress~rand", 10002, (1.0, 1.0, 1.0)),
+    ("nominal~realistic~stress~rand", 10003, (-1.0, -1.0, -1.0)),
+)
+REALISTIC_SECONDS = 200.0  # two periods of the station-kept sway (100 s)
 
 
 def _episode(args):
@@ -87,6 +126,57 @@ def _episode(args):
     plant = PlantInfo.from_env(env)
     pol = ZeroControl(plant) if which == "zero" else AdaptiveFTC(plant, gains_of(c))
     return episode_metrics(rollout(pol, env, seed=seed))
+
+
+def task_metrics(policy, env, seed: int) -> dict:
+    """One episode of the deepwater task: the flex-joint angles (mean over time of the mean of top
+    and bottom, and the peak of either) [deg], the peak stress ratio, the smallest effective
+    tension [N], how long it ran and the limit that ended it (``riser_gym.layout.LIMIT_NAMES``)."""
+    from riser_gym.layout import LIMIT_NAMES
+
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    rows = []
+    while True:
+        a, _ = policy.predict(obs, deterministic=True)
+        obs, _r, terminated, truncated, info = env.step(a)
+        rows.append([info[k] for k in ("angle_top", "angle_bottom", "stress_ratio", "tension_min")])
+        if terminated or truncated:
+            break
+    x = np.asarray(rows, float)
+    return {
+        "angle_top_mean": float(x[:, 0].mean()),
+        "angle_top_peak": float(x[:, 0].max()),
+        "angle_bottom_mean": float(x[:, 1].mean()),
+        "angle_bottom_peak": float(x[:, 1].max()),
+        "angle_mean": float(x[:, :2].mean()),
+        "angle_peak": float(x[:, :2].max()),
+        "stress_peak": float(x[:, 2].max()),
+        "tension_min": float(x[:, 3].min()),
+        "t": float(info["t"]),
+        "terminated": bool(terminated),
+        "limit": LIMIT_NAMES[int(info["limit"])] if terminated else "none",
+    }
+
+
+def _task_episode(args):
+    which, c, (scenario, seed, omega) = args
+    env = gym.make("RiserVessel-v0", scenario=scenario, omega=omega, episode_seconds=REALISTIC_SECONDS)
+    plant = PlantInfo.from_env(env)
+    pol = ZeroControl(plant) if which == "zero" else AdaptiveFTC(plant, gains_of(c))
+    return task_metrics(pol, env, seed)
+
+
+def task_score(ms, zeros) -> float:
+    """Mean over the episodes of (angle_mean / ZeroControl's + angle_peak / ZeroControl's) / 2 on
+    the same case (1: station keeping only; lower is better); a terminated episode scores 10."""
+    vals = [
+        10.0
+        if m["terminated"]
+        else 0.5 * (m["angle_mean"] / z["angle_mean"] + m["angle_peak"] / z["angle_peak"])
+        for m, z in zip(ms, zeros)
+    ]
+    return float(np.mean(vals))
 
 
 def _plain(m: dict) -> dict:
@@ -106,15 +196,16 @@ def _finished(log: Path) -> dict:
     return {r["job"]: r["m"] for r in recs}
 
 
-def _run(jobs: list, workers: int, log: Path | None = None) -> list:
-    """``_episode`` of every job, in the jobs' order, on ``workers`` processes (Ctrl-C stops them).
-    With ``log``: each finished episode is appended to it at once, and a job already there is not
-    run again."""
+def _run(jobs: list, workers: int, log: Path | None = None, fn=None) -> list:
+    """``fn`` (default ``_episode``) of every job, in the jobs' order, on ``workers`` processes
+    (Ctrl-C stops them). With ``log``: each finished episode is appended to it at once, and a job
+    already there is not run again."""
+    fn = fn or _episode
     keys = [json.dumps(j, sort_keys=True) for j in jobs]
     done = _finished(log) if log is not None else {}
     out = [done.get(k) for k in keys]
     todo = [i for i, m in enumerate(out) if m is None]
-    for k, m in imap_unordered(_episode, [jobs[i] for i in todo], workers):
+    for k, m in imap_unordered(fn, [jobs[i] for i in todo], workers):
         i = todo[k]
         out[i] = m
         if log is not None:
@@ -141,6 +232,13 @@ def add_options(ap) -> None:
     """The options of a run, shared by ``python -m baselines.tune`` and ``riser-gym tune``."""
     ap.add_argument("--out", default="tune_results.json", help="results file")
     ap.add_argument("--quick", action="store_true", help="a small grid (a smoke run)")
+    ap.add_argument(
+        "--plant",
+        choices=["paper", "realistic"],
+        default="paper",
+        help="the paper's plant (the 'tuned' gains) or the deepwater task's realistic riser "
+        "(the 'realistic' gains, issue 34)",
+    )
     again = ap.add_mutually_exclusive_group()
     again.add_argument(
         "--resume", action="store_true", help="run only the episodes not in OUT.episodes.jsonl"
@@ -163,6 +261,8 @@ def main(argv=None):
         )
     if args.force:
         log.unlink(missing_ok=True)
+    if args.plant == "realistic":
+        return main_realistic(args, log)
     grid = QUICK_GRID if args.quick else GRID
     combos = [dict(zip(grid, v)) for v in itertools.product(*grid.values())]
     t0 = time.time()
@@ -192,6 +292,55 @@ def main(argv=None):
     best_h = min(rows, key=lambda r: r["score_h"])
     print("best for h (directions are tuned separately, the coupling is weak):", best_h)
     print("best f, g:", gains_of(rows[0]))
+
+
+def realistic_rows(combos: list, res: list, zeros: list) -> list:
+    """One row per combination of the realistic search, best :func:`task_score` first."""
+    n = len(zeros)
+    rows = []
+    for i, c in enumerate(combos):
+        ms = res[n * i : n * i + n]
+        rows.append(
+            {
+                **c,
+                "score": task_score(ms, zeros),
+                "terminated": sum(m["terminated"] for m in ms),
+                "limits": sorted({m["limit"] for m in ms if m["terminated"]}),
+                "worst_angle_peak": max(m["angle_peak"] for m in ms),
+                "worst_stress_peak": max(m["stress_peak"] for m in ms),
+                "lowest_tension": min(m["tension_min"] for m in ms),
+            }
+        )
+    rows.sort(key=lambda r: r["score"])
+    return rows
+
+
+def main_realistic(args, log: Path) -> list:
+    """The search of ``--plant realistic`` (module doc); writes ``args.out``, returns its rows."""
+    grid = REALISTIC_QUICK_GRID if args.quick else REALISTIC_GRID
+    combos = [dict(zip(grid, v)) for v in itertools.product(*grid.values())]
+    cases = list(REALISTIC_CASES)
+    t0 = time.time()
+    zeros = _run([("zero", None, case) for case in cases], args.workers, log, _task_episode)
+    res = _run([("ftc", c, case) for c in combos for case in cases], args.workers, log, _task_episode)
+    rows = realistic_rows(combos, res, zeros)
+    print(f"{len(combos)} combinations x {len(cases)} cases in {time.time() - t0:.0f} s; best 10:")
+    for r in rows[:10]:
+        print(r)
+    with open(args.out, "w") as f:
+        json.dump(
+            {
+                "grid": grid,
+                "cases": cases,
+                "episode_seconds": REALISTIC_SECONDS,
+                "zero": zeros,
+                "results": rows,
+            },
+            f,
+            indent=1,
+        )
+    print("best:", gains_of(rows[0]))
+    return rows
 
 
 if __name__ == "__main__":

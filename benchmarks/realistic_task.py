@@ -1,7 +1,8 @@
 """Evidence for the deepwater task (issue 34): the baselines on the realistic preset's current cases.
 
 For each case (``<scenario>~realistic~operating`` and ``~stress``) and controller (``zero`` =
-station keeping only, ``pd`` = BoundaryPD, ``ftc`` = AdaptiveFTC with its paper-plant tuning), one
+station keeping only, ``pd`` = BoundaryPD, ``ftc`` = AdaptiveFTC with its paper-plant tuning,
+``ftc-realistic`` = AdaptiveFTC re-tuned for this riser by ``python -m baselines.tune --plant realistic``), one
 episode per seed from the static start; prints how long it ran, the limit that ended it, and the
 mean and peak flex-joint angles, the peak stress ratio, the peak offset and the smallest tension.
 
@@ -54,7 +55,7 @@ def main(argv=None):
     ap.add_argument("--scenario", default="nominal", help="base scenario (actuator chain)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     ap.add_argument("--seconds", type=float, default=None, help="default: the preset's 400 s")
-    ap.add_argument("--controllers", nargs="+", default=["zero", "pd", "ftc"])
+    ap.add_argument("--controllers", nargs="+", default=["zero", "pd", "ftc", "ftc-realistic"])
     a = ap.parse_args(argv)
     print(
         "| case | controller | seed | t [s] | end | top angle mean / peak [deg] | bottom angle mean / peak "

@@ -36,6 +36,9 @@ from riser_gym.simulator import TaskSettings
 
 __all__ = ["SCENARIOS", "Scenario", "EnvConfig", "build_config", "sample_episode", "DEFAULT_RANDOMIZATION"]
 
+#: episode length [s] of a scenario that sets none (the paper's 200 s)
+DEFAULT_EPISODE_SECONDS = 200.0
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -223,10 +226,44 @@ MISMATCH = (
     "sign_flip~exact~morison",
 )
 BENCHMARK_SUITE.update({name: dict(scenario=name) for name in MISMATCH})
+#: the deepwater task (issue 34): the realistic riser, station kept by its DP loop, under the
+#: operating and the stress current, with the paper's actuator chain (``nominal``: no faults,
+#: omega = +1) and with the paper's faults and unknown direction (``paper``); each episode runs the
+#: scenario's own 400 s from the static start and ends on an engineering limit. The score's
+#: reference there, ZeroControl, is station keeping only. (``paper~realistic``, the paper's own
+#: 2.83 m/s current on this riser, stays in :data:`MISMATCH`: beyond what this riser bears.)
+REALISTIC_TASK = (
+    "nominal~realistic~operating",
+    "nominal~realistic~stress",
+    "paper~realistic~operating",
+    "paper~realistic~stress",
+)
+BENCHMARK_SUITE.update({name: dict(scenario=name) for name in REALISTIC_TASK})
 
 
 def is_randomized(scenario: str) -> bool:
     return scenario.endswith(RANDOMIZED)
+
+
+def scenario_options(scenario: str) -> dict:
+    """The env options (``episode_seconds``, ``initial_shape``, ...) that a scenario and its
+    modifiers set, the later ones overriding."""
+    base, modifiers = split_scenario(scenario)
+    own = {}
+    for m in [base, *[m for m in modifiers if m != RANDOM_MODIFIER]]:
+        own.update((SCENARIOS[m] if m == base else MODIFIERS[m]).env_options)
+    return own
+
+
+def suite_episode_seconds(scenario: str, seconds: float | None = None) -> float:
+    """Episode length [s] of a benchmark suite scenario: ``seconds`` when given (it applies to every
+    scenario), else the scenario's own (400 s with ``~realistic``), else
+    :data:`DEFAULT_EPISODE_SECONDS`."""
+    if seconds is not None:
+        return float(seconds)
+    kw = BENCHMARK_SUITE[scenario]
+    own = kw.get("episode_seconds", scenario_options(kw["scenario"]).get("episode_seconds"))
+    return float(DEFAULT_EPISODE_SECONDS if own is None else own)
 
 
 def suite_seeds(scenario: str, n: int) -> list[int]:
@@ -327,10 +364,10 @@ def build_config(
     ``episode_seconds``, ``initial_shape`` and ``initial_amplitude`` left None take the scenario's
     (its modifiers') value, else 200 s, ``"paper"`` and 4 m."""
     base, modifiers = split_scenario(scenario)
-    own = {}
-    for m in [base, *[m for m in modifiers if m != RANDOM_MODIFIER]]:
-        own.update((SCENARIOS[m] if m == base else MODIFIERS[m]).env_options)
-    episode_seconds = own.get("episode_seconds", 200.0) if episode_seconds is None else episode_seconds
+    own = scenario_options(scenario)
+    episode_seconds = (
+        own.get("episode_seconds", DEFAULT_EPISODE_SECONDS) if episode_seconds is None else episode_seconds
+    )
     initial_shape = own.get("initial_shape", "paper") if initial_shape is None else initial_shape
     initial_amplitude = own.get("initial_amplitude", 4.0) if initial_amplitude is None else initial_amplitude
     choice("observation", observation, ["boundary", "full"])

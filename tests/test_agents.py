@@ -187,5 +187,7 @@ def test_the_benchmark_runs_the_baselines_and_every_shipped_agent_each_with_a_la
     from agents.bench.registry import LABELS
     from agents.policy.agent import SHIPPED
 
-    assert sorted(c for c in CONTROLLERS if c not in ("zero", "pd", "ftc")) == sorted(SHIPPED)
+    assert sorted(c for c in CONTROLLERS if c not in ("zero", "pd", "ftc", "ftc-realistic")) == sorted(
+        SHIPPED
+    )
     assert set(LABELS) == set(CONTROLLERS) and len(set(LABELS.values())) == len(LABELS)

@@ -100,3 +100,38 @@ def test_boundary_pd_exceeds_the_saturation_bound():
     assert np.abs(tr.u_desired).max() > 2e6  # commands as issued (the env clips the action)
     assert np.abs(tr.u_command).max() <= 2e6
     assert np.abs(tr.u_saturated).max() <= 2e6
+
+
+def test_ftc_realistic_is_a_named_baseline_with_its_own_label_and_colour():
+    from agents.bench.registry import DEFAULT_CONTROLLERS, LABELS
+    from baselines.controllers import BASELINE_NAMES, make_controller
+    from baselines.figures import CONTROLLER_COLORS
+
+    assert "ftc-realistic" in BASELINE_NAMES and "ftc-realistic" in DEFAULT_CONTROLLERS
+    assert make_controller("ftc-realistic").gains == FTC_PARAMS["realistic"]
+    assert make_controller("ftc").gains == FTC_PARAMS["tuned"]  # the paper's design stays the default
+    assert LABELS["ftc-realistic"] != LABELS["ftc"]
+    assert CONTROLLER_COLORS["ftc-realistic"] not in {
+        CONTROLLER_COLORS["ftc"],
+        CONTROLLER_COLORS["ftc-table1"],
+    }
+
+
+def test_the_design_bound_caps_the_command_and_none_keeps_the_plants():
+    from dataclasses import replace
+
+    rng = np.random.default_rng(0)
+    obs = rng.uniform(-1, 1, (50, 12)).astype(np.float32)
+    tuned = FTC_PARAMS["tuned"]
+    ref = AdaptiveFTC(PlantInfo(), tuned)
+    same = AdaptiveFTC(PlantInfo(), replace(tuned, u_M=PlantInfo().u_M))
+    capped = AdaptiveFTC(PlantInfo(), replace(tuned, u_M=(8e5, 8e5, 1e4)))
+    for c in (ref, same, capped):
+        c.reset()
+        c.predict(obs)
+    a = ref.predict(obs)[0]
+    assert np.array_equal(same.predict(obs)[0], a)  # u_M=None is the plant's bound, bit for bit
+    capped.predict(obs)
+    u = capped.last_command
+    assert np.all(np.abs(u[:, :2]) <= 8e5) and np.all(np.abs(u[:, 2]) <= 1e4)
+    assert np.abs(ref.last_command[:, 2]).max() > 1e5  # the paper's design does command more

@@ -331,3 +331,46 @@ def test_quick_keeps_the_seeds_given_and_refuses_zero(tmp_path):
     assert json.loads((out / "run.json").read_text())["seeds"] == 2
     r = run(tmp_path / "z", "--controllers", "zero", "--quick", "--seeds", "0")
     assert r.returncode == 2 and "seeds=0" in r.stderr and not (tmp_path / "z" / "episodes.csv").exists()
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_each_scenario_runs_its_own_length_unless_seconds_is_given(tmp_path, monkeypatch):
+    """episode_seconds=None (the CLI's default): the deepwater task's 400 s, the paper's 200 s; a
+    given --seconds applies to every scenario; run.json keeps null, so --resume does the same."""
+    from agents.bench import benchmark as bm
+
+    seen = []
+
+    def fake_run_jobs(jobs, workers, **kw):
+        seen.append({(j.scenario, j.episode_seconds) for j in jobs})
+        raise _Stop
+        yield  # a generator, like run_jobs
+
+    monkeypatch.setattr(bm, "run_jobs", fake_run_jobs)
+    scen = ["paper", "nominal~realistic~operating", "paper~realistic~stress"]
+    for out, secs in (("own", None), ("given", 30.0)):
+        with pytest.raises(_Stop):
+            bm.benchmark(
+                tmp_path / out,
+                controllers=["zero"],
+                scenarios=scen,
+                seeds=1,
+                episode_seconds=secs,
+                workers=1,
+                progress=False,
+            )
+    assert seen[0] == {
+        ("paper", 200.0),
+        ("nominal~realistic~operating", 400.0),
+        ("paper~realistic~stress", 400.0),
+    }
+    assert seen[1] == {(s, 30.0) for s in scen}
+    assert json.loads((tmp_path / "own" / "run.json").read_text())["episode_seconds"] is None
+    with pytest.raises(_Stop):
+        bm.benchmark(tmp_path / "own", resume=True, workers=1, progress=False)
+    assert seen[2] == seen[0]
+    with pytest.raises(ValueError, match="--seconds 30"):  # a given length conflicts with run.json's null
+        bm.benchmark(tmp_path / "own", resume=True, episode_seconds=30.0, workers=1, progress=False)

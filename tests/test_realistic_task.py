@@ -339,3 +339,60 @@ def test_engineering_limits_end_the_episode():
     _, info = env.reset(seed=0)
     _, _, te, _, info = env.step(np.zeros(3, np.float32))
     assert te and info["limit"] == 6
+
+
+# ---- the deepwater task in the benchmark (issue 34, item 6) -------------------------------------
+
+
+def test_the_deepwater_scenarios_are_in_the_suite_and_run_their_own_length():
+    from riser_gym.scenarios import BENCHMARK_SUITE, MISMATCH, REALISTIC_TASK, suite_episode_seconds
+
+    assert set(REALISTIC_TASK) == {
+        f"{base}~realistic~{case}" for base in ("nominal", "paper") for case in ("operating", "stress")
+    }
+    assert all(s in BENCHMARK_SUITE for s in REALISTIC_TASK)
+    assert "paper~realistic" in BENCHMARK_SUITE and "paper~realistic" in MISMATCH  # beyond this riser
+    assert not set(REALISTIC_TASK) & set(MISMATCH)
+    for s in REALISTIC_TASK:
+        assert suite_episode_seconds(s) == 400.0  # the scenario's own (four DP periods)
+        assert suite_episode_seconds(s, 30) == 30.0  # a given length applies to every scenario
+    for s in BENCHMARK_SUITE:
+        if "realistic" not in s:
+            assert suite_episode_seconds(s) == 200.0, s  # the paper's scenarios keep 200 s
+
+
+def test_station_keeping_only_survives_the_benchmark_episode_with_a_score_reference():
+    """ZeroControl (station keeping only) runs the whole 400 s of the operating case within the
+    limits, so the benchmark's score has its reference there (the old ``paper~realistic`` had none)."""
+    from agents.bench.jobs import Job, run_job
+    from agents.bench.statistics import episode_scores, scored_scenarios
+    from riser_gym.scenarios import suite_episode_seconds
+
+    scen = "nominal~realistic~operating"
+    m, _ = run_job(Job("zero", scen, 1, suite_episode_seconds(scen)))
+    assert not m["terminated"] and m["duration"] == pytest.approx(400.0, abs=0.1)
+    assert m["rms_f"] > 0 and m["rms_g"] > 0
+    assert scored_scenarios([m], [scen]) == ([scen], [])
+    assert episode_scores([m]) == {(scen, "zero", 1): 0.0}
+
+
+def test_ftc_as_tuned_on_the_paper_compresses_the_riser_and_the_retuned_one_does_not():
+    from baselines.controllers import make_controller
+
+    ends = {}
+    for name in ("ftc", "ftc-realistic"):
+        env = gym.make("RiserVessel-v0", scenario="nominal~realistic~operating", episode_seconds=30.0)
+        obs, info = env.reset(seed=0)
+        pol = make_controller(name, env)
+        pol.reset()
+        t_min = np.inf
+        while True:
+            obs, _, te, tr, info = env.step(pol.predict(obs)[0])
+            t_min = min(t_min, info["tension_min"])
+            if te or tr:
+                break
+        ends[name] = (info["t"], te, info["limit"], t_min)
+    t, te, limit, _ = ends["ftc"]
+    assert te and limit == 3 and t < 3.0  # tension: the paper's 2e6 N axial bound is 60 % of T_top
+    t, te, limit, t_min = ends["ftc-realistic"]
+    assert not te and t == pytest.approx(30.0, abs=0.1) and t_min > 1e5

@@ -238,3 +238,28 @@ def test_randomized_suite_seeds_disjoint():
         assert not set(seeds) & set(r), r
     nominal = set(bm.suite_seeds("paper", 100))
     assert not nominal & set(seeds)
+
+
+def test_the_deepwater_task_is_its_own_suite_with_station_keeping_as_the_reference():
+    from riser_gym.scenarios import REALISTIC_TASK
+
+    scen = list(REALISTIC_TASK[:2])
+    rows = [
+        row(c, s, k, rms, rms, rms_h=0.1)
+        for s in scen
+        for k in range(4)
+        for c, rms in (("zero", 2.0), ("ftc", 3.0 + 0.1 * k), ("pd", 1.0 + 0.1 * k))
+    ]
+    rows += [row(c, "paper", k, 1.0, 1.0, rms_h=0.1) for k in range(4) for c in ("zero", "ftc", "pd")]
+    assert statistics.reference_label(scen[0]) == "station keeping only"
+    assert statistics.reference_label("paper") == "ZeroControl"
+    md, numbers = statistics.report_sections(rows, ["paper", *scen], ["zero", "ftc", "pd"], label=str)
+    assert "## Deepwater task (issue 34; reference: station keeping only)" in md
+    assert "| scenario | station keeping only | AdaptiveFTC (tuned) | BoundaryPD |" in md
+    sc = numbers["scores"]
+    assert sc[f"{scen[0]}|pd|0"] == pytest.approx(0.5) and sc[f"{scen[1]}|ftc|0"] == pytest.approx(-0.5)
+    if statistics.have_rliable():  # its own suite, not mixed into the paper's nominal one
+        assert set(numbers) >= {"nominal", statistics.DEEPWATER}
+        assert "**deepwater task** (2 scenarios x 4 seeds" in md and "station keeping only" in md
+        assert numbers[statistics.DEEPWATER]["aggregates"]["pd"]["iqm"][0] > 0.5
+        assert numbers["nominal"]["aggregates"]["pd"]["iqm"][0] == pytest.approx(0.0)

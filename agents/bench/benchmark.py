@@ -66,7 +66,14 @@ from agents.bench.tables import METRICS, compact_markdown, markdown, summarize, 
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
 from riser_gym.metrics import rms_start
 from riser_gym.pool import imap_unordered, sigint_ignored
-from riser_gym.scenarios import BENCHMARK_SUITE, RANDOMIZED, RANDOMIZED_SEED0, is_randomized, suite_seeds  # noqa: F401
+from riser_gym.scenarios import (  # noqa: F401
+    BENCHMARK_SUITE,
+    RANDOMIZED,
+    RANDOMIZED_SEED0,
+    is_randomized,
+    suite_episode_seconds,
+    suite_seeds,
+)
 
 # the suite lives with the scenarios (riser_gym.scenarios); these names are kept for the callers
 SCENARIO_SUITE = BENCHMARK_SUITE
@@ -224,9 +231,12 @@ def _check_settings(s: dict) -> dict:
         raise ValueError(f"scenarios={s['scenarios']}; allowed: one or more names, each once")
     if isinstance(s["seeds"], bool) or int(s["seeds"]) != s["seeds"] or s["seeds"] < 1:
         raise ValueError(f"seeds={s['seeds']!r}; allowed: an integer >= 1")
-    if not (np.isfinite(s["episode_seconds"]) and s["episode_seconds"] > 0):
-        raise ValueError(f"episode_seconds={s['episode_seconds']!r}; allowed: a finite number > 0")
-    s["seeds"], s["episode_seconds"] = int(s["seeds"]), float(s["episode_seconds"])
+    secs = s["episode_seconds"]  # None: each scenario's own length (suite_episode_seconds)
+    if secs is not None and not (np.isfinite(secs) and secs > 0):
+        raise ValueError(
+            f"episode_seconds={secs!r}; allowed: a finite number > 0, or None (each scenario's own)"
+        )
+    s["seeds"], s["episode_seconds"] = int(s["seeds"]), None if secs is None else float(secs)
     return s
 
 
@@ -269,7 +279,8 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
         "controllers": controllers,
         "scenarios": scenarios,
         "seeds": seeds,
-        "episode_seconds": secs,
+        "episode_seconds": secs,  # None: each scenario's own, as below
+        "scenario_seconds": {sc: suite_episode_seconds(sc, secs) for sc in scenarios},
         "wall_s": round(wall_s, 1),  # this invocation's (a --resume ran only the missing episodes)
         "episodes_wall_s": round(sum(float(r["wall_s"]) for r in rows), 1),  # every episode's, summed
     }
@@ -286,11 +297,18 @@ def _write_results(out: Path, header_line: str, lines: list[str], s: dict, wall_
     nominal = [sc for sc in scenarios if not is_randomized(sc)]
     randomized = [sc for sc in scenarios if is_randomized(sc)]
     compact = compact_markdown(rows, nominal, controllers) if nominal else ""
+    lengths = sorted({suite_episode_seconds(sc, secs) for sc in scenarios})
+    length = (
+        " / ".join(f"{x:g}" for x in lengths)
+        + " s episodes"
+        + (" (each scenario's own)" if len(lengths) > 1 else "")
+    )
+    start = " / ".join(dict.fromkeys(f"{rms_start(x):g}" for x in lengths))
     atomic_write(
         out / "summary.md",
-        f"# Benchmark ({seeds} seed{'s' if seeds != 1 else ''}, {secs:g} s episodes)\n\n"
-        f"RMS deflection over the riser and t >= {rms_start(secs):g} s, transverse (mean of f and g) / axial h [m]; "
-        f"failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached {rms_start(secs):g} s).\n\n"
+        f"# Benchmark ({seeds} seed{'s' if seeds != 1 else ''}, {length})\n\n"
+        f"RMS deflection over the riser and t >= {start} s, transverse (mean of f and g) / axial h [m]; "
+        f"failed = terminated beyond the 50 m safety bound (its RMS counts only if it reached {start} s).\n\n"
         + compact
         + extra
         + "\n## Per scenario\n\nMean ± 95 % t-interval over the seeds.\n"
@@ -324,8 +342,9 @@ def benchmark(
 ) -> dict:
     """Run the suite; write CSV, JSON, Markdown and plots into ``out``; return the summary.
 
-    Defaults: every controller of ``DEFAULT_CONTROLLERS``, every scenario, 10 seeds, 200 s episodes
-    (``quick``: 2 scenarios and 1 seed unless given, at most 30 s). ``resume`` finishes the interrupted run in
+    Defaults: every controller of ``DEFAULT_CONTROLLERS``, every scenario, 10 seeds, episodes of
+    each scenario's own length (``episode_seconds=None``: 400 s on the deepwater task, else 200 s;
+    a given length applies to every scenario; ``quick``: 2 scenarios and 1 seed unless given, at most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
     ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
@@ -363,7 +382,7 @@ def benchmark(
                 "controllers": controllers or DEFAULT_CONTROLLERS,
                 "scenarios": scenarios or list(SCENARIO_SUITE),
                 "seeds": 10 if seeds is None else seeds,
-                "episode_seconds": 200.0 if episode_seconds is None else episode_seconds,
+                "episode_seconds": episode_seconds,
                 "quick": bool(quick),
             }
         )
@@ -373,7 +392,7 @@ def benchmark(
         raise ValueError(f"{tdir} is a symlink; riser-gym does not write through symlinks")
     tdir.mkdir(exist_ok=True)
     jobs = [
-        Job(c, sc, seed, s["episode_seconds"])
+        Job(c, sc, seed, suite_episode_seconds(sc, s["episode_seconds"]))
         for sc in s["scenarios"]
         for c in s["controllers"]
         for seed in suite_seeds(sc, s["seeds"])

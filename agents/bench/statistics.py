@@ -33,6 +33,9 @@ import numpy as np
 from riser_gym.files import subplots
 
 REFERENCE = "zero"  # the normalising controller
+#: the title of the deepwater task's suite (``riser_gym.scenarios.REALISTIC_TASK``), whose reference
+#: ZeroControl is the station-kept riser with no boundary control
+DEEPWATER = "deepwater task"
 BASELINE = "ftc"  # probability of improvement over this one
 SCORE_FLOOR = -1.0  # a terminated episode's score, and the clip's lower end
 REPS = 2000  # bootstrap replications (IQM, OG, profiles)
@@ -312,6 +315,25 @@ def suite_table(matrices: dict, label=lambda c: c, baseline: str = BASELINE, agg
     return "\n".join(lines) + "\n"
 
 
+def deepwater_note() -> str:
+    """What the score and a failure mean on the deepwater task (summary.md)."""
+    return (
+        "On the deepwater task (`~realistic~operating`, `~realistic~stress`: 400 s episodes from the "
+        "static start) the reference ZeroControl is **station keeping only**: the plant's DP loop keeps "
+        "the vessel on station and no boundary control acts, so a score of 0 is the station-kept riser's "
+        "level. There an episode fails on an engineering limit (flex-joint angle, tension, stress, "
+        "stroke or offset; `riser_gym.layout.LIMIT_NAMES`), not on the 50 m bound.\n"
+    )
+
+
+def reference_label(scenario: str) -> str:
+    """The name of the score's reference on ``scenario``: "station keeping only" on the deepwater
+    task, else "ZeroControl"."""
+    from riser_gym.scenarios import REALISTIC_TASK
+
+    return "station keeping only" if scenario in REALISTIC_TASK else "ZeroControl"
+
+
 def rliable_section(
     rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None
 ) -> tuple[str, list]:
@@ -337,9 +359,12 @@ def rliable_section(
             continue
         n_runs = next(iter(mats.values())).shape[0]
         parts.append(f"\n**{title}** ({len(scen)} scenarios x {n_runs} seeds: {', '.join(scen)})\n\n")
+        if title == DEEPWATER:
+            parts.append(deepwater_note() + "\n")
         if unscored:
+            ref = " / ".join(dict.fromkeys(reference_label(s) for s in unscored))
             parts.append(
-                f"Left out: {', '.join(unscored)} (ZeroControl, the score's reference, has no RMS there: "
+                f"Left out: {', '.join(unscored)} ({ref}, the score's reference, has no RMS there: "
                 "its episodes ended before the averaging start).\n\n"
             )
         missing = [label(c) for c in controllers if c != REFERENCE and c not in mats]
@@ -371,7 +396,8 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     label = label or labels.label
     rand = [s for s in scenarios if sc.is_randomized(s)]
     mismatch = [s for s in scenarios if s in sc.MISMATCH]
-    nominal = [s for s in scenarios if s not in rand and s not in mismatch]
+    deepwater = [s for s in scenarios if s in sc.REALISTIC_TASK]
+    nominal = [s for s in scenarios if s not in rand and s not in mismatch and s not in deepwater]
     md = []
     if rand:
         n = len({int(r["seed"]) for r in rows if r["scenario"] in rand})
@@ -382,7 +408,14 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
             "from every tuning and training seed. Same cells as above.\n\n"
             + tables.compact_markdown(rows, rand, controllers)
         )
-    suites = {"nominal": nominal, "model mismatch": mismatch, "randomised": rand}
+    if deepwater:
+        md.append(
+            f"\n## Deepwater task (issue 34; reference: station keeping only)\n\n{deepwater_note()}\n"
+            + tables.compact_markdown(
+                rows, deepwater, controllers, labels={REFERENCE: "station keeping only"}
+            )
+        )
+    suites = {"nominal": nominal, "model mismatch": mismatch, "randomised": rand, DEEPWATER: deepwater}
     stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
     numbers = {}
     if have_rliable() and REFERENCE in controllers:

@@ -64,7 +64,13 @@ def add(sub) -> None:
         default=None,
         help="seeds per scenario and controller: 0..N-1, randomised scenarios from 1e8 (default 10)",
     )
-    b.add_argument("--seconds", type=float, default=None, help="episode length [s] (default 200)")
+    b.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="episode length [s] of every scenario (default: each scenario's own: 400 s on the deepwater "
+        "task, *~realistic*, else 200 s)",
+    )
     b.add_argument(
         "--workers",
         type=int,
