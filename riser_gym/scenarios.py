@@ -255,12 +255,20 @@ def scenario_options(scenario: str) -> dict:
     return own
 
 
+#: suite scenarios that keep the benchmark's earlier 200 s although their scenario sets a length:
+#: ``paper~realistic`` ends at its first step, and with 400 s its early-end cost (its ``return``)
+#: would double, so its rows would no longer be those of earlier runs
+SUITE_EPISODE_SECONDS = {"paper~realistic": DEFAULT_EPISODE_SECONDS}
+
+
 def suite_episode_seconds(scenario: str, seconds: float | None = None) -> float:
     """Episode length [s] of a benchmark suite scenario: ``seconds`` when given (it applies to every
-    scenario), else the scenario's own (400 s with ``~realistic``), else
-    :data:`DEFAULT_EPISODE_SECONDS`."""
+    scenario), else :data:`SUITE_EPISODE_SECONDS`, else the scenario's own (400 s with
+    ``~realistic``), else :data:`DEFAULT_EPISODE_SECONDS`."""
     if seconds is not None:
         return float(seconds)
+    if scenario in SUITE_EPISODE_SECONDS:
+        return float(SUITE_EPISODE_SECONDS[scenario])
     kw = BENCHMARK_SUITE[scenario]
     own = kw.get("episode_seconds", scenario_options(kw["scenario"]).get("episode_seconds"))
     return float(DEFAULT_EPISODE_SECONDS if own is None else own)

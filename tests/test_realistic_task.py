@@ -357,8 +357,8 @@ def test_the_deepwater_scenarios_are_in_the_suite_and_run_their_own_length():
         assert suite_episode_seconds(s) == 400.0  # the scenario's own (four DP periods)
         assert suite_episode_seconds(s, 30) == 30.0  # a given length applies to every scenario
     for s in BENCHMARK_SUITE:
-        if "realistic" not in s:
-            assert suite_episode_seconds(s) == 200.0, s  # the paper's scenarios keep 200 s
+        if s not in REALISTIC_TASK:  # the paper's scenarios keep 200 s, and so do paper~realistic's rows
+            assert suite_episode_seconds(s) == 200.0, s
 
 
 def test_station_keeping_only_survives_the_benchmark_episode_with_a_score_reference():

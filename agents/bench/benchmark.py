@@ -344,7 +344,8 @@ def benchmark(
 
     Defaults: every controller of ``DEFAULT_CONTROLLERS``, every scenario, 10 seeds, episodes of
     each scenario's own length (``episode_seconds=None``: 400 s on the deepwater task, else 200 s;
-    a given length applies to every scenario; ``quick``: 2 scenarios and 1 seed unless given, at most 30 s). ``resume`` finishes the interrupted run in
+    a given length applies to every scenario; ``quick``: 2 scenarios and 1 seed unless given, at
+    most 30 s). ``resume`` finishes the interrupted run in
     ``out`` (settings from its run.json; given ones must agree); ``force`` first deletes the
     benchmark's own files in ``out``. Ctrl-C raises :class:`BenchmarkInterrupted`. ``backend``:
     ``"process"`` (a local process pool) or ``"ray"`` (Ray tasks, the same results: an embedded
