@@ -29,14 +29,46 @@ import numba
 _PKG = Path(__file__).resolve().parent
 
 
+def unsafe_component(path: Path) -> str | None:
+    """None if nobody but this user and root can change what ``path`` points to, else why not.
+
+    Every component of the path as written and of the path its links resolve to is checked
+    without following links (``lstat``): each must be owned by this user or root, and a folder
+    must not be writable by group or others unless it is sticky (``/tmp``: others cannot rename
+    or delete what is not theirs); otherwise a link or a parent could be swapped after the check."""
+    if not hasattr(os, "getuid"):
+        return None
+    uid = os.getuid()
+    path = Path(os.path.abspath(path))
+    for p in dict.fromkeys([*reversed(path.parents), path, *reversed(Path(os.path.realpath(path)).parents)]):
+        try:
+            st = os.lstat(p)
+        except OSError:
+            continue  # not there yet: created below a checked parent
+        if st.st_uid not in (uid, 0):
+            kind = "link" if stat.S_ISLNK(st.st_mode) else "folder"
+            return f"{kind} {p} is owned by uid {st.st_uid}, not by this user (uid {uid}) or root"
+        sticky = st.st_mode & stat.S_ISVTX
+        if stat.S_ISDIR(st.st_mode) and st.st_mode & (stat.S_IWGRP | stat.S_IWOTH) and not sticky:
+            return f"folder {p} on its path is writable by other users (mode {stat.S_IMODE(st.st_mode):o}, not sticky)"
+    return None
+
+
 def private_dir(path: Path) -> str | None:
     """Create ``path`` (mode 0700) if missing; None if it is usable as a private cache folder,
-    else the reason it is not (not owned by this user, writable by others, not a folder...)."""
+    else the reason it is not (not owned by this user, writable by others, not a folder, a
+    link or parent on its path that someone else could swap: :func:`unsafe_component`)."""
+    why = unsafe_component(path)  # before anything is created below it
+    if why:
+        return why
     try:
         path.mkdir(mode=0o700, parents=True, exist_ok=True)
         st = os.stat(path)  # follows a symlink: the target is what numba would read
     except OSError as e:
         return f"cannot create it ({e.strerror})"
+    why = unsafe_component(path)  # the links it may be made of now exist
+    if why:
+        return why
     if not stat.S_ISDIR(st.st_mode):
         return "not a folder"
     if hasattr(os, "getuid") and st.st_uid != os.getuid():
@@ -87,8 +119,8 @@ def _cache_dir() -> str | None:
             if why:
                 reasons.append(f"{d}: {why}")
                 break
-        else:
-            return str(chain[-1])
+        else:  # the real path: numba reads no link that is swapped later
+            return os.path.realpath(chain[-1])
     if not reasons:
         reasons.append(f"NUMBA_CACHE_DIR={os.environ.get('NUMBA_CACHE_DIR')!r} is not an absolute path")
     warnings.warn(

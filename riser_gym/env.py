@@ -256,6 +256,8 @@ class RiserVesselEnv(gym.Env):
 
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        if options is not None and not isinstance(options, dict):  # as the vector env
+            raise InvalidArgument(f"options={options!r} is invalid; allowed: None or a dict")
         checked_seed(seed)
         before = (self._np_random, self._np_random_seed)
         super().reset(seed=seed)

@@ -172,17 +172,31 @@ def import_object(path: str):
 
 def _import(mod_name: str):
     """``importlib.import_module``; a module not found on ``sys.path`` is looked up in the
-    working folder too (appended last, as ``python -m`` would find it), so the console script
-    and ``python -m agents.cli`` resolve the same paths."""
+    working folder too (as ``python -m`` would find it), so the console script and ``python -m
+    agents.cli`` resolve the same paths. Only the named module's top-level module or package is
+    taken from the working folder: the working folder is never put on ``sys.path``, so nothing
+    else there (a ``numpy.py``, an ``rliable.py``) is imported, now or later in the run."""
     import sys
+    from importlib.machinery import PathFinder
+    from importlib.util import module_from_spec
 
     try:
         return importlib.import_module(mod_name)
     except ModuleNotFoundError as e:
+        top = mod_name.split(".")[0]
         cwd = str(Path.cwd())
-        if e.name != mod_name.split(".")[0] or cwd in sys.path or "" in sys.path:
+        if e.name != top or cwd in sys.path or "" in sys.path:
             raise
-        sys.path.append(cwd)
+        spec = PathFinder.find_spec(top, [cwd])
+        if spec is None or spec.loader is None:
+            raise
+        module = module_from_spec(spec)
+        sys.modules[top] = module
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            sys.modules.pop(top, None)
+            raise
         return importlib.import_module(mod_name)
 
 

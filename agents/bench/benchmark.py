@@ -47,6 +47,7 @@ import numpy as np
 from agents.bench.figures import plot_bars, plot_timeseries  # noqa: F401 (re-exported)
 from agents.bench.jobs import Job, run_job  # noqa: F401
 from agents.bench.records import (
+    check_episodes,
     csv_line,
     episode_fields,
     episode_key,
@@ -63,6 +64,7 @@ from agents.bench.registry import (  # noqa: F401
     unknown_name_hint,
 )
 from agents.bench.tables import METRICS, compact_markdown, markdown, summarize, t_interval  # noqa: F401
+from agents.policy.limits import check_count, max_items
 from riser_gym.files import append_line, atomic_write, prepare_out_dir
 from riser_gym.metrics import rms_start
 from riser_gym.pool import imap_unordered, sigint_ignored
@@ -92,6 +94,9 @@ OUTPUTS = (
     ".bars_randomized.png.*.tmp",
     ".profiles.png.*.tmp",
     ".aggregates.png.*.tmp",
+    "episodes_rejected.csv",
+    "episodes.csv.rejected",
+    ".episodes_rejected.csv.*.tmp",
 )
 SETTINGS = {
     "controllers": "--controllers",
@@ -214,6 +219,12 @@ def check_controllers(controllers) -> list[str]:
     return controllers
 
 
+#: the driver's memory per episode (its job, CSV line, parsed row and results.json entry: ~8 KiB,
+#: doubled)
+EPISODE_BYTES = 16 << 10
+_SEEDS_RULE = "at most half the machine's memory at 16 KiB per episode, over {n} controller x scenario pairs"
+
+
 def _check_settings(s: dict) -> dict:
     s["controllers"] = check_controllers(s["controllers"])
     s["scenarios"] = [str(x) for x in s["scenarios"]]
@@ -222,20 +233,75 @@ def _check_settings(s: dict) -> dict:
             raise ValueError(f"scenario {x!r} is unknown; allowed: {sorted(SCENARIO_SUITE)}")
     if len(set(s["scenarios"])) < len(s["scenarios"]) or not s["scenarios"]:
         raise ValueError(f"scenarios={s['scenarios']}; allowed: one or more names, each once")
-    if isinstance(s["seeds"], bool) or int(s["seeds"]) != s["seeds"] or s["seeds"] < 1:
-        raise ValueError(f"seeds={s['seeds']!r}; allowed: an integer >= 1")
+    n = len(s["controllers"]) * len(s["scenarios"])
+    hi = max(1, max_items(EPISODE_BYTES) // n)
+    check_count("seeds", s["seeds"], 1, hi, _SEEDS_RULE.format(n=n))
     if not (np.isfinite(s["episode_seconds"]) and s["episode_seconds"] > 0):
         raise ValueError(f"episode_seconds={s['episode_seconds']!r}; allowed: a finite number > 0")
+    from riser_gym.scenarios import build_config
+
+    for sc in s["scenarios"]:  # at least one control period, refused before run.json is written
+        build_config(**{**SCENARIO_SUITE[sc], "episode_seconds": float(s["episode_seconds"])})
     s["seeds"], s["episode_seconds"] = int(s["seeds"]), float(s["episode_seconds"])
     return s
 
 
+#: the most bytes of run.json a resume reads (it holds four settings: a few hundred bytes)
+RUN_JSON_BYTES = 1 << 20
+
+
+def _read_run_json(path: Path) -> dict:
+    """The settings in ``path``, or a ValueError saying why the file cannot be them (not a
+    regular file, over :data:`RUN_JSON_BYTES`, not JSON, nested too deeply, not an object, a
+    setting missing or of the wrong type); their values are checked by :func:`_check_settings`."""
+    import stat
+
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        raise ValueError("does not exist") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError("is not a regular file (a symlink, a FIFO or a device)")
+    if st.st_size > RUN_JSON_BYTES:
+        raise ValueError(f"has {st.st_size} bytes, more than the {RUN_JSON_BYTES} a run.json may have")
+    with open(path, "rb") as f:
+        data = f.read(RUN_JSON_BYTES + 1)
+    try:
+        stored = json.loads(data)
+    except (ValueError, RecursionError) as e:  # UnicodeDecodeError and JSONDecodeError are ValueErrors
+        raise ValueError(f"is not JSON ({type(e).__name__})") from None
+    if not isinstance(stored, dict):
+        raise ValueError(f"holds a {type(stored).__name__}, not an object of settings")
+    types = {"controllers": list, "scenarios": list, "seeds": int, "episode_seconds": (int, float)}
+    for k, t in types.items():
+        v = stored.get(k)
+        if isinstance(v, bool) or not isinstance(v, t):
+            raise ValueError(f"setting {k!r} is {'missing' if k not in stored else repr(v)[:80]}")
+        if t is list and not all(isinstance(x, str) for x in v):
+            raise ValueError(f"setting {k!r} is not a list of names")
+    return stored
+
+
 def _resume_settings(out: Path, given: dict) -> dict:
-    """The settings in ``out/run.json``; a given (not None) setting that differs is a ValueError."""
+    """The settings in ``out/run.json``; a given (not None) setting that differs is a ValueError.
+    A damaged run.json (:func:`_read_run_json`) is replaced by the settings given on the command
+    line when all four are; else a ValueError says which to give. A controller ``module:attr``
+    that run.json names is imported only if this call names it too (importing runs its code)."""
+    from riser_gym.policy import is_import_path
+
     path = out / "run.json"
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise ValueError(f"--resume: {path} does not exist; allowed: the --out folder of an earlier run")
-    stored = json.loads(path.read_text())
+    try:
+        stored = _read_run_json(path)
+    except ValueError as e:
+        if any(given[k] is None for k in SETTINGS):
+            raise ValueError(
+                f"--resume: {path} {e}; allowed: give {', '.join(SETTINGS.values())} to resume with "
+                "them (the valid rows of episodes.csv are kept), or --force to start over"
+            ) from None
+        print(f"benchmark: {path} {e}; resuming with the settings of this command line", flush=True)
+        stored = {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in given.items()}
 
     def show(v):
         return ",".join(v) if isinstance(v, (list, tuple)) else str(v)
@@ -252,7 +318,54 @@ def _resume_settings(out: Path, given: dict) -> dict:
             + "; ".join(diff)
             + "; allowed: leave them out or give run.json's values"
         )
+    unnamed = [
+        c for c in stored["controllers"] if is_import_path(c) and c not in (given["controllers"] or ())
+    ]
+    if unnamed:
+        raise ValueError(
+            f"--resume: {path} names the controller {', '.join(unnamed)} (module:attr: importing it runs "
+            "that module's code), which this command line does not; allowed: name it to import it: "
+            f"riser-gym benchmark --resume --out {shlex.quote(str(out))} --controllers "
+            + shlex.quote(",".join(stored["controllers"]))
+        )
     return stored
+
+
+def _resume_rows(out: Path, keys: set) -> tuple[str | None, dict]:
+    """The header line and ``{key: line}`` of the valid rows of ``out/episodes.csv``
+    (:func:`agents.bench.records.check_episodes`); the invalid ones are appended to
+    ``episodes_rejected.csv`` next to it (a path that is not a regular file is renamed to
+    ``episodes.csv.rejected``, never opened) and their episodes run again, said in one line."""
+    csv_path = out / "episodes.csv"
+    try:
+        header_line, done, bad, reasons = check_episodes(csv_path, keys)
+    except ValueError as e:
+        os.replace(csv_path, out / "episodes.csv.rejected")
+        print(
+            f"benchmark: {csv_path} is {e}: moved to episodes.csv.rejected; its episodes run again",
+            flush=True,
+        )
+        return None, {}
+    if bad:
+        rejected = out / "episodes_rejected.csv"
+        before = (
+            rejected.read_text(errors="replace") if rejected.is_file() and not rejected.is_symlink() else ""
+        )
+        atomic_write(rejected, before + "".join(ln if ln.endswith("\n") else ln + "\n" for ln in bad))
+        print(
+            f"benchmark: {len(bad)} invalid line{'s' if len(bad) != 1 else ''} of {csv_path} set aside in "
+            f"{rejected.name} ({reasons[0]}{', ...' if len(bad) > 1 else ''}); their episodes run again",
+            flush=True,
+        )
+    return (header_line if done else None), done  # no valid row: the header is the next episode's
+
+
+def _run_json_damaged(path: Path) -> bool:
+    try:
+        _read_run_json(path)
+    except ValueError:
+        return True
+    return False
 
 
 # ---- the run ------------------------------------------------------------------------------------
@@ -380,14 +493,13 @@ def benchmark(
     ]
     keys = {episode_key(j) for j in jobs}
     csv_path = out / "episodes.csv"
-    header_line, done = read_episodes(csv_path) if resume else (None, {})
-    done = {k: ln for k, ln in done.items() if k in keys}
-    if resume:  # drop a partial last line before appending to the file
+    header_line, done = _resume_rows(out, keys) if resume else (None, {})
+    if resume:  # drop a partial last line and the invalid ones before appending to the file
         if header_line is not None:
             atomic_write(csv_path, header_line + "".join(done.values()))
         else:
             csv_path.unlink(missing_ok=True)
-    else:
+    if not resume or (out / "run.json").is_symlink() or _run_json_damaged(out / "run.json"):
         atomic_write(out / "run.json", json.dumps(s, indent=1) + "\n")
     todo = [j for j in jobs if episode_key(j) not in done]
     cluster = (

@@ -10,7 +10,15 @@ prints the resume line; ``--resume`` runs the missing ones, on either backend).
 
 Without an address an embedded local Ray is started for the run (``num_cpus`` = the workers, no
 dashboard, worker logs not copied to the terminal, its session files in a folder under the
-system temp folder, stopped at the end). With an address (``auto``, ``ray://HOST:10001`` or
+system temp folder, stopped at the end).
+
+Ray puts the driver's working folder first on every worker's ``sys.path``; a folder holding an
+``agents/`` or ``numpy.py`` would then run its code in the workers. Ray is therefore started
+from the folder the driver's own packages come from (:func:`code_root`), so the workers import
+the driver's code and nothing from the working folder; a task changes into the driver's working
+folder before it runs (relative run folders keep working) without putting it on ``sys.path``.
+A task whose worker died is retried (:data:`RETRIES` times: the episodes are deterministic);
+when the retries run out the run stops with :class:`WorkerLost` (the finished episodes are kept). With an address (``auto``, ``ray://HOST:10001`` or
 ``HOST:6379``) the tasks run on that cluster: every node needs riser-gym installed (the same
 version), as the driver's ``riser_gym``/``agents``/``baselines`` modules are not shipped.
 
@@ -33,6 +41,41 @@ from riser_gym.pool import sigint_deferred
 def require_ray():
     """The ``ray`` module, or :class:`riser_gym.errors.MissingExtra` naming the ``[ray]`` extra."""
     return require_extra("ray", "ray", "--backend ray")
+
+
+#: how often a task whose worker process died (killed, out of memory) is run again
+RETRIES = 3
+#: the driver's working folder, passed to the workers of a local Ray (they start elsewhere)
+CWD_VAR = "RISER_GYM_RAY_CWD"
+
+
+class WorkerLost(RuntimeError):
+    """A Ray worker died while it ran a task, :data:`RETRIES` + 1 times."""
+
+
+def code_root() -> Path:
+    """The folder the driver imports ``agents`` (and ``riser_gym``, ``baselines``) from: the one
+    Ray is started from, so that the path Ray gives the workers is a folder of trusted code."""
+    return Path(__file__).resolve().parents[2]
+
+
+@contextmanager
+def _started_from(folder: Path):
+    """Run the block with ``folder`` as the working folder (Ray records the driver's working folder
+    as the workers' first ``sys.path`` entry, and its processes inherit it); the driver's own
+    working folder is back afterwards and named to the workers in ``$RISER_GYM_RAY_CWD``."""
+    here = os.getcwd()
+    old = os.environ.get(CWD_VAR)
+    os.environ[CWD_VAR] = here
+    os.chdir(folder)
+    try:
+        yield
+    finally:
+        os.chdir(here)
+        if old is None:
+            os.environ.pop(CWD_VAR, None)
+        else:
+            os.environ[CWD_VAR] = old
 
 
 def temp_dir() -> Path:
@@ -91,7 +134,11 @@ def ray_session(workers: int | None = None, address: str | None = None):
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     groups: list = []  # the process groups of the local Ray's processes
     try:
-        with sigint_deferred(block=True), nullcontext() if address else _own_session(groups):
+        with (
+            sigint_deferred(block=True),
+            nullcontext() if address else _own_session(groups),
+            _started_from(code_root()),
+        ):
             try:
                 ray.init(**kw)
             except (ConnectionError, RuntimeError) as e:
@@ -124,6 +171,9 @@ def _task(job):
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker's main thread
         pass
+    cwd = os.environ.get(CWD_VAR)
+    if cwd and os.path.isdir(cwd):  # relative run folders as the driver sees them; not on sys.path
+        os.chdir(cwd)
     from agents.bench.jobs import run_job
 
     return run_job(job)
@@ -137,7 +187,7 @@ def run_jobs_ray(jobs, workers: int, address: str | None = None):
     if not jobs:
         return
     with ray_session(workers, address) as ray:
-        remote = ray.remote(num_cpus=1, max_retries=0)(_task)
+        remote = ray.remote(num_cpus=1, max_retries=RETRIES)(_task)  # a dead worker's task again
         queue = list(reversed(jobs))
         pending: dict = {}
         ok = False
@@ -154,6 +204,10 @@ def run_jobs_ray(jobs, workers: int, address: str | None = None):
                     except ray.exceptions.RayTaskError as e:  # the task's own exception, re-raised here
                         cause = e.as_instanceof_cause()
                         raise cause from None
+                    except ray.exceptions.RayError as e:  # the worker or its node died, RETRIES + 1 times
+                        raise WorkerLost(
+                            f"a Ray worker died {RETRIES + 1} times running the same task ({type(e).__name__})"
+                        ) from None
                     yield job, m, traj
             ok = True
         finally:

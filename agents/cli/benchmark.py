@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shlex
 import sys
 from pathlib import Path
 
@@ -28,6 +29,18 @@ def run(a):
             backend=a.backend,
             address=a.address,
         )
+    except RuntimeError as e:
+        if type(e).__name__ != "WorkerLost":
+            raise
+        from agents.bench.records import read_episodes
+
+        kept = len(read_episodes(Path(a.out) / "episodes.csv")[1])
+        print(
+            f"riser-gym: {e}; kept {kept} episodes in {Path(a.out) / 'episodes.csv'}; resume with: "
+            f"riser-gym benchmark --resume --out {shlex.quote(str(a.out))}",
+            file=sys.stderr,
+        )
+        raise SystemExit(1) from None
     except KeyboardInterrupt as e:
         msg = str(e) if type(e).__name__ == "BenchmarkInterrupted" else "interrupted before any episode ran"
         print(f"riser-gym: {msg}", file=sys.stderr)
