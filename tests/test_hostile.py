@@ -206,3 +206,238 @@ def test_damaged_run_json_is_one_line_and_the_given_settings_resume(finished_run
               progress=False)  # fmt: skip
     assert json.loads((out / "run.json").read_text())["seeds"] == 2
     assert rows(out / "episodes.csv") == rows(finished_run / "episodes.csv")
+
+
+# ---- 6. riser-gym dataset: Ctrl-C keeps the finished episodes, --resume finishes the run --------
+
+
+def test_dataset_interrupt_keeps_episodes_and_resume_equals_an_uninterrupted_run(tmp_path, monkeypatch):
+    minari = pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    import numpy as np
+
+    from agents.studies import dataset as D
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "unused"))
+    out = tmp_path / "datasets"
+    kw = dict(
+        episodes=3, episode_seconds=1.0, ref_episodes=1, ref_controllers=("pd",), out=out, progress=False
+    )
+    D.make_dataset("ftc", "paper", dataset_id="riser/paper/whole-v0", **kw)
+    real = D._env_and_policy
+
+    def interrupted(*a, **k):  # Ctrl-C at the first step of the third episode
+        env, policy = real(*a, **k)
+        starts = {"n": 0}
+        reset, predict = policy.reset, policy.predict
+
+        def count():
+            starts["n"] += 1
+            reset()
+
+        def stop(obs, **kw):
+            if starts["n"] == 3:
+                raise KeyboardInterrupt
+            return predict(obs, **kw)
+
+        policy.reset, policy.predict = count, stop
+        return env, policy
+
+    monkeypatch.setattr(D, "_env_and_policy", interrupted)
+    with pytest.raises(D.DatasetInterrupted) as e:
+        D.make_dataset("ftc", "paper", dataset_id="riser/paper/cut-v0", **kw)
+    assert e.value.kept == 2 and "--resume" in str(e.value) and "\n" not in str(e.value)
+    partial = out / D.PARTIAL / "riser_paper_cut-v0"
+    assert sorted(p.name for p in partial.glob("episode_*.npz")) == ["episode_0.npz", "episode_1.npz"]
+    assert not list(partial.glob("tmp*"))  # Minari's temporary storage removed
+    (partial / "tmpleftover").mkdir()  # what a SIGKILL leaves
+    (partial / "tmpleftover" / "main_data.hdf5").write_bytes(b"x" * 100)
+    monkeypatch.setattr(D, "_env_and_policy", real)
+    with pytest.raises(ValueError, match="settings differ"):
+        D.make_dataset("ftc", "paper", dataset_id="riser/paper/cut-v0", resume=True, **{**kw, "episodes": 4})
+    ds = D.make_dataset("ftc", "paper", dataset_id="riser/paper/cut-v0", resume=True, **kw)
+    assert not partial.exists()
+    whole = minari.load_dataset("riser/paper/whole-v0")
+    assert ds.total_episodes == whole.total_episodes == 3
+    for a, b in zip(ds.iterate_episodes(), whole.iterate_episodes()):
+        assert a.id == b.id and np.array_equal(a.observations, b.observations)
+        assert np.array_equal(a.actions, b.actions) and np.array_equal(a.rewards, b.rewards)
+        assert sorted(a.infos) == sorted(b.infos)
+        assert all(np.array_equal(a.infos[k], b.infos[k]) for k in a.infos)
+
+
+# ---- 7. inputs without bounds: refused by name before any work ----------------------------------
+
+
+@pytest.mark.parametrize(
+    "kw, name",
+    [
+        (dict(eval_freq=-1), "eval_freq"),
+        (dict(checkpoint_freq=-1, eval_freq=0), "checkpoint_freq"),
+        (dict(timesteps=-5), "timesteps"),
+        (dict(n_envs=0), "n_envs"),
+        (dict(n_envs=100_000), "n_envs"),
+        (dict(timesteps=1e6, checkpoint_freq=1), "checkpoint_freq"),
+        (dict(timesteps=float("nan")), "timesteps"),
+    ],
+)
+def test_train_counts_out_of_bounds_are_refused_before_anything_is_written(tmp_path, kw, name):
+    pytest.importorskip("stable_baselines3")
+    from agents.training.train import train
+
+    out = tmp_path / "run"
+    with pytest.raises(ValueError, match=name) as e:
+        train("ppo", out=out, **{"timesteps": 256, **kw}, progress=False)
+    assert "allowed" in str(e.value) and "\n" not in str(e.value)
+    assert not out.exists()
+
+
+def test_yaml_n_envs_and_normalize_are_checked():
+    from agents.policy.config import split_hyperparams
+
+    with pytest.raises(ValueError, match="n_envs=100000"):
+        split_hyperparams({"n_envs": 100_000})
+    for code in ('__import__("os").system("true")', "{1:", "x" * 5000):  # item 8: a code-like string
+        with pytest.raises(ValueError, match="normalize") as e:
+            split_hyperparams({"normalize": code})
+        assert "\n" not in str(e.value)
+    assert split_hyperparams({"normalize": "{'norm_reward': False}"})[3] == {"norm_reward": False}
+
+
+def test_huge_benchmark_and_sweep_counts_are_refused_at_once(tmp_path):
+    import time
+
+    from agents.bench.benchmark import benchmark
+    from agents.studies.sweep import parse_seeds
+
+    t0 = time.time()
+    for kw, name in ((dict(seeds=1_000_000_000), "seeds"), (dict(episode_seconds=1e-9), "episode_seconds")):
+        with pytest.raises(ValueError, match=name):
+            benchmark(tmp_path / "b", controllers=["zero"], scenarios=["paper"], **kw, progress=False)
+        assert not (tmp_path / "b").exists()  # no run.json to block the next run
+    with pytest.raises(ValueError, match="at most 10000"):
+        parse_seeds("0-999999999")
+    assert time.time() - t0 < 30
+    assert parse_seeds("0-2,5") == [0, 1, 2, 5]
+
+
+@pytest.fixture
+def agent_copy(tmp_path):
+    from agents.policy.loading import MODELS_DIR
+
+    dst = tmp_path / "agent"
+    shutil.copytree(MODELS_DIR / "ppo", dst)
+    return dst
+
+
+def _load(folder):
+    from agents.policy.loading import load_agent
+
+    return load_agent(folder)
+
+
+def test_agent_folder_symlinks_fifos_and_huge_files_are_refused(agent_copy, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    _load(agent_copy)  # the copy loads
+    pol = agent_copy / "policy.safetensors"
+    pol.unlink()
+    pol.symlink_to("/dev/zero")
+    with pytest.raises(ValueError, match="symlink"):
+        _load(agent_copy)
+    pol.unlink()
+    shutil.copy(ROOT / "agents" / "models" / "ppo" / "policy.safetensors", pol)
+    norm = agent_copy / "normalization.json"
+    norm.unlink()
+    os.mkfifo(norm)  # read forever before: now refused at once
+    with pytest.raises(ValueError, match="not a regular file"):
+        _load(agent_copy)
+    norm.unlink()
+    norm.write_bytes(b" " * (17 << 20))  # over the JSON cap
+    with pytest.raises(ValueError, match="at most"):
+        _load(agent_copy)
+
+
+def test_agent_net_arch_too_large_is_refused_before_allocating(agent_copy):
+    pytest.importorskip("stable_baselines3")
+    cfg = json.loads((agent_copy / "config.json").read_text())
+    cfg["policy"]["kwargs"]["net_arch"] = {"pi": [200_000, 200_000], "vf": [64]}
+    (agent_copy / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ValueError, match="net_arch"):
+        _load(agent_copy)
+
+
+def test_agent_tensors_of_another_dtype_are_refused_at_load(agent_copy):
+    pytest.importorskip("stable_baselines3")
+    from safetensors.torch import load_file, save_file
+
+    path = agent_copy / "policy.safetensors"
+    state = load_file(path)
+    k = next(iter(state))
+    save_file({**state, k: state[k].to(__import__("torch").int32)}, path)
+    with pytest.raises(ValueError, match=f"{k}.*int32"):
+        _load(agent_copy)
+
+
+def test_sign_estimator_sizes_are_bounded():
+    from agents.policy.sign_lift import check_estimator_size
+
+    assert check_estimator_size({"hidden": 64, "window": 32}, "x") == (32, 64)
+    for cfg, name in (
+        ({"hidden": 10**9, "window": 32}, "hidden"),
+        ({"hidden": 64, "window": 10**10}, "window"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            check_estimator_size(cfg, "x")
+
+
+# ---- 8. tracebacks where one line is due ---------------------------------------------------------
+
+
+def test_tampered_training_state_is_one_line(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import pickle
+
+    from agents.policy.loading import load_sb3
+    from agents.training.run_state import load_run_state
+
+    model, _ = load_sb3("ppo")
+    (tmp_path / "training_state.pt").write_bytes(pickle.dumps({"params": 1}) + b"tampered")
+    with pytest.raises(ValueError, match="training_state.pt is damaged") as e:
+        load_run_state(model, tmp_path, {"training_state": {"num_timesteps": 1}})
+    assert "\n" not in str(e.value)
+
+
+def test_single_env_refuses_non_dict_reset_options_like_the_vector_env():
+    import gymnasium as gym
+
+    import riser_gym  # noqa: F401
+    from riser_gym.errors import InvalidArgument
+
+    env = gym.make("RiserVessel-v0", episode_seconds=1.0).unwrapped
+    with pytest.raises(InvalidArgument, match="options='abc'"):
+        env.reset(options="abc")
+    env.reset(options={})
+
+
+def test_sigterm_saves_training_like_ctrl_c(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import signal
+    import time
+
+    run = tmp_path / "run"
+    args = ["train", "--algo", "ppo", "--timesteps", "8192", "--n-envs", "2", "--eval-freq", "0"]
+    args += ["--checkpoint-freq", "2048", "--no-progress", "--out", str(run), "--set", "episode_seconds=3.0"]
+    proc = subprocess.Popen([*CLI, *args], cwd=tmp_path, env={**ENV, "PYTHONWARNINGS": "ignore"},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    t0 = time.time()
+    while not list((run / "checkpoints").glob("step_*")) and proc.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.05)
+    assert proc.poll() is None, "training ended before the first checkpoint"
+    time.sleep(1.0)  # steps after the checkpoint, which SIGTERM must not lose
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is True
+    step = max(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("step_*"))
+    assert cfg["timesteps"] > step  # saved at the signal, not only the last checkpoint

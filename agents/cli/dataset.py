@@ -6,9 +6,28 @@ from agents.cli.common import CONTROLLER_HELP, command, suite_names
 
 
 def run(a):
-    from agents.studies.dataset import make_dataset
+    import sys
 
-    ds = make_dataset(
+    from agents.studies.dataset import DatasetInterrupted, make_dataset
+
+    try:
+        ds = _make(make_dataset, a)
+    except DatasetInterrupted as e:
+        print(f"riser-gym: {e}", file=sys.stderr)
+        raise SystemExit(130) from None
+    except KeyboardInterrupt:
+        print("riser-gym: interrupted before any episode was recorded", file=sys.stderr)
+        raise SystemExit(130) from None
+    meta = ds.storage.metadata
+    print(
+        f"wrote Minari dataset {meta['dataset_id']} ({ds.total_episodes} episodes, {ds.total_steps} steps) in "
+        f"{ds.spec.data_path}; ref_min_score {meta['ref_min_score']:.1f} (ZeroControl), ref_max_score "
+        f"{meta['ref_max_score']:.1f}; load it with minari.load_dataset({meta['dataset_id']!r})"
+    )
+
+
+def _make(make_dataset, a):
+    return make_dataset(
         a.controller,
         a.scenario,
         episodes=a.episodes,
@@ -20,12 +39,7 @@ def run(a):
         ref_episodes=a.ref_episodes,
         force=a.force,
         progress=not a.no_progress,
-    )
-    meta = ds.storage.metadata
-    print(
-        f"wrote Minari dataset {meta['dataset_id']} ({ds.total_episodes} episodes, {ds.total_steps} steps) in "
-        f"{ds.spec.data_path}; ref_min_score {meta['ref_min_score']:.1f} (ZeroControl), ref_max_score "
-        f"{meta['ref_max_score']:.1f}; load it with minari.load_dataset({meta['dataset_id']!r})"
+        resume=a.resume,
     )
 
 
@@ -58,6 +72,12 @@ def add(sub) -> None:
     d.add_argument(
         "--out", default=None, help="datasets folder (sets MINARI_DATASETS_PATH; default ~/.minari/datasets)"
     )
-    d.add_argument("--force", action="store_true", help="replace a dataset with the same id")
+    g = d.add_mutually_exclusive_group()
+    g.add_argument("--force", action="store_true", help="replace a dataset with the same id")
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="finish the interrupted run of these settings (its episodes are kept)",
+    )
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     d.set_defaults(fn=run)

@@ -146,15 +146,56 @@ def _schedule(key: str, value):
     return LinearSchedule(start, 0.0, 1.0) if linear else start
 
 
+#: how many envs a run may ask for, and why
+ENVS_RULE = "64 per CPU core, and 1 MiB each within half the machine's memory"
+
+
+def max_envs() -> int:
+    """The most envs (``n_envs``) a run may have: :data:`ENVS_RULE` (``os.cpu_count``,
+    ``os.sysconf`` physical memory)."""
+    from agents.policy.limits import ENVS_PER_CPU, cpus, max_items
+
+    return max(1, min(ENVS_PER_CPU * cpus(), max_items(1 << 20)))
+
+
+def _yaml_literal(key: str, text: str):
+    """A Python literal in a YAML string (``ast.literal_eval``: no code runs), at most 1000
+    characters; anything else is a one-line ValueError naming ``key``."""
+    if len(text) > 1000:
+        raise ValueError(
+            f"{key}={text[:40]!r}... has {len(text)} characters; allowed: a literal of at most 1000"
+        )
+    try:
+        return ast.literal_eval(text)
+    except (ValueError, SyntaxError, TypeError, MemoryError, RecursionError) as e:
+        raise ValueError(
+            f"{key}={text!r} is not a Python literal ({type(e).__name__}); allowed: true, false or a dict "
+            "literal, e.g. \"{'norm_reward': False}\""
+        ) from None
+
+
 def split_hyperparams(hp: dict):
     """(algo kwargs, n_envs, n_timesteps, normalize kwargs or None, frame_stack)."""
     hp = {k: v for k, v in hp.items() if k not in RUN_KEYS}
-    n_envs = int(hp.pop("n_envs", 1))
-    n_timesteps = int(float(hp.pop("n_timesteps", 1e5)))
+    from agents.policy.limits import check_count
+
+    n_envs = check_count("n_envs", hp.pop("n_envs", 1), 1, max_envs(), ENVS_RULE)
+    try:
+        n_timesteps = int(float(hp.pop("n_timesteps", 1e5)))
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError("n_timesteps is not a number; allowed: a whole number >= 1") from None
+    check_count("n_timesteps", n_timesteps, 1, 10**12, "centuries of training beyond")
     hp.pop("policy", None)
     norm = hp.pop("normalize", False)
     if isinstance(norm, str):
-        norm = ast.literal_eval(norm)
+        norm = _yaml_literal("normalize", norm)
+    if norm is None:
+        norm = False
+    if not isinstance(norm, (bool, dict)):
+        raise ValueError(
+            f"normalize={norm!r} is invalid; allowed: true, false or a dict of VecNormalize settings, "
+            "e.g. \"{'norm_reward': False}\""
+        )
     if norm is True:
         norm = {}
     frame_stack = int(hp.pop("frame_stack", 1) or 1)

@@ -4,7 +4,6 @@ sign-adaptive lift), :func:`is_agent`, and :func:`load_sb3` (a plain Stable-Base
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
@@ -58,8 +57,6 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     Its optimizer states and a SAC replay buffer are not shipped: ``model.learn`` continues from the weights, not the run
     (``riser-gym train --resume`` continues a run).
     """
-    from safetensors.torch import load
-
     from agents.policy.asymmetric import check_saved_actor_index, is_asymmetric
     from agents.policy.config import split_hyperparams
     from agents.policy.stack import make_vec_env
@@ -80,7 +77,7 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
         raise FileNotFoundError(f"{folder} has no {ser.POLICY_FILE}")
     hp, _, _, _, _ = split_hyperparams(config["hyperparams"])
     norm_path = folder / ser.NORM_FILE
-    norm_state = json.loads(norm_path.read_text()) if norm_path.exists() else None
+    norm_state = ser.read_json(norm_path) if norm_path.exists() or norm_path.is_symlink() else None
     venv = make_vec_env(
         int(n_envs),
         {**config.get("env_kwargs", {}), **overrides},
@@ -103,7 +100,8 @@ def load_sb3(name_or_path: str | Path, n_envs: int = 1, seed: int = 0, **overrid
     if is_asymmetric(config):  # built with its actor_index
         check_saved_actor_index(config)
         hp["policy_kwargs"] = {**hp.get("policy_kwargs", {}), "actor_index": saved.get("actor_index")}
+    ser.check_policy_size(config["policy"])
     model = cls(policy, venv, seed=seed, device="cpu", **hp)
-    model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
+    ser.load_tensors(folder / ser.POLICY_FILE, model.policy)
     model.policy.set_training_mode(False)
     return model, venv

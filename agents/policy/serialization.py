@@ -51,6 +51,141 @@ class LegacyRunError(ValueError):
     """A pickle-based run folder was given without ``trust_pickle``."""
 
 
+# ---- reading a folder's files: regular files only, bounded -----------------------------------
+
+#: the most bytes a JSON file of an agent folder may have (config.json and normalization.json hold
+#: a few kB; 16 MiB leaves room and stays far below any machine's memory)
+JSON_BYTES = 16 << 20
+
+
+def tensor_bytes() -> int:
+    """The most bytes a tensor file (policy.safetensors, estimator.pt) may have: half the machine's
+    memory (:func:`agents.policy.limits.memory_budget`)."""
+    from agents.policy.limits import memory_budget
+
+    return memory_budget()
+
+
+def read_file(path: str | Path, cap: int | None = None) -> bytes:
+    """The bytes of ``path`` if it is a regular file (not a symlink, FIFO or device: it is opened
+    without following links and never blocks) of at most ``cap`` bytes (default
+    :func:`tensor_bytes`); else a ValueError naming the file and the rule."""
+    import stat
+
+    path = Path(path)
+    cap = tensor_bytes() if cap is None else cap
+    flags = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        raise
+    except OSError as e:  # ELOOP: a symlink
+        kind = "a symlink" if path.is_symlink() else f"not readable ({e.strerror})"
+        raise ValueError(f"{path} is {kind}; allowed: a regular file in the agent folder") from None
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(
+                f"{path} is not a regular file (a FIFO, device or folder); allowed: a regular file"
+            )
+        if st.st_size > cap:
+            raise ValueError(f"{path} has {st.st_size} bytes; allowed: at most {cap} (see its rule)")
+        data = f.read(cap + 1)
+    if len(data) > cap:
+        raise ValueError(f"{path} has more than {cap} bytes; allowed: at most {cap}")
+    return data
+
+
+def read_json(path: str | Path, cap: int = JSON_BYTES):
+    """The JSON in ``path`` (:func:`read_file`, at most :data:`JSON_BYTES`); a ValueError if it is
+    not JSON or nests too deeply."""
+    data = read_file(path, cap)
+    try:
+        return json.loads(data)
+    except (ValueError, RecursionError) as e:
+        raise ValueError(f"{path} is not valid JSON ({type(e).__name__})") from None
+
+
+def check_tensors(module, state: dict, what: str) -> None:
+    """ValueError unless ``state`` has exactly ``module``'s parameter and buffer names, each with
+    the dtype and shape the config builds (a tensor of another dtype would be cast, or fail at
+    ``predict``)."""
+    want = module.state_dict()
+    missing, extra = sorted(set(want) - set(state)), sorted(set(state) - set(want))
+    if missing or extra:
+        raise ValueError(
+            f"{what}: tensors missing {missing[:3]} / unexpected {extra[:3]}; allowed: those of its config"
+        )
+    for k, t in want.items():
+        v = state[k]
+        if v.dtype != t.dtype or tuple(v.shape) != tuple(t.shape):
+            raise ValueError(
+                f"{what}: tensor {k!r} is {v.dtype} {tuple(v.shape)}; allowed: {t.dtype} {tuple(t.shape)} "
+                "(what its config builds)"
+            )
+
+
+def load_tensors(path: str | Path, module, what: str | None = None) -> None:
+    """Load the safetensors file ``path`` into ``module`` after :func:`check_tensors`."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load
+
+    try:
+        state = load(read_file(path))
+    except SafetensorError as e:
+        raise ValueError(f"{path} is not a safetensors file ({str(e).splitlines()[0][:120]})") from None
+    check_tensors(module, state, what or str(path))
+    module.load_state_dict(state, strict=True)
+
+
+#: the most parameters a policy's config may ask for: 4 bytes each, 4 copies (the parameters, the
+#: gradient, the optimizer's two moments) within half the machine's memory
+def max_parameters() -> int:
+    from agents.policy.limits import memory_budget
+
+    return memory_budget() // 16
+
+
+def check_policy_size(spec: dict) -> None:
+    """ValueError if the policy ``spec`` (:func:`policy_spec`) would need more parameters than
+    :func:`max_parameters`, estimated before anything is allocated: every layer counted as wide
+    as the widest of the observation, the action and the ``net_arch``/LSTM widths."""
+    kw = spec.get("kwargs", {}) if isinstance(spec, dict) else {}
+    widths = []
+
+    def collect(x):
+        if isinstance(x, bool):
+            return
+        if isinstance(x, (int, float)):
+            widths.append(x)
+        elif isinstance(x, dict):
+            for v in x.values():
+                collect(v)
+        elif isinstance(x, (list, tuple)):
+            for v in x:
+                collect(v)
+
+    collect(kw.get("net_arch", []))
+    for k in ("lstm_hidden_size", "features_dim"):
+        if k in kw:
+            collect(kw[k])
+    n_lstm = kw.get("n_lstm_layers", 0)
+    lstm = isinstance(n_lstm, int) and not isinstance(n_lstm, bool) and n_lstm > 0
+    layers = len(widths) + 2 + (8 * n_lstm if lstm else 0)  # an LSTM layer: 4 gates, 2 weights
+    for sp in ("observation_space", "action_space"):
+        shape = spec.get(sp, {}).get("shape", []) if isinstance(spec.get(sp), dict) else []
+        widths.append(float(np.prod(shape)) if all(isinstance(d, int) and d > 0 for d in shape) else 1.0)
+    if any(not (w >= 0) for w in widths):  # also nan
+        raise ValueError(f"policy widths {widths}; allowed: sizes >= 0")
+    w = max(widths)
+    need = 4 * layers * w * w  # actor, critic (and twin critics): an upper estimate
+    if need > max_parameters():
+        raise ValueError(
+            f"policy net_arch/widths {kw.get('net_arch')!r} need about {need:.3g} parameters; allowed: at most "
+            f"{max_parameters():.3g} (16 bytes each within half the machine's memory)"
+        )
+
+
 def _algo_classes():
     from stable_baselines3 import PPO, SAC
 
@@ -343,9 +478,12 @@ def write_folder(dest: str | Path, fill) -> Path:
 
 def read_config(folder: str | Path) -> dict:
     path = Path(folder) / CONFIG_FILE
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         raise FileNotFoundError(f"{path} is missing: not a riser-gym run folder")
-    return json.loads(path.read_text())
+    config = read_json(path)
+    if not isinstance(config, dict):
+        raise ValueError(f"{path} holds a {type(config).__name__}; allowed: an object of settings")
+    return config
 
 
 def is_legacy(folder: str | Path) -> bool:
@@ -364,8 +502,6 @@ def legacy_error(folder: str | Path) -> LegacyRunError:
 
 def load_policy(folder: str | Path, config: dict | None = None):
     """(policy, ObsNormalizer or None) of a safe agent folder."""
-    from safetensors.torch import load
-
     folder = Path(folder)
     config = read_config(folder) if config is None else config
     if "policy" not in config or not (folder / POLICY_FILE).exists():
@@ -375,11 +511,12 @@ def load_policy(folder: str | Path, config: dict | None = None):
 
     check_saved_flip_index(config)
     check_saved_actor_index(config)
+    check_policy_size(config["policy"])
     policy = build_policy(config["policy"])
-    policy.load_state_dict(load((folder / POLICY_FILE).read_bytes()), strict=True)
+    load_tensors(folder / POLICY_FILE, policy)
     policy.set_training_mode(False)
     norm_path = folder / NORM_FILE
-    norm = ObsNormalizer(json.loads(norm_path.read_text())) if norm_path.exists() else None
+    norm = ObsNormalizer(read_json(norm_path)) if norm_path.exists() or norm_path.is_symlink() else None
     return policy, norm
 
 

@@ -36,13 +36,14 @@ the teacher ever saw vary.
 
 from __future__ import annotations
 
-import json
 import os
+import pickle
 from pathlib import Path
 
 import numpy as np
 
 from agents.policy.agent import TrainedAgent, agent_name, is_path, model_dir
+from agents.policy.serialization import check_tensors
 from riser_gym import observation
 from riser_gym.policy import BatchedPolicy
 
@@ -99,6 +100,27 @@ def resolve_ref(folder: str | Path, ref: str) -> str:
     return ref
 
 
+#: the most envs one ``predict`` of a sign-adaptive agent is sized for (its window buffer)
+MAX_BATCH = 1024
+
+
+def check_estimator_size(config: dict, where) -> tuple[int, int]:
+    """``(window, hidden)`` of a sign estimator's config, bounded before anything is allocated:
+    the window buffer (``window`` x 27 transitions x ``hidden`` embeddings, 4 bytes each, for
+    :data:`MAX_BATCH` envs) and the MLP (3 x ``hidden``^2 weights, 16 bytes each) within half the
+    machine's memory (:func:`agents.policy.limits.memory_budget`)."""
+    from agents.policy.limits import check_count, memory_budget
+
+    budget = memory_budget()
+    rule = "half the machine's memory for the estimator's MLP"
+    hidden = check_count(f"{where}: hidden", config.get("hidden"), 1, max(1, int((budget / 48) ** 0.5)), rule)
+    rule = f"half the machine's memory for the window buffer of {MAX_BATCH} envs"
+    window = check_count(
+        f"{where}: window", config.get("window"), 1, max(1, budget // (4 * MAX_BATCH * (27 + hidden))), rule
+    )
+    return window, hidden
+
+
 class SignAdaptiveAgent(BatchedPolicy):
     """The lifted known-direction policy driven by the learned sign estimate (``predict``/``reset``).
 
@@ -109,18 +131,29 @@ class SignAdaptiveAgent(BatchedPolicy):
     def __init__(self, run: str | Path = "ppo_sign", trust_pickle: bool = False):
         torch = _torch()
         self.run = model_dir(run)
-        self.config = json.loads((self.run / "config.json").read_text())
-        self.window = int(self.config["window"])
+        from agents.policy.serialization import read_config, read_file
+
+        self.config = read_config(self.run)
+        self.window, hidden = check_estimator_size(self.config, self.run)
         self.base = TrainedAgent(resolve_ref(self.run, self.config["base"]), trust_pickle=trust_pickle)
-        self.estimator = make_estimator(int(self.config["hidden"]))
+        self.estimator = make_estimator(hidden)
         source = (
             model_dir(resolve_ref(self.run, self.config["estimator"]))
             if "estimator" in self.config
             else self.run
         )
-        self.estimator.load_state_dict(
-            torch.load(source / "estimator.pt", map_location="cpu", weights_only=True)
-        )
+        import io
+
+        try:
+            state = torch.load(
+                io.BytesIO(read_file(source / "estimator.pt")), map_location="cpu", weights_only=True
+            )
+        except (RuntimeError, EOFError, pickle.UnpicklingError) as e:  # weights_only refuses code
+            raise ValueError(f"{source / 'estimator.pt'} is not a tensor file ({type(e).__name__})") from None
+        if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+            raise ValueError(f"{source / 'estimator.pt'} holds no state dict of tensors")
+        check_tensors(self.estimator, state, str(source / "estimator.pt"))
+        self.estimator.load_state_dict(state)
         self.estimator.eval()
         self.env_kwargs = dict(self.base.env_kwargs)
         self.env_kwargs.pop("omega", None)

@@ -54,13 +54,24 @@ OUTPUTS = (
 COLUMNS = ("rms_f", "rms_g", "rms_h", "return", "terminated")
 
 
+#: the most training seeds (trials) one sweep may have: a trial is a training run (hours), and
+#: Ray Tune keeps its state in the driver; 10000 is far beyond any sweep of this benchmark
+MAX_SEEDS = 10_000
+
+
 def parse_seeds(text) -> list[int]:
-    """``"0-9"``, ``"0,3,7"``, ``"0-2,5"`` or ``"4"`` as a list of distinct seeds."""
+    """``"0-9"``, ``"0,3,7"``, ``"0-2,5"`` or ``"4"`` as a list of distinct seeds (at most
+    :data:`MAX_SEEDS`, counted before any list is built)."""
     seeds = []
     for part in str(text).split(","):
         part = part.strip()
         m = re.fullmatch(r"(\d+)-(\d+)", part)
         if m and int(m[1]) <= int(m[2]):
+            if len(seeds) + int(m[2]) - int(m[1]) + 1 > MAX_SEEDS:
+                raise ValueError(
+                    f"--seeds {text!r} has more than {MAX_SEEDS} seeds; allowed: at most {MAX_SEEDS} "
+                    "(each is a training run)"
+                )
             seeds += range(int(m[1]), int(m[2]) + 1)
         elif re.fullmatch(r"\d+", part):
             seeds.append(int(part))
@@ -68,6 +79,8 @@ def parse_seeds(text) -> list[int]:
             raise ValueError(
                 f"--seeds {text!r}: {part!r} is invalid; allowed: 0-9, 0,3,7 or a mix like 0-2,5"
             )
+    if len(seeds) > MAX_SEEDS:
+        raise ValueError(f"--seeds {text!r} has {len(seeds)} seeds; allowed: at most {MAX_SEEDS}")
     if len(set(seeds)) < len(seeds):
         raise ValueError(f"--seeds {text!r} repeats a seed")
     return seeds

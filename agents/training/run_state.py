@@ -72,8 +72,18 @@ def load_run_state(model, folder: str | Path, config: dict) -> None:
         sbx.load_state(model, (folder / SBX_STATE_FILE).read_bytes())
         state = {}
     else:
-        state = torch.load(folder / STATE_FILE, map_location=model.device, weights_only=True)
-        model.set_parameters(state["params"], exact_match=True, device=model.device)
+        import pickle
+
+        path = folder / STATE_FILE
+        try:  # weights_only: tensors and plain containers only; anything else is refused, not run
+            state = torch.load(io.BytesIO(ser.read_file(path)), map_location=model.device, weights_only=True)
+            model.set_parameters(state["params"], exact_match=True, device=model.device)
+        except (pickle.UnpicklingError, RuntimeError, EOFError, KeyError, TypeError, AttributeError) as e:
+            msg = str(e).splitlines()[0][:160] if str(e) else ""
+            raise ValueError(
+                f"{path} is damaged or not a training state ({type(e).__name__}: {msg}); allowed: the file "
+                f"riser-gym saved (resume from a checkpoint in {folder / 'checkpoints'} or start with --force)"
+            ) from None
     if "log_ent_coef" in state:
         with torch.no_grad():
             model.log_ent_coef.copy_(state["log_ent_coef"])

@@ -43,6 +43,7 @@ import signal
 import sys
 import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,7 +105,6 @@ def load_init_weights(model, folder, log_std: float | None = None) -> None:
     spaces must be the model's); ``log_std`` (the config's ``init_log_std``), if given, then sets
     every entry of the policy's state-independent log std."""
     import torch
-    from safetensors.torch import load
 
     folder = Path(folder)
     src = ser.read_config(folder)["policy"]
@@ -114,7 +114,7 @@ def load_init_weights(model, folder, log_std: float | None = None) -> None:
             raise ValueError(
                 f"init_from={str(folder)!r}: its {key} {src[key]!r} differs from this run's {mine[key]!r}"
             )
-    model.policy.load_state_dict(load((folder / ser.POLICY_FILE).read_bytes()), strict=True)
+    ser.load_tensors(folder / ser.POLICY_FILE, model.policy, f"init_from={str(folder)!r}")
     if log_std is not None:
         if not isinstance(getattr(model.policy, "log_std", None), torch.nn.Parameter):
             raise ValueError(
@@ -224,9 +224,9 @@ class Run:
     def _make_envs(self, run_seed: int, gamma: float) -> None:
         norm_state = None
         if self.state_dir is not None and (self.state_dir / ser.NORM_FILE).exists():
-            norm_state = json.loads((self.state_dir / ser.NORM_FILE).read_text())
+            norm_state = ser.read_json(self.state_dir / ser.NORM_FILE)
         elif self.init_from is not None and self.norm is not None:
-            norm_state = json.loads((Path(self.init_from) / ser.NORM_FILE).read_text())
+            norm_state = ser.read_json(Path(self.init_from) / ser.NORM_FILE)
         common = dict(
             energy_shaping=self.energy_shaping, privileged=self.wrapped, privileged_layout=self.layout
         )
@@ -369,6 +369,49 @@ class Run:
             self.eval_env.close()
 
 
+#: the most steps a run may be asked for (1e12: centuries at this env's ~1e5 steps/s)
+MAX_TIMESTEPS = 10**12
+#: the most evaluations or checkpoints one run may make (each writes or runs episodes)
+MAX_EVENTS = 10_000
+
+
+def check_counts(
+    timesteps=None, n_envs=None, eval_freq=None, checkpoint_freq=None, eval_episodes=None
+) -> None:
+    """ValueError, before anything is written, for a count out of its bounds: ``timesteps`` in
+    [1, :data:`MAX_TIMESTEPS`]; ``n_envs`` in [1, :func:`agents.policy.config.max_envs`] (from the
+    machine's CPUs and memory); ``eval_freq`` and ``checkpoint_freq`` 0 (off) or at least
+    timesteps / :data:`MAX_EVENTS`; ``eval_episodes`` in [1, 10000]."""
+    from agents.policy.config import ENVS_RULE, max_envs
+    from agents.policy.limits import check_count
+
+    total = None
+    if timesteps is not None:
+        try:
+            ok = float(timesteps) == int(float(timesteps))
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise ValueError(f"timesteps={timesteps!r}; allowed: a whole number in [1, {MAX_TIMESTEPS:.0e}]")
+        total = check_count(
+            "timesteps", int(float(timesteps)), 1, MAX_TIMESTEPS, "centuries of training beyond"
+        )
+    if n_envs is not None:
+        check_count("n_envs", n_envs, 1, max_envs(), ENVS_RULE)
+    for name, v in (("eval_freq", eval_freq), ("checkpoint_freq", checkpoint_freq)):
+        if v is None:
+            continue
+        lo = 1 if total is None else max(1, -(-total // MAX_EVENTS))
+        v = check_count(name, v, 0, MAX_TIMESTEPS, "0 turns it off")
+        if 0 < v < lo:
+            raise ValueError(
+                f"{name}={v} with timesteps={total}; allowed: 0 (off) or at least {lo} (at most "
+                f"{MAX_EVENTS} per run)"
+            )
+    if eval_episodes is not None:
+        check_count("eval_episodes", eval_episodes, 1, 10_000, "each evaluation runs them all")
+
+
 def _resumed(out: Path, algo, timesteps, seed, config, env_kwargs, n_envs, eval_freq, eval_episodes,
              checkpoint_freq, energy_shaping, budget_s, init_from) -> Run:  # fmt: skip
     """The run to continue in ``out``, its given settings checked against the saved ones."""
@@ -502,6 +545,7 @@ def train(
     from stable_baselines3.common.callbacks import CallbackList
 
     out = Path(out)
+    check_counts(timesteps, n_envs, eval_freq, checkpoint_freq, eval_episodes)
     given = (out, algo, timesteps, seed, config, env_kwargs, n_envs, eval_freq, eval_episodes,
              checkpoint_freq, energy_shaping, budget_s, init_from)  # fmt: skip
     run = _resumed(*given) if resume else _fresh(*given, force)
@@ -516,20 +560,51 @@ def train(
     callbacks = run.callbacks()
     run.note_whole_rollouts()
     interrupted = False
-    try:
-        run.model.learn(
-            run.total - run.done,
-            callback=CallbackList(callbacks),
-            progress_bar=progress,
-            reset_num_timesteps=not resume,
-            tb_log_name=run.algo,
-        )
-    except KeyboardInterrupt:
-        interrupted = True
-    run.save(interrupted)
+    with sigterm_interrupts() as stop:
+        try:
+            run.model.learn(
+                run.total - run.done,
+                callback=CallbackList(callbacks),
+                progress_bar=progress,
+                reset_num_timesteps=not resume,
+                tb_log_name=run.algo,
+            )
+        except KeyboardInterrupt:
+            interrupted = True
+        stop()  # a SIGTERM from here on waits until the run is saved
+        run.save(interrupted)
     if interrupted:
         raise TrainingInterrupted(out, int(run.model.num_timesteps), run.total)
     return out
+
+
+@contextmanager
+def sigterm_interrupts():
+    """While the block runs, SIGTERM (``kill``, a batch scheduler's stop) interrupts training like
+    Ctrl-C: a ``KeyboardInterrupt``, so the run is saved and resumable with no step lost. The
+    block calls the yielded ``stop()`` before it saves: a SIGTERM after that is held until the
+    block ends, then delivered with the handler it had before. Only in the main thread."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: None
+        return
+    held = []
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    def hold(signum, frame):
+        held.append(signum)
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield lambda: signal.signal(signal.SIGTERM, hold)
+    finally:
+        signal.signal(signal.SIGTERM, before)
+        if held:
+            signal.raise_signal(signal.SIGTERM)
 
 
 def export_model(run: str | Path, dest: str | Path, which: str = "best") -> Path:
