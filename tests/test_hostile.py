@@ -441,3 +441,135 @@ def test_sigterm_saves_training_like_ctrl_c(tmp_path):
     assert cfg["interrupted"] is True
     step = max(int(p.name.split("_")[1]) for p in (run / "checkpoints").glob("step_*"))
     assert cfg["timesteps"] > step  # saved at the signal, not only the last checkpoint
+
+
+# ---- 9. the numba cache folder: every component of its path ------------------------------------
+
+
+def _cache_dir_of(tmp_path, cache_dir):
+    env = {k: v for k, v in ENV.items() if k != "RISER_GYM_NO_CACHE"}
+    code = "import riser_gym._jit as j; print(j.ensure_cache())"
+    r = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True, text=True, timeout=120,
+                       env={**env, "NUMBA_CACHE_DIR": str(cache_dir)}, cwd=tmp_path)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return r.stdout.strip(), r.stderr
+
+
+def test_cache_folder_is_checked_along_its_whole_path(tmp_path):
+    parent = tmp_path / "shared"
+    (parent / "cache").mkdir(parents=True)
+    (parent / "cache").chmod(0o700)
+    got, _ = _cache_dir_of(tmp_path, parent / "cache")
+    assert got == os.path.realpath(parent / "cache")  # private and safe: used
+    parent.chmod(0o777)  # world-writable, not sticky: the private folder could be swapped
+    got, err = _cache_dir_of(tmp_path, parent / "cache")
+    assert got == "None" and "writable by other users" in err and "not sticky" in err
+    parent.chmod(0o1777)  # sticky (like /tmp): others cannot rename it
+    got, _ = _cache_dir_of(tmp_path, parent / "cache")
+    assert got == os.path.realpath(parent / "cache")
+    parent.chmod(0o755)
+    link = tmp_path / "link"
+    link.symlink_to(parent / "cache")
+    got, _ = _cache_dir_of(tmp_path, link)
+    assert got == os.path.realpath(parent / "cache")  # the user's own link: its target, resolved
+    if os.getuid() == 0:  # another user's link to a private folder: refused
+        os.lchown(link, 65534, 65534)
+        got, err = _cache_dir_of(tmp_path, link)
+        assert got == "None" and "owned by uid 65534" in err
+
+
+# ---- 5. a lost Ray worker: its task is retried; a killed driver leaves no Ray process -----------
+
+
+def _procs():
+    """{pid: (ppid, sid, cmdline)} of the processes now."""
+    out = {}
+    for pid in os.listdir("/proc"):
+        if not pid.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        out[int(pid)] = (int(stat[1]), int(stat[3]), cmd)
+    return out
+
+
+def _ray_of(driver: int) -> set:
+    """The pids of the local Ray a driver started: every process in the sessions of its children."""
+    procs = _procs()
+    sids = {sid for pid, (ppid, sid, _) in procs.items() if ppid == driver and sid == pid}
+    return {pid for pid, (_, sid, _) in procs.items() if sid in sids}
+
+
+def _tasks_of(driver: int) -> list:
+    """The pids of the Ray workers of ``driver`` running a benchmark task now."""
+    procs = _procs()
+    return [p for p in _ray_of(driver) if procs.get(p, (0, 0, ""))[2].startswith("ray::_task")]
+
+
+def _wait_for(pred, timeout):
+    import time
+
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        got = pred()
+        if got:
+            return got
+        time.sleep(0.2)
+    return None
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc")
+def test_lost_ray_worker_is_retried_and_a_killed_driver_leaves_no_ray_process(tmp_path):
+    pytest.importorskip("ray")
+    import signal
+
+    args = [
+        "benchmark",
+        "--backend",
+        "ray",
+        "--workers",
+        "2",
+        "--controllers",
+        "zero",
+        "--scenarios",
+        "paper",
+    ]
+    args += ["--seeds", "2", "--seconds", "20", "--no-progress"]
+    proc = subprocess.Popen([*CLI, *args, "--out", str(tmp_path / "a")], cwd=tmp_path, env=ENV,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    busy = _wait_for(lambda: _tasks_of(proc.pid), 180)
+    assert busy, "no Ray task started"
+    os.kill(busy[0], signal.SIGKILL)  # a worker lost mid-episode
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0 and "Traceback" not in err, err[-3000:]
+    assert len(rows(tmp_path / "a" / "episodes.csv")) == 2
+
+    proc = subprocess.Popen([*CLI, *args, "--out", str(tmp_path / "b")], cwd=tmp_path, env=ENV,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    assert _wait_for(lambda: _tasks_of(proc.pid), 180)
+    ray_pids = _ray_of(proc.pid)
+    assert any("raylet" in _procs().get(p, (0, 0, ""))[2] for p in ray_pids)
+    proc.kill()
+    proc.wait()
+    left = _wait_for(lambda: not (ray_pids & set(_procs())), 15)
+    assert left, f"Ray processes outlived the driver: {[_procs().get(p) for p in ray_pids & set(_procs())]}"
+
+
+def test_retries_run_out_is_one_line_with_the_resume_command(tmp_path, monkeypatch, capsys):
+    from agents.bench import benchmark as B
+    from agents.bench.ray_backend import WorkerLost
+    from agents.cli import main
+
+    def lost(*a, **k):
+        raise WorkerLost("a Ray worker died 4 times running the same task (WorkerCrashedError)")
+
+    monkeypatch.setattr(B, "benchmark", lost)
+    with pytest.raises(SystemExit) as e:
+        main(["benchmark", "--out", str(tmp_path / "o"), "--backend", "ray"])
+    assert e.value.code == 1
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "died 4 times" in err[0]
+    assert f"riser-gym benchmark --resume --out {tmp_path / 'o'}" in err[0]

@@ -85,13 +85,62 @@ def temp_dir() -> Path:
     return Path(tempfile.gettempdir()) / f"riser-gym-ray-{uid}"
 
 
+#: run by the watchdog (``python -I``: nothing from the working folder): it reads the session ids
+#: of the local Ray's processes from stdin; at EOF without ``done`` (the driver died, even by
+#: SIGKILL) it SIGKILLs every process of those sessions (Ray's agents and workers included)
+_WATCHDOG = """
+import os, signal, sys
+sids = set()
+for line in sys.stdin:
+    if line.strip() == "done":
+        sys.exit(0)
+    sids.add(int(line))
+for pid in os.listdir("/proc"):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            sid = int(f.read().rsplit(")", 1)[1].split()[3])
+        if sid in sids:
+            os.kill(int(pid), signal.SIGKILL)
+    except (OSError, ValueError, IndexError):
+        pass
+"""
+
+
+def _start_watchdog():
+    """The watchdog process (its own session, SIGINT-proof), or None where there is no /proc."""
+    import subprocess
+
+    if not os.path.isdir("/proc"):
+        return None
+    try:
+        return subprocess.Popen(
+            [sys.executable, "-I", "-c", _WATCHDOG],
+            stdin=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+            cwd=code_root(),
+        )
+    except OSError:
+        return None
+
+
+def _tell(watchdog, line: str) -> None:
+    if watchdog is not None and watchdog.stdin and not watchdog.stdin.closed:
+        try:
+            watchdog.stdin.write(line + "\n")
+            watchdog.stdin.flush()
+        except (OSError, ValueError):
+            pass
+
+
 @contextmanager
-def _own_session(groups: list):
+def _own_session(groups: list, watchdog=None):
     """While a local Ray starts: its processes (GCS, raylet, and through the raylet its agents
     and workers) get a session of their own, so a Ctrl-C in the terminal (SIGINT to the
     foreground process group) reaches the driver only; they still die with the driver (Ray's
-    fate-sharing). Their process group ids are appended to ``groups``. Ray's private
-    ``ConsolePopen`` is patched for the block; without it, nothing."""
+    fate-sharing, and the ``watchdog`` that is told each session at once). Their process group
+    ids (= session ids) are appended to ``groups``. Ray's private ``ConsolePopen`` is patched for
+    the block; without it, nothing."""
     try:
         from ray._private import services
     except ImportError:
@@ -107,6 +156,7 @@ def _own_session(groups: list):
             kwargs.setdefault("start_new_session", True)
             super().__init__(*args, **kwargs)
             groups.append(self.pid)
+            _tell(watchdog, str(self.pid))
 
     services.ConsolePopen = Popen
     try:
@@ -133,10 +183,11 @@ def ray_session(workers: int | None = None, address: str | None = None):
         kw.update(address="local", num_cpus=int(workers or 1), _temp_dir=str(d))
     os.environ.setdefault("RAY_DEDUP_LOGS", "0")
     groups: list = []  # the process groups of the local Ray's processes
+    watchdog = None if address else _start_watchdog()
     try:
         with (
             sigint_deferred(block=True),
-            nullcontext() if address else _own_session(groups),
+            nullcontext() if address else _own_session(groups, watchdog),
             _started_from(code_root()),
         ):
             try:
@@ -152,6 +203,10 @@ def ray_session(workers: int | None = None, address: str | None = None):
             if ray.is_initialized():
                 ray.shutdown()
             _kill_groups(groups)
+            if watchdog is not None:
+                _tell(watchdog, "done")
+                watchdog.stdin.close()
+                watchdog.wait()
 
 
 def _kill_groups(groups: list) -> None:
