@@ -255,6 +255,7 @@ def test_planted_cache_folder_is_not_trusted(tmp_path):
     if _jit.ensure_cache() is None:
         pytest.skip("caching is off in this process: no index file names to plant")
     base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RISER_GYM_NO_CACHE")}
+    base["PYTHONPATH"] = str(ROOT)  # the subprocesses import this checkout (its cache tag and paths)
     # 1. the file names numba reads, from this process's own (private) cache
     gym.make("RiserVessel-v0").reset(seed=0)
     tagdir = Path(_jit.ensure_cache())
@@ -286,16 +287,17 @@ def test_planted_cache_folder_is_not_trusted(tmp_path):
         assert out.returncode == 0 and not marker.exists()
         assert "owned by uid 65534" in out.stderr
     # the payload is real: a folder the user explicitly trusts (NUMBA_CACHE_DIR, owned, 0700) runs it
-    for p in [evil, *evil.rglob("*")]:
+    for p in [evil.parent, evil, *evil.rglob("*")]:  # the whole path: issue #36 checks every component
         os.chown(p, os.getuid(), os.getgid())
         if p.is_dir():
             p.chmod(0o700)
-    _run({**base, "NUMBA_CACHE_DIR": str(evil)}, tmp_path, _ONE_CALL)
-    assert marker.exists()
+    out = _run({**base, "NUMBA_CACHE_DIR": str(evil)}, tmp_path, _ONE_CALL)
+    assert marker.exists(), out.stderr[-2000:]
 
 
 def test_empty_xdg_cache_home_never_caches_in_the_working_directory(tmp_path):
     base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "RISER_GYM_NO_CACHE")}
+    base["PYTHONPATH"] = str(ROOT)  # the subprocesses import this checkout (its cache tag and paths)
     out = subprocess.run(
         [sys.executable, "-c", "import riser_gym._jit as j; print(j.ensure_cache())"],
         capture_output=True,

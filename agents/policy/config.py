@@ -184,7 +184,7 @@ def split_hyperparams(hp: dict):
         n_timesteps = int(float(hp.pop("n_timesteps", 1e5)))
     except (TypeError, ValueError, OverflowError):
         raise ValueError("n_timesteps is not a number; allowed: a whole number >= 1") from None
-    check_count("n_timesteps", n_timesteps, 1, 10**12, "centuries of training beyond")
+    check_count("n_timesteps", n_timesteps, 1, 10**12, "more would take centuries at ~1e5 steps/s")
     hp.pop("policy", None)
     norm = hp.pop("normalize", False)
     if isinstance(norm, str):

@@ -394,7 +394,7 @@ def check_counts(
         if not ok:
             raise ValueError(f"timesteps={timesteps!r}; allowed: a whole number in [1, {MAX_TIMESTEPS:.0e}]")
         total = check_count(
-            "timesteps", int(float(timesteps)), 1, MAX_TIMESTEPS, "centuries of training beyond"
+            "timesteps", int(float(timesteps)), 1, MAX_TIMESTEPS, "more would take centuries at ~1e5 steps/s"
         )
     if n_envs is not None:
         check_count("n_envs", n_envs, 1, max_envs(), ENVS_RULE)
