@@ -289,6 +289,8 @@ class RiserVesselEnv(gym.Env):
 
     # ---- Gymnasium API ----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        if options is not None and not isinstance(options, dict):  # as the vector env
+            raise InvalidArgument(f"options={options!r} is invalid; allowed: None or a dict")
         checked_seed(seed)
         if not self.__dict__.get("_time_limit_checked"):
             check_time_limit(self)
