@@ -433,7 +433,9 @@ def test_sigterm_saves_training_like_ctrl_c(tmp_path):
     while not list((run / "checkpoints").glob("step_*")) and proc.poll() is None and time.time() - t0 < 120:
         time.sleep(0.05)
     assert proc.poll() is None, "training ended before the first checkpoint"
-    time.sleep(1.0)  # steps after the checkpoint, which SIGTERM must not lose
+    time.sleep(
+        2.0
+    )  # steps after the checkpoint (a rollout and an update take < 1 s here), which SIGTERM must not lose
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
