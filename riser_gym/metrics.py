@@ -168,3 +168,137 @@ def episode_metrics(traj: Trajectory, t0: float = RMS_START) -> dict:
         "diverged": bool(traj.diverged),
         "duration": float(duration),
     }
+
+
+def rollout_batch(policy, env_kwargs: list[dict], seeds: list[int], record_every: int = 1):
+    """Run one episode per ``(env_kwargs[b], seeds[b])`` as one batch: one simulator, one batched
+    ``policy.predict`` (n, n_obs) per control step. Returns ``[(Trajectory, episode parameters)]``
+    in that order; each trajectory equals :func:`rollout`'s of ``gym.make(ENV_ID, **env_kwargs[b])``
+    reset with ``seeds[b]`` whenever the policy treats every row as :func:`rollout` treats its one
+    observation (the kernel steps every env as the single env does).
+
+    The envs may differ in scenario, plant, loads, actuators, faults and randomisation; they must
+    share the grid, the numerics, the task settings (observation, rewards) and the episode length
+    (InvalidArgument otherwise, before anything runs). An env whose episode ended (terminated) is
+    stepped on with a zero action and a zero observation row until the batch ends; its recording
+    stops at its last step."""
+    from gymnasium.utils import seeding
+
+    from riser_gym import layout as Y
+    from riser_gym.env import checked_actions, checked_seed, draw_episode, not_finite, start_episode
+    from riser_gym.errors import InvalidArgument
+    from riser_gym.scenarios import build_config
+    from riser_gym.simulator import Simulator
+
+    if len(env_kwargs) != len(seeds) or not env_kwargs:
+        raise InvalidArgument(
+            f"rollout_batch: {len(env_kwargs)} env configurations and {len(seeds)} seeds; allowed: "
+            "one seed per configuration, at least one"
+        )
+    record_every = int(record_every)
+    cfgs = [build_config(**kw) for kw in env_kwargs]
+    c0 = cfgs[0]
+    for b, c in enumerate(cfgs):
+        if (c.numerics, c.task, c.max_episode_steps, c.info) != (
+            c0.numerics,
+            c0.task,
+            c0.max_episode_steps,
+            c0.info,
+        ):
+            raise InvalidArgument(
+                f"rollout_batch: env {b} ({env_kwargs[b]}) has other numerics, task settings or episode "
+                f"length than env 0 ({env_kwargs[0]}); allowed: one grid, task and episode length per batch"
+            )
+    seeds = [checked_seed(s, f"seeds[{b}]") for b, s in enumerate(seeds)]
+    B, limit = len(cfgs), c0.max_episode_steps
+    episodes = [draw_episode(c, seeding.np_random(s)[0]) for c, s in zip(cfgs, seeds)]
+    sim = Simulator(B, c0.numerics, c0.task, episode_steps=limit)
+    params = [start_episode(sim, b, c, e) for b, (c, e) in enumerate(zip(cfgs, episodes))]
+    if hasattr(policy, "reset"):
+        policy.reset()
+    n_rec = limit // record_every + 1
+    n1 = sim.n_cells + 1
+    rec_t = np.zeros((n_rec, B))
+    rec_x = np.zeros((n_rec, B, 3, n1))
+    rec_chain = np.zeros((n_rec, B, 4, 3))
+    rec_desired = np.zeros((n_rec, B, 3))
+    rec_reward = np.zeros((n_rec, B))
+    n_taken = np.zeros(B, np.int64)  # rows recorded per env
+    last = [None] * B  # an env's final sample when it ended off the record grid
+    ended = np.zeros(B, bool)
+    end = [None] * B  # (terminated, diverged, events, saturated) at the env's end
+    obs = sim.obs.copy()
+    state, start = None, np.ones(B, bool)
+    k = 0
+    for step in range(1, limit + 1):
+        if ended.any():
+            obs[ended] = 0.0
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(B, bool)
+        a = checked_actions(action, (B, 3))
+        if ended.any():
+            a = a.copy()
+            a[ended] = 0.0
+        if not sim.act(a):
+            raise not_finite(action)
+        status = sim.status
+        terminated = ((status == Y.DIVERGED) | (status == Y.UNSAFE)) & ~ended
+        done = terminated | ((sim.steps >= limit) & ~ended)
+        desired = getattr(policy, "last_command", None)
+        chain = sim.last
+        if desired is not None:
+            desired = np.reshape(desired, (B, -1))[:, :3]
+        on_grid = step % record_every == 0
+        if on_grid or done.any():
+            sample = (sim.t.copy(), sim.x.copy(), chain[:, :4].copy(), sim.reward.copy())
+            if on_grid:
+                rec_t[k], rec_x[k], rec_chain[k], rec_reward[k] = sample
+                rec_desired[k] = chain[:, 0] if desired is None else desired
+                k += 1
+                n_taken[~ended] = k
+            for b in np.flatnonzero(done):
+                if not on_grid:
+                    d = chain[b, 0] if desired is None else desired[b]
+                    last[b] = (sample[0][b], sample[1][b], sample[2][b], d.copy(), sample[3][b])
+                end[b] = (bool(terminated[b]), bool(status[b] == Y.DIVERGED), sim.events[b], sim.saturated[b])
+        ended |= done
+        obs = sim.obs.copy()
+        if ended.all():
+            break
+    out = []
+    for b, (cfg, p) in enumerate(zip(cfgs, params)):
+        n = n_taken[b]
+        t, x, chain, desired, reward = (
+            rec_t[:n, b],
+            rec_x[:n, b],
+            rec_chain[:n, b],
+            rec_desired[:n, b],
+            rec_reward[:n, b],
+        )
+        if last[b] is not None:
+            t, x, chain, desired, reward = (
+                np.concatenate([arr, np.asarray(extra)[None]])
+                for arr, extra in zip((t, x, chain, desired, reward), last[b])
+            )
+        terminated, diverged, events, saturated = end[b]
+        traj = Trajectory(
+            t=np.ascontiguousarray(t),
+            u_desired=np.ascontiguousarray(desired),
+            x=np.ascontiguousarray(x),
+            u_command=np.ascontiguousarray(chain[:, 0]),
+            u_saturated=np.ascontiguousarray(chain[:, 1]),
+            u_quantized=np.ascontiguousarray(chain[:, 2]),
+            u_applied=np.ascontiguousarray(chain[:, 3]),
+            reward=np.ascontiguousarray(reward),
+            events=events,
+            saturated=saturated,
+            z=sim.z(b),
+            u_M=np.asarray(cfg.actuators.u_M),
+            control_period=cfg.numerics.control_period,
+            terminated=terminated,
+            diverged=diverged,
+            omega=np.asarray(p["omega"]),
+            omega_flip_time=np.asarray(cfg.actuators.omega_flip_time, float),
+        )
+        out.append((traj, p))
+    return out

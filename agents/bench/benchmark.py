@@ -122,22 +122,33 @@ def run_jobs(
     policies: dict | None = None,
     backend: str = "process",
     address: str | None = None,
+    batch_size: int | None = None,
 ):
-    """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order). ``policies``:
-    live controllers or factories by controller name (run in this process: they need not pickle).
-    ``backend="ray"``: Ray tasks (:mod:`agents.bench.ray_backend`; a cluster at ``address``)."""
+    """Yield ``(job, metrics, trajectory or None)`` as the jobs finish (any order; the episodes of
+    a batch together). Each controller's jobs run in batches (:func:`agents.bench.jobs.make_batches`,
+    at most ``batch_size`` episodes, default :data:`agents.bench.jobs.BATCH_SIZE`), one batch a
+    unit of work. ``policies``: live controllers or factories by controller name (run in this
+    process: they need not pickle). ``backend="ray"``: one Ray task a batch
+    (:mod:`agents.bench.ray_backend`; a cluster at ``address``)."""
+    from agents.bench.jobs import BATCH_SIZE, make_batches, run_batch
+
+    policies = policies or {}
+    size = BATCH_SIZE if batch_size is None else batch_size
+    if workers > 1 and not policies:  # enough batches to keep every worker busy
+        size = max(1, min(size, -(-len(jobs) // (2 * workers))))
+    batches = make_batches(jobs, size, live=tuple(policies))
     if backend == "ray" and not policies:
         from agents.bench.ray_backend import run_jobs_ray
 
-        yield from run_jobs_ray(jobs, workers, address)
+        yield from run_jobs_ray(batches, workers, address)
         return
     if workers == 1 or policies:
-        for job in jobs:
-            yield (job, *run_job(job, policy=(policies or {}).get(job.controller)))
+        for batch in batches:
+            yield from run_batch(batch, policy=policies.get(batch[0].controller))
         return
-    with closing(imap_unordered(run_job, jobs, workers)) as results:
-        for i, result in results:
-            yield (jobs[i], *result)
+    with closing(imap_unordered(run_batch, batches, workers)) as results:
+        for _, result in results:
+            yield from result
 
 
 # ---- files of a run -----------------------------------------------------------------------------

@@ -1,8 +1,8 @@
 """Ray backend of the benchmark (``riser-gym benchmark --backend ray [--address ADDR]``) and the
 Ray session shared with ``riser-gym sweep`` (:mod:`agents.studies.sweep`).
 
-Each episode (:class:`agents.bench.benchmark.Job`) is one Ray task running the same
-:func:`agents.bench.benchmark.run_job` as the process pool, so ``episodes.csv`` is the same, bit for
+Each batch of episodes (:func:`agents.bench.jobs.make_batches`) is one Ray task running the same
+:func:`agents.bench.jobs.run_batch` as the process pool, so ``episodes.csv`` is the same, bit for
 bit, except the ``wall_s`` column (the episodes are deterministic and the task only moves the
 result back). Results come back as they finish; :func:`agents.bench.benchmark.benchmark` appends them
 to ``episodes.csv`` at once and keeps its guarantees (Ctrl-C keeps the finished episodes and
@@ -117,23 +117,24 @@ def _kill_groups(groups: list) -> None:
             pass
 
 
-def _task(job):
-    """One episode in a Ray worker: the benchmark's ``run_job`` (SIGINT ignored: the driver stops
-    the run)."""
+def _task(batch):
+    """One batch of episodes in a Ray worker: the benchmark's ``run_batch`` (SIGINT ignored: the
+    driver stops the run)."""
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker's main thread
         pass
-    from agents.bench.jobs import run_job
+    from agents.bench.jobs import run_batch
 
-    return run_job(job)
+    return run_batch(batch)
 
 
 def run_jobs_ray(jobs, workers: int, address: str | None = None):
     """Yield ``(job, metrics, trajectory or None)`` as the Ray tasks finish (any order), at most
-    ``workers`` in flight. Closing the generator (Ctrl-C, an error) cancels the rest and shuts
+    ``workers`` in flight. ``jobs``: batches (lists of jobs, one task each) or single jobs (a
+    batch of one each). Closing the generator (Ctrl-C, an error) cancels the rest and shuts
     Ray down."""
-    jobs = list(jobs)
+    jobs = [list(j) if isinstance(j, (list, tuple)) else [j] for j in jobs]
     if not jobs:
         return
     with ray_session(workers, address) as ray:
@@ -150,11 +151,11 @@ def run_jobs_ray(jobs, workers: int, address: str | None = None):
                 for ref in done:
                     job = pending.pop(ref)
                     try:
-                        m, traj = ray.get(ref)
+                        results = ray.get(ref)
                     except ray.exceptions.RayTaskError as e:  # the task's own exception, re-raised here
                         cause = e.as_instanceof_cause()
                         raise cause from None
-                    yield job, m, traj
+                    yield from results
             ok = True
         finally:
             if not ok:

@@ -70,11 +70,14 @@ def nominal_plant(kw: dict):
 
 @functools.cache
 def trained_agent(name: str):
-    """A trained agent, loaded once per process (one torch thread: small MLPs only lose by more)."""
+    """A trained agent, loaded once per process (one torch thread: small MLPs only lose by more),
+    with fixed-order inference (:mod:`agents.policy.fixed_order`: its action for an observation
+    does not depend on the batch it came in, so batched and one-episode rows are equal)."""
+    from agents.policy.fixed_order import FixedOrderPolicy
     from agents.policy.loading import limit_torch_threads, load_agent
 
     limit_torch_threads()
-    return load_agent(name)
+    return FixedOrderPolicy(load_agent(name))
 
 
 def policy_for(name: str, env, kw: dict, policy=None):

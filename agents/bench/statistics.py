@@ -364,10 +364,10 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
     """summary.md's sections after the compact table: the randomised table, the rliable
     statistics (nominal and randomised suites; profiles.png, aggregates.png in ``out``) and the
     event table. Returns (markdown, numbers for results.json)."""
-    from agents.bench import events, labels, tables
+    from agents.bench import events, registry, tables
     from riser_gym import scenarios as sc
 
-    label = label or labels.label
+    label = label or registry.label
     rand = [s for s in scenarios if sc.is_randomized(s)]
     mismatch = [s for s in scenarios if s in sc.MISMATCH]
     nominal = [s for s in scenarios if s not in rand and s not in mismatch]
