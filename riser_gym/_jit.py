@@ -145,3 +145,47 @@ def njit(*args, **kwargs):
         return disp
 
     return wrap
+
+
+#: numba's threading layers, fastest fork-safe first (TBB: fork-safe and thread-safe; workqueue:
+#: fork-safe, no speed-up on small machines; GNU OpenMP: fast, but a child forked after it ran dies)
+THREADING_PRIORITY = ["tbb", "workqueue", "omp"]
+
+
+def load_tbb() -> str | None:
+    """Make numba's TBB layer loadable; the library's path, or None where there is none.
+
+    numba's ``tbbpool`` extension links ``libtbb.so.12`` with no search path of its own, and the
+    ``tbb`` wheel (``pip install tbb``) puts that library in ``<sys.prefix>/lib``, which the
+    dynamic loader does not search in a virtual environment: there numba reports TBB as missing
+    although it is installed. Loading the library from there first (globally) lets numba's
+    extension find it. Nothing happens where the loader already finds it or there is none."""
+    import ctypes
+    import sys
+
+    for prefix in dict.fromkeys([sys.prefix, sys.base_prefix, os.environ.get("CONDA_PREFIX", "")]):
+        if not prefix:
+            continue
+        lib = Path(prefix) / "lib" / "libtbb.so.12"
+        if lib.is_file():
+            try:
+                ctypes.CDLL(str(lib), mode=getattr(ctypes, "RTLD_GLOBAL", 0))
+            except OSError:
+                continue
+            return str(lib)
+    return None
+
+
+def prefer_fork_safe_threads() -> None:
+    """Before numba's first parallel launch: TBB first (loaded by :func:`load_tbb` where the
+    ``tbb`` wheel is installed), then the fork-safe ``workqueue``, GNU OpenMP last, unless the
+    user chose a layer (``NUMBA_THREADING_LAYER`` or ``NUMBA_THREADING_LAYER_PRIORITY``). Once a
+    layer is running it stays for the process."""
+    from numba.np.ufunc import parallel as npp
+
+    if os.environ.get("NUMBA_THREADING_LAYER") or os.environ.get("NUMBA_THREADING_LAYER_PRIORITY"):
+        return
+    if getattr(npp, "_is_initialized", False) or numba.config.THREADING_LAYER != "default":
+        return
+    load_tbb()
+    numba.config.THREADING_LAYER_PRIORITY = list(THREADING_PRIORITY)

@@ -16,29 +16,13 @@ import numpy as np
 from riser_gym import kernel as K
 from riser_gym import layout as Y
 from riser_gym import observation
-from riser_gym._jit import ensure_cache
+from riser_gym._jit import ensure_cache, prefer_fork_safe_threads
 from riser_gym.params import ActuatorParams, LoadParams, NumericsParams, RiserParams, TaskSettings
 from riser_gym.physics.forces import n_substeps
 
 
 class SimulationDiverged(RuntimeError):
     """Raised by :meth:`Simulator.run` when a state becomes non-finite or leaves the bound."""
-
-
-def prefer_fork_safe_threads() -> None:
-    """Before numba's first parallel launch, put the fork-safe ``workqueue`` layer ahead of GNU
-    OpenMP (which kills a child forked after it ran) unless the user chose a threading layer
-    (``NUMBA_THREADING_LAYER`` or ``NUMBA_THREADING_LAYER_PRIORITY``). TBB, when installed, stays
-    first: it is fork-safe and thread-safe. Once a layer is running it stays for the process."""
-    import os
-
-    from numba.np.ufunc import parallel as npp
-
-    if os.environ.get("NUMBA_THREADING_LAYER") or os.environ.get("NUMBA_THREADING_LAYER_PRIORITY"):
-        return
-    if getattr(npp, "_is_initialized", False) or numba.config.THREADING_LAYER != "default":
-        return
-    numba.config.THREADING_LAYER_PRIORITY = ["tbb", "workqueue", "omp"]
 
 
 class Simulator:

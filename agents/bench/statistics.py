@@ -143,6 +143,14 @@ def _stream(seed: int, controller) -> int:
     return (int(seed) + zlib.crc32(str(controller).encode())) % 2**32
 
 
+def _reps(matrices: dict, reps: int) -> int:
+    """``reps``, or 1 where every matrix has one run (seed) per task: each stratified resample is
+    then the matrix itself, so every replication gives the point estimate (bit for bit) and one
+    replication gives the same interval as ``reps`` (a quick run: 2000 replications of nothing)."""
+    shapes = [np.shape(m)[0] for v in matrices.values() for m in (v if isinstance(v, tuple) else (v,))]
+    return 1 if shapes and all(n == 1 for n in shapes) else reps
+
+
 def _per_controller(estimate, inputs: dict, seed: int) -> tuple[dict, dict]:
     """``estimate({c: inputs[c]})`` for each controller alone, under its own bootstrap stream;
     the per-controller parts of rliable's two returned dicts, merged."""
@@ -162,6 +170,7 @@ def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
     def func(x):
         return np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, gamma=1.0)])
 
+    reps = _reps(matrices, reps)
     point, ci = _per_controller(lambda m: rly.get_interval_estimates(m, func, reps=reps), matrices, seed)
     return {
         c: {
@@ -182,6 +191,7 @@ def improvement(matrices: dict, over: str = BASELINE, reps: int = POI_REPS, seed
     pairs = {c: (m, matrices[over]) for c, m in matrices.items() if c != over}
     if not pairs:
         return {}
+    reps = _reps(pairs, reps)
     point, ci = _per_controller(
         lambda m: rly.get_interval_estimates(m, metrics.probability_of_improvement, reps=reps), pairs, seed
     )
@@ -192,6 +202,7 @@ def profiles(matrices: dict, taus=TAUS, reps: int = REPS, seed: int = SEED):
     """rliable's performance profiles: ``(profiles, cis)`` by controller over ``taus``."""
     from rliable import library as rly
 
+    reps = _reps(matrices, reps)
     return _per_controller(
         lambda m: rly.create_performance_profile(m, np.asarray(taus), reps=reps), matrices, seed
     )

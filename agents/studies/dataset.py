@@ -110,13 +110,13 @@ def _step_callback(policy):
 
 def reference_scores(scenario: str, episode_seconds: float, seeds, candidates=REFERENCE_CONTROLLERS):
     """``(ref_min_score, ref_max_score, best controller, {controller: mean return})``: mean
-    returns from the benchmark's runner (:func:`agents.bench.benchmark.run_job`)."""
-    from agents.bench.jobs import Job, run_job
+    returns from the benchmark's runner (:func:`agents.bench.jobs.run_batch`: a controller's seeds
+    as one batch)."""
+    from agents.bench.jobs import Job, run_batch
 
     def mean_return(c):
-        return float(
-            np.mean([run_job(Job(c, scenario, int(s), episode_seconds))[0]["return"] for s in seeds])
-        )
+        rows = run_batch([Job(c, scenario, int(s), episode_seconds) for s in seeds])
+        return float(np.mean([m["return"] for _, m, _ in rows]))
 
     lo = mean_return("zero")
     scores = {c: mean_return(c) for c in candidates}

@@ -154,7 +154,7 @@ def run_trial(
     checkpoint_freq: int,
 ) -> dict:
     """Train (or resume, or read back) one trial and evaluate it; its result dict."""
-    from agents.bench.jobs import Job, run_job
+    from agents.bench.jobs import Job, run_batch
     from agents.policy import serialization as ser
     from agents.training import run_state
     from agents.training.train import train
@@ -174,7 +174,8 @@ def run_trial(
         train(out=run, resume=True, **kw)  # an interrupted run: from its latest state
     elif state is None:
         train(algo, out=run, seed=seed, config=str(config), n_envs=n_envs, force=True, **kw)
-    rows = [run_job(Job(str(run), eval_scenario, EVAL_SEED0 + i, eval_seconds))[0] for i in range(eval_seeds)]
+    jobs = [Job(str(run), eval_scenario, EVAL_SEED0 + i, eval_seconds) for i in range(eval_seeds)]
+    rows = [m for _, m, _ in run_batch(jobs)]  # the evaluation episodes as one batch
     res = {
         "trial": name,
         "algo": algo,
