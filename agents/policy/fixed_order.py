@@ -210,6 +210,8 @@ class FixedOrderPolicy:
 
     def __init__(self, agent):
         self.agent = agent
+        if hasattr(agent, "incremental"):  # the sign estimator embeds each transition once
+            agent.incremental = True
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         with fixed_order():

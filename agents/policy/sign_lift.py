@@ -74,7 +74,14 @@ def make_estimator(hidden: int = 64):
 
         def forward(self, trans, valid):
             """trans (n, window, 27) transitions, valid (n, window) mask -> logits (n, 3)."""
-            h = self.embed((trans - self.mean) / self.std)
+            return self.pool(self.embedding(trans), valid)
+
+        def embedding(self, trans):
+            """The embedding of each transition (..., 27) -> (..., hidden)."""
+            return self.embed((trans - self.mean) / self.std)
+
+        def pool(self, h, valid):
+            """Logits (n, 3) from the embeddings h (n, window, hidden) and the mask (n, window)."""
             w = valid.unsqueeze(-1).to(h.dtype)
             pooled = (h * w).sum(1) / w.sum(1).clamp(min=1.0)
             return self.head(pooled)
@@ -149,10 +156,32 @@ class SignAdaptiveAgent(BatchedPolicy):
                 "observation with include_action=True (15 values)"
             )
 
+    #: embed each transition once and keep the embeddings of the window (set by fixed-order
+    #: inference, :mod:`agents.policy.fixed_order`, where a row's embedding does not depend on the
+    #: batch it is computed in, so this gives the window's recomputation bit for bit)
+    incremental = False
+
     def _begin(self, n: int):
         self._trans = np.zeros((n, self.window, 2 * N_OBS + 3), np.float32)
         self._count = np.zeros(n, np.int64)
         self._prev = None
+        self._emb = None
+
+    def _embed(self, trans: np.ndarray) -> np.ndarray:
+        torch = _torch()
+        with torch.no_grad():
+            return self.estimator.embedding(torch.from_numpy(np.ascontiguousarray(trans))).numpy()
+
+    def _update_embeddings(self, start, moved):
+        """The window's embeddings after :meth:`_act` changed ``_trans`` (incremental mode)."""
+        if self._emb is None or start.any():
+            zero = self._embed(np.zeros((1, self._trans.shape[2]), np.float32))[0]
+            if self._emb is None:
+                self._emb = np.broadcast_to(zero, (*self._trans.shape[:2], zero.size)).copy()
+            self._emb[start] = zero
+        if moved.any():
+            self._emb[moved, :-1] = self._emb[moved, 1:]
+            self._emb[moved, -1] = self._embed(self._trans[moved, -1])
 
     def estimate(self) -> np.ndarray:
         """Sign estimate (n, 3) in {-1, +1} from the current history (+1 with no history)."""
@@ -160,7 +189,10 @@ class SignAdaptiveAgent(BatchedPolicy):
         k = np.minimum(self._count, self.window)
         valid = np.arange(self.window)[None, :] >= (self.window - k)[:, None]
         with torch.no_grad():
-            logits = self.estimator(torch.from_numpy(self._trans), torch.from_numpy(valid)).numpy()
+            if self.incremental and self._emb is not None:
+                logits = self.estimator.pool(torch.from_numpy(self._emb), torch.from_numpy(valid)).numpy()
+            else:
+                logits = self.estimator(torch.from_numpy(self._trans), torch.from_numpy(valid)).numpy()
         return np.where((logits >= 0.0) | (k == 0)[:, None], 1.0, -1.0).astype(np.float32)
 
     def _act(self, batch, start, deterministic):
@@ -172,6 +204,8 @@ class SignAdaptiveAgent(BatchedPolicy):
             self._trans[moved, :-1] = self._trans[moved, 1:]
             self._trans[moved, -1] = transitions(self._prev[moved], batch[moved])
             self._count[moved] += 1
+        if self.incremental:
+            self._update_embeddings(start, moved)
         self._prev = batch.copy()
         est = self.estimate()
         s = est if self.sign_override is None else np.asarray(self.sign_override(est), np.float32)
