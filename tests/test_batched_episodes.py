@@ -80,3 +80,43 @@ def test_single_observation_controller_runs_one_by_one(capsys):
     assert "one observation at a time" in capsys.readouterr().err
     single = run_job(jobs[1], policy=OneAtATime())[0]
     assert all(_same(single[k], rows[1][1][k]) for k in single if k != "wall_s")
+
+
+def test_sign_estimator_incremental_equals_window():
+    """Under fixed-order inference the sign agents embed each transition once; the actions equal
+    those of recomputing the whole window at every step, across episode starts."""
+    pytest.importorskip("torch")
+    from agents.policy.fixed_order import FixedOrderPolicy
+    from agents.policy.loading import load_agent
+
+    full, inc = FixedOrderPolicy(load_agent("ppo_rma")), FixedOrderPolicy(load_agent("ppo_rma"))
+    full.agent.incremental = False
+    assert inc.agent.incremental
+    x0 = (np.random.default_rng(0).normal(size=(6, 15)) * 0.5).astype(np.float32)
+    for k in range(40):  # past the window of 32
+        start = np.zeros(6, bool)
+        start[: 2 if k == 20 else 0] = True
+        x = x0 * np.float32(1 + 0.05 * k)
+        assert np.array_equal(full.predict(x, episode_start=start)[0], inc.predict(x, episode_start=start)[0])
+
+
+def test_parallel_kernel_loads_tbb_when_installed():
+    """The tbb wheel's library is loaded from the venv, so parallel=True runs on TBB, and a child
+    forked after a parallel step can step too."""
+    import subprocess
+    import sys
+
+    from riser_gym._jit import load_tbb
+
+    if load_tbb() is None:
+        pytest.skip("the tbb wheel is not installed")
+    code = (
+        "import os, numpy as np, numba; from riser_gym.vector import RiserVesselVectorEnv as V; "
+        "e = V(64, episode_seconds=5.0, parallel=True); e.reset(seed=0); a = np.zeros((64, 3), np.float32); "
+        "e.step(a); print(numba.threading_layer()); pid = os.fork()\n"
+        "if pid == 0:\n    e.step(a); os._exit(0)\n"
+        "print(os.waitpid(pid, 0)[1])"
+    )
+    env = {k: v for k, v in __import__("os").environ.items() if not k.startswith("NUMBA_THREADING")}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert r.stdout.split() == ["tbb", "0"], r.stderr[-500:]
