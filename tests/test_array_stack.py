@@ -1,5 +1,7 @@
 """The training stack on whole arrays equals SB3's wrappers step for step."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -52,3 +54,24 @@ def test_the_array_stack_gives_the_sb3_stacks_observations_rewards_and_episodes(
 def test_an_unknown_stack_is_refused():
     with pytest.raises(ValueError, match="stack='fast'; allowed: 'sb3', 'array'"):
         make_vec_env(2, ENV, 1, None, 0, stack="fast")
+
+
+@pytest.mark.parametrize("name", ["ppo_fast.yml", "ppo_teacher_fast.yml", "sac_fast.yml"])
+def test_a_fast_recipe_trains_and_saves_a_loadable_agent(tmp_path, name):
+    """A smoke run of each massively parallel recipe as shipped (its n_envs pass the bounds),
+    on fewer envs and steps; the saved agent acts on the plain or privileged observation."""
+    from agents.policy.config import split_hyperparams
+    from agents.training.config import CONFIG_DIR, load_hyperparams
+    from agents.training.train import train
+
+    if name.startswith("sac"):
+        pytest.importorskip("sbx")
+    hp, n_envs, *_ = split_hyperparams(load_hyperparams("ppo", CONFIG_DIR / name))
+    assert n_envs >= 256  # the recipe's own size is accepted
+    out = train(
+        "sac" if name.startswith("sac") else None, out=tmp_path / "run", config=str(CONFIG_DIR / name),
+        timesteps=1024, n_envs=32, eval_freq=0, checkpoint_freq=0, progress=False,
+        env_kwargs={"scenario": "paper", "include_action": True, "episode_seconds": 2.0},
+    )  # fmt: skip
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["hyperparams"]["stack"] == "array" and cfg["timesteps"] >= 1024

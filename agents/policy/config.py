@@ -147,15 +147,14 @@ def _schedule(key: str, value):
 
 
 #: how many envs a run may ask for, and why
-ENVS_RULE = "64 per CPU core, and 1 MiB each within half the machine's memory"
+ENVS_RULE = "1 MiB each within half the machine's memory (the envs of a run share one batched simulator)"
 
 
 def max_envs() -> int:
-    """The most envs (``n_envs``) a run may have: :data:`ENVS_RULE` (``os.cpu_count``,
-    ``os.sysconf`` physical memory)."""
-    from agents.policy.limits import ENVS_PER_CPU, cpus, max_items
+    """The most envs (``n_envs``) a run may have: :data:`ENVS_RULE` (``os.sysconf`` physical memory)."""
+    from agents.policy.limits import max_items
 
-    return max(1, min(ENVS_PER_CPU * cpus(), max_items(1 << 20)))
+    return max_items(1 << 20)
 
 
 def _yaml_literal(key: str, text: str):

@@ -3,14 +3,14 @@ clear error before any work instead of allocating until the memory runs out.
 
 The rule everywhere: a request may use at most half of the machine's physical memory
 (:func:`memory_bytes`: ``os.sysconf`` pages x page size; 16 GiB where the platform does not say),
-estimated from a stated size per item; processes and envs at most :data:`ENVS_PER_CPU` per CPU
-(``os.cpu_count``)."""
+estimated from a stated size per item; worker processes at most :data:`ENVS_PER_CPU` per CPU
+(``os.cpu_count``); the envs of one batched simulator only by memory."""
 
 from __future__ import annotations
 
 import os
 
-#: envs or worker processes per CPU core (more only time-slice the same cores)
+#: worker processes per CPU core (more only time-slice the same cores)
 ENVS_PER_CPU = 64
 
 
