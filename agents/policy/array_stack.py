@@ -14,12 +14,12 @@ import time
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from agents.policy.vec_env import (
     LAYOUTS,
     N_PRIV,
     PRIVILEGED_LAYOUT,
+    OneBatchVecEnv,
     privileged_features,
     privileged_observation,
     privileged_size,
@@ -29,7 +29,7 @@ from riser_gym.vector import RiserVesselVectorEnv
 _NO_INFO: dict = {}  # the info of an env whose episode goes on (shared, never written to)
 
 
-class ArrayStack(VecEnv):
+class ArrayStack(OneBatchVecEnv):
     """``ArrayStack(n_envs, env_kwargs, frame_stack=1, ...)``: the batched env with the privileged
     observation (``privileged``, layout ``privileged_layout``), the episode log (``monitor``: a
     :class:`agents.policy.stack.MonitorWriter` or None), potential-based energy shaping
@@ -148,29 +148,3 @@ class ArrayStack(VecEnv):
         new = self.stack[done, -self.frame :].copy()
         self.stack[done] = 0
         self.stack[done, -self.frame :] = new
-
-    # ---- the rest of the VecEnv API ----------------------------------------------------------------
-    def close(self) -> None:
-        self.venv.close()
-
-    def get_images(self):
-        return [self.venv.render()]
-
-    def _indices(self, indices):
-        if indices is None:
-            return range(self.num_envs)
-        return [indices] if isinstance(indices, int) else indices
-
-    def get_attr(self, attr_name: str, indices=None) -> list:
-        value = getattr(self.venv, attr_name)
-        return [value for _ in self._indices(indices)]
-
-    def set_attr(self, attr_name: str, value, indices=None) -> None:
-        setattr(self.venv, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list:
-        fn = getattr(self.venv, method_name)
-        return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]

@@ -21,7 +21,41 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 from riser_gym.vector import RiserVesselVectorEnv
 
 
-class RiserSB3VecEnv(VecEnv):
+class OneBatchVecEnv(VecEnv):
+    """SB3's ``VecEnv`` API for a wrapper of one batched env (``self.venv``): attributes and methods
+    are the batched env's, the same for every index."""
+
+    venv: RiserVesselVectorEnv
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def get_images(self):
+        return [self.venv.render()]
+
+    def _indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        value = getattr(self.venv, attr_name)
+        return [value for _ in self._indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        fn = getattr(self.venv, method_name)
+        return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._indices(indices)]
+
+
+class RiserSB3VecEnv(OneBatchVecEnv):
     """``RiserSB3VecEnv(num_envs, **env_kwargs)`` or ``RiserSB3VecEnv(vector_env=...)``."""
 
     def __init__(self, num_envs: int = 8, vector_env: RiserVesselVectorEnv | None = None, **env_kwargs):
@@ -61,33 +95,6 @@ class RiserSB3VecEnv(VecEnv):
                 out[i]["terminal_energy"] = float(infos["final_info"]["energy"][i])
                 out[i]["diverged"] = bool(infos["final_info"]["diverged"][i])
         return obs, rew.astype(np.float32), dones, out
-
-    def close(self) -> None:
-        self.venv.close()
-
-    def get_images(self):
-        return [self.venv.render()]
-
-    def _indices(self, indices):
-        if indices is None:
-            return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return indices
-
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        value = getattr(self.venv, attr_name)
-        return [value for _ in self._indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
-        setattr(self.venv, attr_name, value)
-
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        fn = getattr(self.venv, method_name)
-        return [fn(*method_args, **method_kwargs) for _ in self._indices(indices)]
-
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
-        return [False for _ in self._indices(indices)]
 
 
 class EnergyShaping(VecEnvWrapper):
