@@ -86,14 +86,25 @@ def _plant_key(controller: str, scenario: str):
     return None
 
 
+@functools.cache
+def _grid_key(scenario: str, episode_seconds: float):
+    """What one batched simulator needs its envs to share (:func:`riser_gym.metrics.rollout_batch`):
+    the grid and numerics, the task settings (the deepwater task's limits) and the info."""
+    from riser_gym.scenarios import build_config
+
+    c = build_config(**job_kwargs(Job("zero", scenario, 0, episode_seconds)))
+    return c.numerics, c.task, c.max_episode_steps, c.info
+
+
 def make_batches(jobs: list[Job], size: int = BATCH_SIZE, live=()) -> list[list[Job]]:
-    """The jobs in batches of at most ``size``: one controller, episode length and plant a batch
-    (``live``: controller names given as objects, grouped by plant too), in the jobs' order, each
-    group split into batches of nearly equal size."""
+    """The jobs in batches of at most ``size``: one controller, episode length, grid and task, and
+    plant a batch (``live``: controller names given as objects, grouped by plant too), in the
+    jobs' order, each group split into batches of nearly equal size."""
     groups: dict = {}
     for j in jobs:
         plant = _plant_key(j.controller if j.controller not in live else "m:o", j.scenario)
-        groups.setdefault((j.controller, j.episode_seconds, j.record_every, plant), []).append(j)
+        grid = _grid_key(j.scenario, j.episode_seconds)
+        groups.setdefault((j.controller, j.episode_seconds, j.record_every, grid, plant), []).append(j)
     out = []
     for g in groups.values():
         n = -(-len(g) // max(1, int(size)))
