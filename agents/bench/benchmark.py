@@ -293,10 +293,16 @@ def _read_run_json(path: Path) -> dict:
         raise ValueError(f"is not JSON ({type(e).__name__})") from None
     if not isinstance(stored, dict):
         raise ValueError(f"holds a {type(stored).__name__}, not an object of settings")
-    types = {"controllers": list, "scenarios": list, "seeds": int, "episode_seconds": (int, float)}
+    # episode_seconds null: each scenario's own length (suite_episode_seconds)
+    types = {
+        "controllers": list,
+        "scenarios": list,
+        "seeds": int,
+        "episode_seconds": (int, float, type(None)),
+    }
     for k, t in types.items():
         v = stored.get(k)
-        if isinstance(v, bool) or not isinstance(v, t):
+        if k not in stored or isinstance(v, bool) or not isinstance(v, t):
             raise ValueError(f"setting {k!r} is {'missing' if k not in stored else repr(v)[:80]}")
         if t is list and not all(isinstance(x, str) for x in v):
             raise ValueError(f"setting {k!r} is not a list of names")
