@@ -50,6 +50,7 @@ CONTROLLER_COLORS = {
     "ppo_lstm": "#332288",
     "ppo_student": "#117733",
     "ppo_rma": "#661100",
+    "ppo_rma_fast": "#CC6677",
     "sac_sign_sbx": "#AA4499",
 }
 #: for controllers not named above (run folders), in order of appearance (Tol's muted scheme)

@@ -30,6 +30,7 @@ DEFAULT_CONTROLLERS = (
     "ppo_lstm",
     "ppo_student",
     "ppo_rma",
+    "ppo_rma_fast",
 )
 LABELS = {
     "zero": "ZeroControl",
@@ -46,6 +47,7 @@ LABELS = {
     "ppo_lstm": "RecurrentPPO (LSTM)",
     "ppo_student": "PPO student of a privileged teacher",
     "ppo_rma": "Privileged PPO teacher on a learned sign estimate (RMA)",
+    "ppo_rma_fast": "RMA, massively parallel teacher (1024 envs)",
 }
 
 

@@ -34,6 +34,7 @@ SHIPPED = (
     "ppo_lstm",
     "ppo_student",
     "ppo_rma",
+    "ppo_rma_fast",
 )
 
 
