@@ -67,7 +67,10 @@ def test_readme_reads_in_five_minutes():
     assert max(widths) <= 5, "one headline table of at most five columns"
     for word in ("venv", "Python 3.10", "IQM", "RMS", "failed"):
         assert word in README, word
-    assert "<!-- main job time: filled from docs/performance.md -->" in README
+    quick = README.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    assert (
+        re.search(r"took \d+ minutes", quick) and "docs/performance.md" in quick
+    )  # measured, with its source
 
 
 def test_readme_headline_numbers_come_from_the_shipped_summary():
