@@ -94,7 +94,7 @@ def test_wall_budget_stops_saves_and_resumes(tmp_path):
     warm.close()
     run = tmp_path / "ppo"
     train(
-        "ppo", out=run, timesteps=1e7, env_kwargs=SHORT, n_envs=2, eval_freq=64, eval_episodes=1,
+        "ppo", out=run, timesteps=6.4e5, env_kwargs=SHORT, n_envs=2, eval_freq=64, eval_episodes=1,
         checkpoint_freq=0, progress=False, budget_s=2.0,
     )  # fmt: skip
     cfg = json.loads((run / "config.json").read_text())
@@ -193,8 +193,8 @@ def test_a_privileged_teacher_driven_by_the_sign_estimate_acts_as_the_teacher_gi
     plain env acts exactly as the teacher on the privileged observation of the same episode."""
     from agents.policy.agent import TrainedAgent
     from agents.policy.sign_lift import SignAdaptiveAgent
-    from agents.policy.sign_lift import train as train_sign
     from agents.policy.vec_env import PrivilegedObs, RiserSB3VecEnv
+    from agents.training.sign_estimator import train as train_sign
 
     teacher = tmp_path / "teacher"
     train(
@@ -361,7 +361,10 @@ def test_omega_curriculum_sets_the_training_draw_and_leaves_the_evaluations_alon
         set_omega_negative_prob(venv, p)
         calls.append((venv, venv.unwrapped.venv.config.actuators.omega_negative_prob))
 
-    monkeypatch.setattr(train_module, "set_omega_negative_prob", recording)
+    from agents.training import callbacks
+
+    monkeypatch.setattr(train_module, "set_omega_negative_prob", recording)  # the first draw
+    monkeypatch.setattr(callbacks, "set_omega_negative_prob", recording)  # before each rollout
     run = tmp_path / "cur"
     train(
         out=run, config=str(CONFIG_DIR / "ppo_curriculum_lin.yml"), timesteps=4096, env_kwargs=SHORT,
