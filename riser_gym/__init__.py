@@ -9,7 +9,7 @@
     venv = gym.make_vec("RiserVessel-v0", num_envs=256)
 
 The env imports neither ``baselines`` nor ``agents``: your own controller is run on the benchmark's
-scenarios beside the shipped ones by ``agents.evaluate`` (``pip install "riser-gym[rl]"``).
+scenarios beside the shipped ones by ``agents.evaluate`` (``pip install -e ".[rl]"``).
 """
 
 from riser_gym.errors import InvalidArgument, MissingExtra

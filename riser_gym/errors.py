@@ -19,10 +19,10 @@ class MissingExtra(ImportError):
 
 def require_extra(module: str, extra: str, what: str):
     """``importlib.import_module(module)``, or :class:`MissingExtra` saying that ``what`` needs
-    ``pip install "riser-gym[<extra>]"`` (with the import error's own message)."""
+    ``pip install -e ".[<extra>]"`` in a clone of riser-gym (with the import error's own message)."""
     try:
         return importlib.import_module(module)
     except ImportError as e:
         raise MissingExtra(
-            f'{what} needs the [{extra}] extra (pip install "riser-gym[{extra}]"): {e}'
+            f'{what} needs the [{extra}] extra: pip install -e ".[{extra}]" (in a clone of riser-gym; {e})'
         ) from None

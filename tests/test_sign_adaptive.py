@@ -65,7 +65,7 @@ def test_shipped_sign_agent_identifies_the_direction_and_controls():
 
 def test_sign_estimator_training_smoke(tmp_path):
     from agents.policy.loading import load_agent
-    from agents.policy.sign_lift import train
+    from agents.training.sign_estimator import train
 
     out = train(tmp_path / "sign", iterations=2, n_envs=4, steps=120, epochs=1)
     cfg = json.loads((out / "config.json").read_text())
