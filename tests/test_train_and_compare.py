@@ -46,7 +46,7 @@ def test_a_twelve_value_policy_is_refused_with_the_fix_then_fitted():
     assert "shape" in str(e.value) and "predict failed" in str(e.value)
     d = Damper()
     res = agents.evaluate(d, env_kwargs={"include_action": False}, **kw)
-    assert res.episodes[0]["duration"] > 2.9 and set(d.seen) == {(12,)}
+    assert res.episodes[0]["duration"] > 2.9 and {s[-1] for s in d.seen} == {12}  # one or a batch
     d.env_kwargs = {"include_action": False, "scenario": "paper"}  # read from the policy
     res = agents.evaluate(d, **kw)
     assert res.episodes[0]["rms_f"] > 0
@@ -67,7 +67,7 @@ def test_observation_space_is_read_and_checked_before_any_episode():
     kw = dict(scenarios=["paper"], seeds=1, episode_seconds=3, compare=())
     m = Model(12)  # read: trained without the last action
     agents.evaluate(m, **kw)
-    assert set(m.seen) == {(12,)}
+    assert {s[-1] for s in m.seen} == {12}
     with pytest.raises(ValueError, match=r"\(120,\).*8 frames of 15: a frame stack") as e:
         agents.evaluate(Model(120), **kw)
     assert "include_action=True" in str(e.value) and "RiserSB3VecEnv" in str(e.value)
