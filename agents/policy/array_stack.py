@@ -93,9 +93,6 @@ class ArrayStack(OneBatchVecEnv):
         self.stack[:, -self.frame :] = self._observe(obs)
         return self.stack.copy()
 
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = actions
-
     def step_wait(self):
         prev = self.stack[:, -self.frame :].copy()  # the privileged part of the last frame
         obs, rew, term, trunc, info = self.venv.step(self._actions)

@@ -27,6 +27,9 @@ class OneBatchVecEnv(VecEnv):
 
     venv: RiserVesselVectorEnv
 
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
     def close(self) -> None:
         self.venv.close()
 
@@ -79,9 +82,6 @@ class RiserSB3VecEnv(OneBatchVecEnv):
         self._reset_seeds()
         self.reset_infos = [{"energy": e} for e in infos["energy"].tolist()]
         return obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = actions
 
     def step_wait(self):
         obs, rew, term, trunc, infos = self.venv.step(self._actions)
