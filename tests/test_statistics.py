@@ -106,6 +106,44 @@ def test_rliable_aggregates_and_improvement():
     assert "IQM" in md and "| good |" in md and "nominal" in numbers
 
 
+@pytest.mark.parametrize("runs_x, runs_y", [(6, 6), (7, 5)])
+def test_vectorised_bootstrap_equals_rliables_get_interval_estimates(runs_x, runs_y):
+    """Each statistic of agents.bench.bootstrap gives rliable's point and interval bit for bit, on
+    scores with ties and equal columns (the Mann-Whitney tie rule and rliable's 0.5 rule)."""
+    pytest.importorskip("rliable")
+    if not statistics.have_rliable():
+        pytest.skip(statistics.rliable_problem())
+    from rliable import library as rly
+    from rliable import metrics
+
+    from agents.bench import bootstrap
+
+    rng = np.random.default_rng(3)
+    x = np.round(rng.uniform(-1, 1, (runs_x, 5)), 1)  # rounded: many ties
+    y = np.round(rng.uniform(-1, 1, (runs_y, 5)), 1)
+    if runs_x == runs_y:
+        y[:, 2] = x[:, 2]
+
+    def iqm_og(m):
+        return np.array([metrics.aggregate_iqm(m), metrics.aggregate_optimality_gap(m, gamma=1.0)])
+
+    taus = np.linspace(-1, 1, 11)
+    cases = [
+        (x, iqm_og, bootstrap.iqm_and_gap),
+        ((x, y), metrics.probability_of_improvement, bootstrap.improvement_probability),
+        (x, lambda m: rly.score_distributions(m, taus), bootstrap.score_distribution(taus)),
+    ]
+    for scores, theirs, ours in cases:
+        np.random.seed(11)
+        p_ref, ci_ref = rly.get_interval_estimates({"c": scores}, theirs, reps=200)
+        np.random.seed(11)
+        p, ci = bootstrap.interval_estimates(scores, ours, reps=200)
+        assert np.array_equal(np.ravel(p_ref["c"]), p) and np.array_equal(
+            np.reshape(ci_ref["c"], ci.shape), ci
+        )
+        assert ci[1].max() > ci[0].min()  # a real interval
+
+
 def test_a_scenario_where_zero_control_fails_is_left_out_and_named():
     pytest.importorskip("rliable")
     if not statistics.have_rliable():

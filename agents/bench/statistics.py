@@ -30,6 +30,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from agents.bench import bootstrap
 from riser_gym.files import subplots
 
 REFERENCE = "zero"  # the normalising controller
@@ -167,14 +168,8 @@ def _per_controller(estimate, inputs: dict, seed: int) -> tuple[dict, dict]:
 
 def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
     """``{controller: {"iqm": (point, lo, hi), "og": (point, lo, hi)}}`` (rliable, 95 % CIs)."""
-    from rliable import library as rly
-    from rliable import metrics
-
-    def func(x):
-        return np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, gamma=1.0)])
-
     reps = _reps(matrices, reps)
-    point, ci = _per_controller(lambda m: rly.get_interval_estimates(m, func, reps=reps), matrices, seed)
+    point, ci = _per_controller(lambda m: _estimates(m, bootstrap.iqm_and_gap, reps), matrices, seed)
     return {
         c: {
             "iqm": (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])),
@@ -186,29 +181,28 @@ def aggregates(matrices: dict, reps: int = REPS, seed: int = SEED) -> dict:
 
 def improvement(matrices: dict, over: str = BASELINE, reps: int = POI_REPS, seed: int = SEED) -> dict:
     """``{controller: (P(controller > over), lo, hi)}`` for every other controller (rliable)."""
-    from rliable import library as rly
-    from rliable import metrics
-
     if over not in matrices:
         return {}
     pairs = {c: (m, matrices[over]) for c, m in matrices.items() if c != over}
     if not pairs:
         return {}
     reps = _reps(pairs, reps)
-    point, ci = _per_controller(
-        lambda m: rly.get_interval_estimates(m, metrics.probability_of_improvement, reps=reps), pairs, seed
-    )
-    return {c: (float(point[c]), float(np.ravel(ci[c])[0]), float(np.ravel(ci[c])[1])) for c in pairs}
+    point, ci = _per_controller(lambda m: _estimates(m, bootstrap.improvement_probability, reps), pairs, seed)
+    return {c: (float(point[c][0]), float(ci[c][0, 0]), float(ci[c][1, 0])) for c in pairs}
 
 
 def profiles(matrices: dict, taus=TAUS, reps: int = REPS, seed: int = SEED):
     """rliable's performance profiles: ``(profiles, cis)`` by controller over ``taus``."""
-    from rliable import library as rly
-
     reps = _reps(matrices, reps)
-    return _per_controller(
-        lambda m: rly.create_performance_profile(m, np.asarray(taus), reps=reps), matrices, seed
-    )
+    profile = bootstrap.score_distribution(taus)
+    return _per_controller(lambda m: _estimates(m, profile, reps), matrices, seed)
+
+
+def _estimates(one: dict, statistic, reps: int) -> tuple[dict, dict]:
+    """rliable's ``get_interval_estimates`` on a one-controller dict, the statistic vectorised."""
+    ((c, scores),) = one.items()
+    point, ci = bootstrap.interval_estimates(scores, statistic, reps)
+    return {c: point}, {c: ci}
 
 
 # ---- figures ------------------------------------------------------------------------------------
