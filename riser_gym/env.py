@@ -173,8 +173,11 @@ class RiserVesselEnv(gym.Env):
     | 4k+3 | top slope rate d-dot'_l | v_scale / l |
 
     ``"full"``: the 12 values followed by all nodal displacements (nodes 1..N of f, g, h) over
-    x_scale and all nodal velocities over v_scale: 12 + 6 N values. ``include_action=True``
-    appends the last clipped action (3 values). Everything is clipped to [-100, 100].
+    x_scale and all nodal velocities over v_scale: 12 + 6 N values. ``observe_limits=True`` (the
+    deepwater task only) appends the top and bottom flex-joint angles, the vessel offset and the
+    tensioner stroke, each over its limit (4 values, 1 = at the limit;
+    ``riser_gym.observation.LIMIT_QUANTITIES``). ``include_action=True`` appends the last clipped
+    action (3 values), always last. Everything is clipped to [-100, 100].
 
     ## Rewards
 
@@ -185,11 +188,19 @@ class RiserVesselEnv(gym.Env):
     subtracts ``(w_riser + w_top) (max_displacement / x_scale)^2`` for each step left in the
     episode, so failing is never cheaper than staying within the bound.
 
+    The deepwater task (``limits=True``: ``scenario="<name>~realistic~operating"`` or ``~stress``)
+    penalises the flex-joint angles instead: ``r = -(w_angle_mean (mean angle / 2 deg)^2 +
+    w_angle_peak (larger angle / 4 deg)^2 + w_effort * E)`` over the top and bottom joints
+    (``reward_angle_mean``, ``reward_angle_peak`` in ``info``); an early end costs the angle terms
+    at the angle limit plus ``w_effort`` for each step left.
+
     ## Starting State
 
     The paper's shape f = g = h = A z / l with A = ``initial_amplitude`` (4 m), at rest
     (``initial_shape="paper"``); or ``"rest"``, or ``"smooth"`` (A (1 - cos(pi z / 2 l))).
-    In the ``paper`` scenario the sign of omega is drawn at reset from the env's seed.
+    In the ``paper`` scenario the sign of omega is drawn at reset from the env's seed. The
+    deepwater task starts from the static equilibrium under the mean loads
+    (``initial_shape="static"``).
 
     ## Episode End
 
@@ -198,7 +209,11 @@ class RiserVesselEnv(gym.Env):
       ``max_episode_steps`` given to ``gym.make`` adds a ``TimeLimit`` that can only shorten it:
       a longer one is refused at the first reset, naming the ``episode_seconds`` to pass).
     * ``terminated``: any |displacement| beyond ``max_displacement`` (50 m; ``info["unsafe"]``) or a
-      numerical divergence (``info["diverged"]``; the state is then the last finite one).
+      numerical divergence (``info["diverged"]``; the state is then the last finite one). In the
+      deepwater task an engineering limit replaces the 50 m bound: a flex-joint angle above 9 deg,
+      effective tension <= 0, von Mises stress above 0.8 of yield, stroke above 7.5 m or offset
+      above 5 % of the depth (``info["unsafe"]``; ``info["limit"]`` indexes
+      ``riser_gym.layout.LIMIT_NAMES``; sources in ``docs/MODEL.md``).
 
     ## Arguments
 
@@ -212,6 +227,11 @@ class RiserVesselEnv(gym.Env):
     ``hydro="morison"`` (relative-velocity drag, added mass), ``w_s`` (depth-varying tension), or
     a scenario modifier ``scenario="<name>~exact"``, ``"~morison"``, ``"~realistic"``
     (composable; :data:`riser_gym.scenarios.MODIFIERS`).
+    The deepwater task (``"<name>~realistic~operating"``, ``"~stress"``) adds station keeping
+    (``dp_period``, ``dp_damping``, ``dp_lag``, ``dp_force_max``), a current profile with a
+    heading (``current``, ``current_heading``), the consistent shedding phase
+    (``shedding="consistent"``), the static start and the engineering limits (``limits``,
+    ``observe_limits``, ``max_angle_top``, ...); ``docs/MODEL.md`` gives every number.
 
     ## Info
 
@@ -221,7 +241,11 @@ class RiserVesselEnv(gym.Env):
     ``quantizer_events`` (counts per direction), the fault state during the last step:
     ``fault_u_h`` (actuator effectiveness u_h(t), 1 = healthy), ``fault_u_f`` (bias u_f(t) [N],
     0 = healthy) and ``omega`` (the true gain; for logging only), the reward components
-    ``reward_riser``, ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``.
+    ``reward_riser``, ``reward_top``, ``reward_effort``, and ``diverged``, ``unsafe``. The
+    deepwater task's quantities (0 elsewhere): ``dp_force`` (the station-keeping thrust in f, g
+    [N]), ``angle_top``, ``angle_bottom`` [deg], ``tension_min`` (the smallest effective tension
+    [N]), ``stress_ratio`` (largest von Mises stress / yield), ``stroke`` [m], ``offset_pct``
+    [% of the depth], ``limit`` (0: none), ``reward_angle_mean``, ``reward_angle_peak``.
     ``info="full"`` adds ``u_saturated``, ``u_quantized`` [N], ``saturated_samples`` (counts),
     ``fault_u_h_active``, ``fault_u_f_active`` (the fault schedules' on/off flags) and ``substeps``
     (the full info costs step time).

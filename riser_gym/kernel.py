@@ -21,7 +21,7 @@ from riser_gym.physics.hydro import stability_w2
 from riser_gym.physics.integrator import advance, check_state
 from riser_gym.physics.loads import distributed_loads
 from riser_gym.physics.station import dp_start, dp_update
-from riser_gym.task import end_of_step, observe, summarize
+from riser_gym.task import end_of_step, observe, observe_limits, summarize
 
 
 @njit
@@ -50,6 +50,8 @@ def refresh(S, params, obs, b):
     info[I.energy] = summarize(x, v, zero, p, info) + V
     if p[P.limits] != 0.0:
         engineering(x, p, info)
+        if p[P.observe_limits] != 0.0:
+            observe_limits(p, info, obs[b])
 
 
 @njit
@@ -106,6 +108,8 @@ def step_env(S, params, commands, obs, b, scratch):
     info[I.energy] = summarize(x, v, commands[b], p, info) + V
     if p[P.limits] != 0.0:
         engineering(x, p, info)
+        if p[P.observe_limits] != 0.0:
+            observe_limits(p, info, obs[b])
     end_of_step(p, info, st, amax)
 
 

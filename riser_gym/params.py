@@ -612,6 +612,8 @@ class TaskSettings(Record):
             limit below is exceeded (not at ``max_displacement``), and the reward penalises the
             flex-joint angles: -(w_angle_mean (mean angle / angle_mean_ref)^2 + w_angle_peak
             (larger angle / angle_peak_ref)^2 + w_effort E), the mean over the top and bottom joints.
+        observe_limits: append the measured limit quantities to the observation, each over its
+            limit (:data:`riser_gym.observation.LIMIT_QUANTITIES`); needs ``limits``.
         max_angle_top, max_angle_bottom: flex-joint angle limits, top and bottom [deg].
         max_stress_ratio: von Mises stress limit as a fraction of ``yield_stress`` [-].
         yield_stress: yield stress of the pipe [Pa].
@@ -631,6 +633,7 @@ class TaskSettings(Record):
     full: bool = False
     include_action: bool = False
     limits: bool = False
+    observe_limits: bool = False
     max_angle_top: float = 9.0
     max_angle_bottom: float = 9.0
     max_stress_ratio: float = 0.8
@@ -644,8 +647,13 @@ class TaskSettings(Record):
 
     def __post_init__(self):
         _bounds(self, self.LIMITS)
-        for name in ("full", "include_action", "limits"):
+        for name in ("full", "include_action", "limits", "observe_limits"):
             _set(self, name, flag(name, getattr(self, name)))
+        if self.observe_limits and not self.limits:
+            raise InvalidArgument(
+                "observe_limits=True needs the engineering task (limits=True, as in the scenarios "
+                "'<name>~realistic~operating' and '~stress'); got limits=False"
+            )
 
     #: accepted ranges (lo, hi): with them every reward and termination cost is finite
     LIMITS = {

@@ -59,7 +59,7 @@ class Simulator:
         B, N = int(n_envs), self.numerics.n_cells
         self.n_envs, self.n_cells = B, N
         ts = self.task_settings
-        self.n_obs = observation.size(N, ts.full, ts.include_action)
+        self.n_obs = observation.size(N, ts.full, ts.include_action, ts.observe_limits)
         n1 = N + 1
         self.P = np.zeros((B, Y.N_PARAM))
         self.S = np.zeros((B, Y.state_width(N)))
@@ -85,7 +85,7 @@ class Simulator:
             "P": (B, Y.N_PARAM),
             "S": (B, Y.state_width(N)),
             "_cmd": (B, 3),
-            "obs": (B, observation.size(N, ts.full, ts.include_action)),
+            "obs": (B, observation.size(N, ts.full, ts.include_action, ts.observe_limits)),
             "_scratch": self._scratch.shape[:-1] + (11 * (N + 1),),
         }
         for name, shape in want.items():

@@ -13,7 +13,7 @@ from __future__ import annotations
 from riser_gym._jit import njit
 from riser_gym.layout import OK, UNSAFE, A, I, P
 from riser_gym.limits import termination_cost
-from riser_gym.observation import O
+from riser_gym.observation import N_ACTION, N_LIMITS, O
 
 
 @njit
@@ -93,6 +93,18 @@ def observe(x, v, u_cmd, p, obs):
         for d in range(3):
             a = u_cmd[d] / p[A.base + A.stride * d + A.action_scale]
             obs[no - 3 + d] = min(1.0, max(-1.0, a))
+
+
+@njit
+def observe_limits(p, info, obs):
+    """The measured limit quantities of ``info`` (after :func:`riser_gym.limits.engineering`), each
+    over its limit, into their place before the action (:data:`riser_gym.observation.LIMIT_QUANTITIES`)."""
+    o = obs.shape[0] - N_LIMITS - (N_ACTION if p[P.include_action] != 0.0 else 0)
+    b = p[P.obs_bound]
+    obs[o] = min(b, info[I.angle_top] / p[P.max_angle_top])
+    obs[o + 1] = min(b, info[I.angle_bottom] / p[P.max_angle_bottom])
+    obs[o + 2] = min(b, info[I.offset_pct] / p[P.max_offset_pct])
+    obs[o + 3] = min(b, info[I.stroke] / p[P.max_stroke])
 
 
 @njit

@@ -396,3 +396,40 @@ def test_ftc_as_tuned_on_the_paper_compresses_the_riser_and_the_retuned_one_does
     assert te and limit == 3 and t < 3.0  # tension: the paper's 2e6 N axial bound is 60 % of T_top
     t, te, limit, t_min = ends["ftc-realistic"]
     assert not te and t == pytest.approx(30.0, abs=0.1) and t_min > 1e5
+
+
+def test_observed_limit_quantities_are_the_info_over_the_limits_single_and_batched():
+    """observe_limits appends angle_top, angle_bottom, offset_pct and stroke over their limits
+    before the action, equal to info's; f/g swap leaves them; without the task it is refused."""
+    from riser_gym import observation
+    from riser_gym.vector import RiserVesselVectorEnv
+
+    kw = dict(scenario="nominal~realistic~operating", observe_limits=True, include_action=True)
+    env = gym.make("RiserVessel-v0", **kw)
+    names = observation.names(20, include_action=True, observe_limits=True)
+    assert env.observation_space.shape == (len(names),) == (19,)
+    at = {n: names.index(n) for n in observation.LIMIT_QUANTITIES}
+    obs, info = env.reset(seed=1)
+    vec = RiserVesselVectorEnv(3, **kw)
+    vobs, _ = vec.reset(seed=[1, 2, 3])
+    np.testing.assert_array_equal(vobs[0], obs)
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        obs, _, te, _, info = env.step(a)
+        vobs, *_ = vec.step(np.stack([a, a, a]))
+        assert not te
+    np.testing.assert_array_equal(vobs[0], obs)
+    limits = {"angle_top": 9.0, "angle_bottom": 9.0, "offset_pct": 5.0, "stroke": 7.5}
+    for name, lim in limits.items():
+        assert obs[at[name]] == np.float32(info[name] / lim) and obs[at[name]] > 0
+    np.testing.assert_array_equal(obs[-3:], np.clip(a, -1, 1))
+    perm = observation.swap_fg(20, include_action=True, observe_limits=True)
+    assert all(perm[i] == i for i in at.values())
+    plain = gym.make("RiserVessel-v0", scenario="nominal~realistic~operating", include_action=True)
+    pobs, _ = plain.reset(seed=1)
+    for _ in range(40):
+        pobs, *_ = plain.step(np.zeros(3, np.float32))
+    assert pobs.shape == (15,)
+    with pytest.raises(InvalidArgument, match="observe_limits=True needs the engineering task"):
+        gym.make("RiserVessel-v0", scenario="paper", observe_limits=True)
