@@ -25,7 +25,15 @@ ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "frame_stack")
 
 
 # YAML keys of riser-gym train that are not rl-zoo3 / SB3 keys
-RUN_KEYS = ("wall_budget_s", "privileged", "init_log_std", "omega_curriculum", "library", "stack")
+RUN_KEYS = (
+    "wall_budget_s",
+    "privileged",
+    "init_log_std",
+    "omega_curriculum",
+    "library",
+    "stack",
+    "energy_shaping",
+)
 
 
 EQUIVARIANT = "SignEquivariantPolicy"  # agents.policy.equivariant's policy, by its YAML name

@@ -6,6 +6,7 @@ holds (:data:`RUN_OUTPUTS`, deleted first by ``force``)."""
 from __future__ import annotations
 
 import inspect
+import math
 from pathlib import Path
 
 import numpy as np
@@ -125,6 +126,18 @@ def checked_budget(budget_s) -> float | None:
     if not (np.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"budget_s={budget_s!r}; allowed: a number of seconds > 0")
     return budget_s
+
+
+def checked_shaping(coef) -> float:
+    """The energy-shaping coefficient (``energy_shaping`` of the YAML, else of
+    ``agents/configs/env.yml``); refused unless a finite number >= 0."""
+    try:
+        coef = float(coef)
+    except (TypeError, ValueError):
+        coef = math.nan
+    if not (np.isfinite(coef) and coef >= 0):
+        raise ValueError(f"energy_shaping={coef!r}; allowed: a finite number >= 0 (0: no shaping)")
+    return coef
 
 
 def check_stack(hp_raw: dict) -> str:

@@ -79,6 +79,7 @@ from agents.training.config import (
     check_own_policy,
     check_stack,
     checked_budget,
+    checked_shaping,
     curriculum_prob,
     load_env_kwargs,
     load_hyperparams,
@@ -497,9 +498,10 @@ def _fresh(out: Path, algo, timesteps, seed, config, env_kwargs, n_envs, eval_fr
     budget_s = checked_budget(hp_raw.get("wall_budget_s") if budget_s is None else budget_s)
     check_init_log_std(algo, hp_raw, init_from)
     init = check_init_from(init_from, algo, hp_raw, ekw) if init_from is not None else None
-    prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
     if energy_shaping is None:
-        energy_shaping = float(load_training_options().get("energy_shaping", 0.0))
+        energy_shaping = hp_raw.get("energy_shaping", load_training_options().get("energy_shaping", 0.0))
+    energy_shaping = checked_shaping(energy_shaping)
+    prepare_out_dir(out, force=force, outputs=RUN_OUTPUTS)
     given = {"eval_freq": eval_freq, "eval_episodes": eval_episodes, "checkpoint_freq": checkpoint_freq}
     settings = {k: DEFAULTS[k] if v is None else int(v) for k, v in given.items()}
     settings["eval_reseed"] = EVAL_RESEED
