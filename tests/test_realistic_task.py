@@ -433,3 +433,34 @@ def test_observed_limit_quantities_are_the_info_over_the_limits_single_and_batch
     assert pobs.shape == (15,)
     with pytest.raises(InvalidArgument, match="observe_limits=True needs the engineering task"):
         gym.make("RiserVessel-v0", scenario="paper", observe_limits=True)
+
+
+def test_the_realistic_recipe_trains_on_the_task_and_the_benchmark_gives_its_agent_its_observation(tmp_path):
+    """ppo_realistic_fast.yml as shipped (fewer envs and steps): no energy shaping; the benchmark
+    runs its agent with observe_limits (batched and one-episode rows equal) and refuses a scenario
+    without the task."""
+    import json
+
+    from agents.bench.jobs import Job, run_batch, run_job
+    from agents.training.config import CONFIG_DIR
+    from agents.training.train import train
+
+    out = train(
+        None, out=tmp_path / "run", config=str(CONFIG_DIR / "ppo_realistic_fast.yml"), timesteps=1024,
+        n_envs=32, eval_freq=0, checkpoint_freq=0, progress=False,
+        env_kwargs={"scenario": "nominal~realistic~operating", "include_action": True,
+                    "observe_limits": True, "episode_seconds": 2.0},
+    )  # fmt: skip
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["energy_shaping"] == 0.0 and cfg["env_kwargs"]["observe_limits"] is True
+    jobs = [Job(str(out), "nominal~realistic~operating", s, 3.0) for s in (0, 1)]
+    batched = run_batch(jobs)
+    single = run_job(jobs[1])[0]
+    row = batched[1][1]
+    same = [
+        row[k] == single[k] or (row[k] != row[k] and single[k] != single[k]) for k in single if k != "wall_s"
+    ]
+    assert all(same)  # NaN (no event in the episode) equals NaN
+    assert np.isfinite(row["return"]) and row["duration"] > 2.9
+    with pytest.raises(InvalidArgument, match="observe_limits=True needs the engineering task"):
+        run_job(Job(str(out), "paper", 0, 1.0))

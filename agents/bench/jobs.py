@@ -33,8 +33,16 @@ class Job:
 
 
 def job_kwargs(job: Job) -> dict:
-    """The env keywords of a job's episode."""
-    return dict(SCENARIO_SUITE[job.scenario], include_action=True, episode_seconds=job.episode_seconds)
+    """The env keywords of a job's episode: the scenario's, the last action in the observation, and
+    a trained agent's own observation keywords (:func:`agents.bench.registry.observation_kwargs`)."""
+    from agents.bench.registry import observation_kwargs
+
+    return dict(
+        SCENARIO_SUITE[job.scenario],
+        include_action=True,
+        episode_seconds=job.episode_seconds,
+        **observation_kwargs(job.controller),
+    )
 
 
 def _metrics(job: Job, traj, params: dict, wall_s: float) -> dict:

@@ -72,6 +72,25 @@ def nominal_plant(kw: dict):
     return PlantInfo.from_env(gym.make("RiserVessel-v0", **nominal_kwargs(kw)))
 
 
+#: the observation keywords of a trained agent's env that the benchmark's env takes over for it
+#: (they add observation values and leave the plant as it is)
+AGENT_OBSERVATION_KWARGS = ("observe_limits",)
+
+
+@functools.cache
+def observation_kwargs(controller: str) -> dict:
+    """The :data:`AGENT_OBSERVATION_KWARGS` a trained agent was trained with (``{}`` for a
+    baseline, an import path or an agent without them)."""
+    from agents.policy import serialization as ser
+    from agents.policy.agent import model_dir
+    from riser_gym.policy import is_import_path
+
+    if controller in BASELINES or is_import_path(controller):
+        return {}
+    ekw = ser.read_config(model_dir(controller)).get("env_kwargs", {})
+    return {k: ekw[k] for k in AGENT_OBSERVATION_KWARGS if ekw.get(k)}
+
+
 @functools.cache
 def trained_agent(name: str):
     """A trained agent, loaded once per process (one torch thread: small MLPs only lose by more),
