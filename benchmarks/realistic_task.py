@@ -2,8 +2,8 @@
 
 For each case (``<scenario>~realistic~operating`` and ``~stress``) and controller (``zero`` =
 station keeping only, ``pd`` = BoundaryPD, ``ftc`` = AdaptiveFTC with its paper-plant tuning,
-``ftc-realistic`` = AdaptiveFTC re-tuned for this riser by ``python -m baselines.tune --plant realistic``), one
-episode per seed from the static start; prints how long it ran, the limit that ended it, and the
+``ftc-realistic`` = AdaptiveFTC re-tuned for this riser by ``python -m baselines.tune --plant realistic``;
+a trained agent by its run folder or shipped name), one episode per seed from the static start; prints how long it ran, the limit that ended it, and the
 mean and peak flex-joint angles, the peak stress ratio, the peak offset and the smallest tension.
 
     python benchmarks/realistic_task.py [--scenario nominal] [--seeds 0 1] [--seconds 400]
@@ -21,11 +21,19 @@ from riser_gym.layout import LIMIT_NAMES
 
 
 def episode(scenario: str, controller: str, seed: int, seconds: float | None) -> dict:
-    from baselines.controllers import make_controller
+    """One episode of a baseline (by name) or a trained agent (a run folder or a shipped name, on
+    the observation it was trained with)."""
+    from baselines.controllers import BASELINE_NAMES, make_controller
 
-    env = gym.make("RiserVessel-v0", scenario=scenario, episode_seconds=seconds)
+    if controller in BASELINE_NAMES:
+        env = gym.make("RiserVessel-v0", scenario=scenario, episode_seconds=seconds)
+        pol = make_controller(controller, env)
+    else:
+        import agents
+
+        pol = agents.load(controller)
+        env = pol.make_env(scenario=scenario, episode_seconds=seconds)
     obs, info = env.reset(seed=seed)
-    pol = make_controller(controller, env)
     pol.reset()
     rows, ret = [], 0.0
     while True:

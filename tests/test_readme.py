@@ -78,7 +78,7 @@ def test_readme_headline_numbers_come_from_the_shipped_summary():
     summary = (ROOT / "docs" / "benchmark" / "summary.md").read_text()
     cells = {c.strip() for ln in summary.splitlines() if ln.startswith("|") for c in ln.split("|")}
     rows = [ln for ln in README.splitlines() if ln.startswith("| ") and "`" in ln and "score" not in ln]
-    assert len(rows) == 13
+    assert len(rows) == 15
     for r in rows:
         _, label, _, iqm, paper, _ = r.split("|")
         assert label.strip() in cells and paper.strip() in cells, r

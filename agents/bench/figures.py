@@ -401,7 +401,7 @@ def draw_timeseries(trajs: dict, scenario: str, seed: int = 0):
         axes[-1, 3 + d].set_xlabel("t [s]")
     for a in axes.flat:
         a.tick_params(labelsize=7)
-        a.set_xlim(0, t_end)
+    axes[0, 0].set_xlim(0, t_end)  # shared: once for all (per axis, each call updates every sibling)
     omegas = {tuple(np.asarray(tr.omega, float).round(6)) for tr in trajs.values()}
     om = (
         omega_text(next(iter(omegas)), ev.flips)
