@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import difflib
 import functools
+from pathlib import Path
 
 from agents.policy.agent import SHIPPED
 from baselines.controllers import BASELINE_NAMES as BASELINES
@@ -82,11 +83,13 @@ def observation_kwargs(controller: str) -> dict:
     """The :data:`AGENT_OBSERVATION_KWARGS` a trained agent was trained with (``{}`` for a
     baseline, an import path or an agent without them)."""
     from agents.policy import serialization as ser
-    from agents.policy.agent import model_dir
+    from agents.policy.agent import is_path, model_dir
     from riser_gym.policy import is_import_path
 
     if controller in BASELINES or is_import_path(controller):
         return {}
+    if controller not in SHIPPED and not (is_path(controller) and Path(controller).expanduser().is_dir()):
+        return {}  # a label of the user's policy object (``run_batch(jobs, policy=...)``)
     ekw = ser.read_config(model_dir(controller)).get("env_kwargs", {})
     return {k: ekw[k] for k in AGENT_OBSERVATION_KWARGS if ekw.get(k)}
 
