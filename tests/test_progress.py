@@ -12,6 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _shipped_jobs():
     from agents.bench.benchmark import Job, suite_seeds
+    from riser_gym.scenarios import suite_episode_seconds
 
     s = json.loads((ROOT / "docs" / "benchmark" / "run.json").read_text())
     with open(ROOT / "docs" / "benchmark" / "episodes.csv", newline="") as f:
@@ -19,7 +20,7 @@ def _shipped_jobs():
             (r["controller"], r["scenario"], int(r["seed"])): float(r["wall_s"]) for r in csv.DictReader(f)
         }
     jobs = [
-        Job(c, sc, seed, s["episode_seconds"])
+        Job(c, sc, seed, suite_episode_seconds(sc, s["episode_seconds"]))
         for sc in s["scenarios"]
         for c in s["controllers"]
         for seed in suite_seeds(sc, s["seeds"])
@@ -67,4 +68,4 @@ def test_progress_bar_counts_episodes_and_resumes(capsys):
     bar.close()
     err = capsys.readouterr().err
     assert "2/6 episodes" in err
-    assert expected_cost(jobs[2]) > 20 * expected_cost(jobs[0])
+    assert expected_cost(jobs[2]) > 5 * expected_cost(jobs[0])  # an agent costs several baselines

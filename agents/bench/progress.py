@@ -3,33 +3,36 @@ the time left stays steady while cheap baselines and costly agents alternate.
 
 An episode's cost is its length times its controller's cost per simulated second
 (:data:`COST_PER_SECOND`, measured on the shipped run: the mean ``wall_s`` per controller in
-docs/benchmark/episodes.csv, 200 s episodes, one torch thread). The zero controller and a torch
-agent differ by a factor 30 there, and the jobs run controller by controller, so a bar that counts
-episodes swung between 9 minutes and 2 hours. The bar shows the episodes done; its rate and time
+docs/benchmark/episodes.csv, one torch thread). The zero controller and a torch agent differ by a
+factor 4 to 8 there (a factor 30 on the one-episode path), and the jobs run controller by
+controller, so a bar that counts episodes swings. The bar shows the episodes done; its rate and time
 left are in cost (smoothing 0: the average over the run).
 """
 
 from __future__ import annotations
 
-#: wall seconds per simulated second on the shipped run (mean wall_s / 200 s per controller)
+#: wall seconds per simulated second on the shipped run (mean wall_s per controller, each episode's
+#: wall_s over its length; batched episodes, fixed-order inference)
 COST_PER_SECOND = {
-    "zero": 0.08 / 200,
-    "pd": 0.10 / 200,
-    "ftc": 0.31 / 200,
-    "ftc-table1": 0.31 / 200,
-    "ppo": 1.36 / 200,
-    "ppo_known": 1.06 / 200,
-    "ppo_lstm": 1.66 / 200,
-    "ppo_rma": 2.24 / 200,
-    "ppo_sign": 2.96 / 200,
-    "ppo_student": 0.55 / 200,
-    "sac": 1.63 / 200,
-    "sac_known": 1.08 / 200,
-    "sac_sign": 1.62 / 200,
-    "sac_sign_sbx": 2.91 / 200,
+    "zero": 0.062 / 200,
+    "pd": 0.064 / 200,
+    "ftc": 0.096 / 200,
+    "ftc-table1": 0.096 / 200,
+    "ftc-realistic": 0.094 / 200,
+    "ppo": 0.235 / 200,
+    "ppo_known": 0.21 / 200,
+    "ppo_lstm": 0.457 / 200,
+    "ppo_rma": 0.421 / 200,
+    "ppo_rma_fast": 0.35 / 200,
+    "ppo_sign": 0.488 / 200,
+    "ppo_student": 0.463 / 200,
+    "sac": 0.366 / 200,
+    "sac_known": 0.351 / 200,
+    "sac_sign": 0.427 / 200,
+    "sac_sign_sbx": 0.447 / 200,
 }
 #: a run folder or your own controller: about a torch agent's cost
-OTHER_COST_PER_SECOND = 1.5 / 200
+OTHER_COST_PER_SECOND = 0.4 / 200
 
 
 def expected_cost(job) -> float:
