@@ -80,7 +80,7 @@ def test_readme_headline_numbers_come_from_the_shipped_summary():
     rows = [ln for ln in README.splitlines() if ln.startswith("| ") and "`" in ln and "score" not in ln]
     assert len(rows) == 15
     for r in rows:
-        _, label, _, iqm, paper, _ = r.split("|")
+        _, label, _, iqm, paper, _time, _ = r.split("|")
         assert label.strip() in cells and paper.strip() in cells, r
         assert iqm.strip() in cells or "reference" in iqm, r
 
