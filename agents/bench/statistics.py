@@ -307,9 +307,15 @@ def definition_markdown() -> str:
     )
 
 
-def suite_table(matrices: dict, label=lambda c: c, baseline: str = BASELINE, agg: dict | None = None) -> str:
+def suite_table(
+    matrices: dict,
+    label=lambda c: c,
+    baseline: str = BASELINE,
+    agg: dict | None = None,
+    poi: dict | None = None,
+) -> str:
     agg = aggregates(matrices) if agg is None else agg
-    poi = improvement(matrices, over=baseline)
+    poi = improvement(matrices, over=baseline) if poi is None else poi
     lines = [
         f"| controller | IQM [95 % CI] | optimality gap [95 % CI] | P(better than {label(baseline)}) [95 % CI] |",
         "|---|---|---|---|",
@@ -340,10 +346,12 @@ def reference_label(scenario: str) -> str:
 
 
 def rliable_section(
-    rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None
+    rows: list[dict], suites: dict, controllers, label=lambda c: c, out=None, numbers: dict | None = None
 ) -> tuple[str, list]:
     """Markdown of the rliable statistics for ``suites`` (``{title: scenario names}``) and, with
-    ``out``, profiles.png and aggregates.png in it. Returns (markdown, figure paths)."""
+    ``out``, profiles.png and aggregates.png in it. Returns (markdown, figure paths); ``numbers``
+    (a dict) gets ``{title: {"aggregates": ..., "improvement_over_ftc": ...}}`` of each suite scored."""
+    numbers = {} if numbers is None else numbers
     problem = rliable_problem()
     if problem:
         return f"Aggregate statistics skipped: {problem}.\n", []
@@ -375,8 +383,9 @@ def rliable_section(
         missing = [label(c) for c in controllers if c != REFERENCE and c not in mats]
         if missing:
             parts.append(f"Not scored (missing or non-finite episodes): {', '.join(missing)}.\n\n")
-        mats_by[title], agg_by[title] = mats, aggregates(mats)
-        parts.append(suite_table(mats, label, agg=agg_by[title]))
+        mats_by[title], agg_by[title], poi = mats, aggregates(mats), improvement(mats)
+        numbers[title] = {"aggregates": agg_by[title], "improvement_over_ftc": poi}
+        parts.append(suite_table(mats, label, agg=agg_by[title], poi=poi))
     paths = []
     if out is not None and mats_by:
         from riser_gym.files import save_figure
@@ -420,18 +429,8 @@ def report_sections(rows: list[dict], scenarios, controllers, out=None, label=No
             )
         )
     suites = {"nominal": nominal, "model mismatch": mismatch, "randomised": rand, DEEPWATER: deepwater}
-    stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out)
     numbers = {}
-    if have_rliable() and REFERENCE in controllers:
-        for title, scen in suites.items():
-            scen = scored_scenarios(rows, scen)[0]
-            mats = (
-                {c: m for c, m in score_matrices(rows, scen, controllers).items() if c != REFERENCE}
-                if scen
-                else {}
-            )
-            if mats:
-                numbers[title] = {"aggregates": aggregates(mats), "improvement_over_ftc": improvement(mats)}
+    stats_md, _paths = rliable_section(rows, suites, controllers, label=label, out=out, numbers=numbers)
     sc = episode_scores(rows)
     numbers["scores"] = {f"{k[0]}|{k[1]}|{k[2]}": v for k, v in sc.items()}
     md.append(
